@@ -1,0 +1,3 @@
+from pbrtool.cli.main import main
+
+main()

@@ -1,0 +1,42 @@
+"""The `pbrtool` command group. Subcommands are imported lazily so that `pbrtool lint` starts
+without loading NumPy, OpenImageIO or colour-science."""
+
+from __future__ import annotations
+
+import importlib
+
+import click
+
+from pbrtool import __version__
+
+# command name -> module:function
+COMMANDS = {
+    "lint": "pbrtool.cli.lint:lint",
+    "show": "pbrtool.cli.show:show",
+    "bake-dfg": "pbrtool.cli.bake_dfg:bake_dfg",
+}
+
+
+class LazyGroup(click.Group):
+    def list_commands(self, ctx):
+        return sorted(COMMANDS)
+
+    def get_command(self, ctx, name):
+        target = COMMANDS.get(name)
+        if target is None:
+            return None
+        module, attribute = target.split(":")
+        return getattr(importlib.import_module(module), attribute)
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="pbrtool")
+def main() -> None:
+    """pbrtool: lint, bake and preview materials for Filament-style physically based rendering.
+
+    \b
+    Examples:
+      pbrtool lint materials/
+      pbrtool show materials/gold.json
+      pbrtool bake-dfg -o dfg.exr
+    """

@@ -1,0 +1,1 @@
+"""Material lint: rule registry, rules, configuration and report formats."""

@@ -1,0 +1,130 @@
+"""Lint settings: profile, rule selection, severity overrides, from pyproject.toml and the CLI.
+
+Settings come from the `[tool.pbrtool.lint]` table of the nearest `pyproject.toml` found upwards
+from each linted file (as ruff does); command-line options override it.
+
+    [tool.pbrtool.lint]
+    profile = "tolerant"            # or "strict" (default)
+    target = "mobile"               # roughness clamp 0.089 (default "desktop", 0.045)
+    select = ["PBR2"]               # rule ids, id prefixes or names; default: all
+    ignore = ["metallic-not-binary"]
+    fail-on = "warning"             # error (default), warning, info, never
+    severity = { PBR205 = "warning" }
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from pathlib import Path
+
+from pbrtool.lint.registry import RULES, SEVERITIES, Rule, find_rule
+
+__all__ = ["LintConfig", "ConfigError", "find_project_config", "parse_rule_tokens", "FAIL_ON"]
+
+FAIL_ON = (*SEVERITIES, "never")
+PROFILES = ("strict", "tolerant")
+TARGETS = ("desktop", "mobile")
+_KEYS = {"profile", "target", "select", "ignore", "fail-on", "severity"}
+
+
+class ConfigError(ValueError):
+    """A setting that does not make sense (unknown rule, severity, profile)."""
+
+
+def parse_rule_tokens(tokens, where: str) -> frozenset[str]:
+    """Rule ids named by ids, id prefixes or names; unknown ones are a ConfigError."""
+    ids = set()
+    for token in tokens:
+        found = find_rule(str(token))
+        if not found:
+            known = ", ".join(f"{r.id} ({r.name})" for r in RULES.values() if not r.is_schema)
+            raise ConfigError(f"{where}: unknown rule {token!r}; known rules: {known}")
+        ids.update(r.id for r in found)
+    return frozenset(ids)
+
+
+def _severity(value, where: str) -> str:
+    if value not in SEVERITIES:
+        raise ConfigError(f"{where}: severity {value!r} is not one of {', '.join(SEVERITIES)}")
+    return value
+
+
+@dataclass(frozen=True)
+class LintConfig:
+    profile: str = "strict"
+    target: str = "desktop"
+    select: frozenset[str] | None = None  # None: every rule
+    ignore: frozenset[str] = frozenset()
+    fail_on: str = "error"
+    severity: dict[str, str] = field(default_factory=dict)
+    source: Path | None = None  # the pyproject.toml it came from
+
+    def enabled(self, item: Rule) -> bool:
+        if item.is_schema:
+            return True  # a file that cannot be used is always reported
+        if self.select is not None and item.id not in self.select:
+            return False
+        return item.id not in self.ignore
+
+    def severity_of(self, item: Rule) -> str:
+        return self.severity.get(item.id, item.severity)
+
+    def merged(self, **overrides) -> "LintConfig":
+        """This config with command-line overrides (None means 'not given')."""
+        changes = {k: v for k, v in overrides.items() if v is not None}
+        if "severity" in changes:
+            changes["severity"] = {**self.severity, **changes["severity"]}
+        return replace(self, **changes)
+
+    @classmethod
+    def from_table(cls, table: dict, where: str) -> "LintConfig":
+        unknown = set(table) - _KEYS
+        if unknown:
+            raise ConfigError(f"{where}: unknown setting(s) {sorted(unknown)}; known: {sorted(_KEYS)}")
+        profile = table.get("profile", "strict")
+        if profile not in PROFILES:
+            raise ConfigError(f"{where}: profile {profile!r} is not one of {', '.join(PROFILES)}")
+        target = table.get("target", "desktop")
+        if target not in TARGETS:
+            raise ConfigError(f"{where}: target {target!r} is not one of {', '.join(TARGETS)}")
+        fail_on = table.get("fail-on", "error")
+        if fail_on not in FAIL_ON:
+            raise ConfigError(f"{where}: fail-on {fail_on!r} is not one of {', '.join(FAIL_ON)}")
+        select = table.get("select")
+        severity = {}
+        for token, level in dict(table.get("severity", {})).items():
+            for rule_id in parse_rule_tokens([token], where):
+                severity[rule_id] = _severity(level, where)
+        return cls(
+            profile=profile,
+            target=target,
+            select=None if select is None else parse_rule_tokens(select, where),
+            ignore=parse_rule_tokens(table.get("ignore", []), where),
+            fail_on=fail_on,
+            severity=severity,
+        )
+
+
+@lru_cache(maxsize=None)
+def _config_in(directory: Path) -> LintConfig | None:
+    candidate = directory / "pyproject.toml"
+    if candidate.is_file():
+        try:
+            with candidate.open("rb") as stream:
+                data = tomllib.load(stream)
+        except (OSError, tomllib.TOMLDecodeError) as error:
+            raise ConfigError(f"{candidate}: cannot read it as TOML: {error}") from None
+        table = data.get("tool", {}).get("pbrtool", {}).get("lint")
+        if table is not None:
+            return replace(LintConfig.from_table(table, f"{candidate} [tool.pbrtool.lint]"), source=candidate)
+    if directory.parent == directory:
+        return None
+    return _config_in(directory.parent)
+
+
+def find_project_config(path: Path) -> LintConfig:
+    """The settings for a file: the nearest pyproject.toml with [tool.pbrtool.lint], or defaults."""
+    start = path.resolve()
+    return _config_in(start if start.is_dir() else start.parent) or LintConfig()

@@ -1,0 +1,1 @@
+"""Material model: schema, loading with positions, derived shading inputs."""

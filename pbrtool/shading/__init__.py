@@ -1,0 +1,1 @@
+"""NumPy-only shading kernels: BRDF terms, sampling. Imports nothing but NumPy."""
