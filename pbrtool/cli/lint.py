@@ -75,10 +75,12 @@ def lint(paths, output_format, profile, target, select, ignore, severity, fail_o
 
     overrides = dict(profile=profile, target=target, select=select, ignore=ignore, severity=severity,
                      fail_on=fail_on)
-    reports, failed = [], False
+    reports, failed, cache = [], False, {}
     for path in collect_json_files(list(paths)):
         try:
-            base = LintConfig() if no_config else find_project_config(Path.cwd() if path == "-" else Path(path))
+            base = LintConfig() if no_config else find_project_config(
+                Path.cwd() if path == "-" else Path(path), cache
+            )
         except ConfigError as error:
             raise UsageProblem(str(error)) from None
         config = base.merged(**overrides)

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
 from pathlib import Path
 
 from pbrtool.lint.registry import RULES, SEVERITIES, Rule, find_rule
@@ -107,24 +106,41 @@ class LintConfig:
         )
 
 
-@lru_cache(maxsize=None)
-def _config_in(directory: Path) -> LintConfig | None:
-    candidate = directory / "pyproject.toml"
-    if candidate.is_file():
-        try:
-            with candidate.open("rb") as stream:
-                data = tomllib.load(stream)
-        except (OSError, tomllib.TOMLDecodeError) as error:
-            raise ConfigError(f"{candidate}: cannot read it as TOML: {error}") from None
-        table = data.get("tool", {}).get("pbrtool", {}).get("lint")
-        if table is not None:
-            return replace(LintConfig.from_table(table, f"{candidate} [tool.pbrtool.lint]"), source=candidate)
-    if directory.parent == directory:
+def _read_table(candidate: Path) -> LintConfig | None:
+    try:
+        with candidate.open("rb") as stream:
+            data = tomllib.load(stream)
+    except (OSError, tomllib.TOMLDecodeError) as error:
+        raise ConfigError(f"{candidate}: cannot read it as TOML: {error}") from None
+    table = data.get("tool", {}).get("pbrtool", {}).get("lint")
+    if table is None:
         return None
-    return _config_in(directory.parent)
+    return replace(LintConfig.from_table(table, f"{candidate} [tool.pbrtool.lint]"), source=candidate)
 
 
-def find_project_config(path: Path) -> LintConfig:
-    """The settings for a file: the nearest pyproject.toml with [tool.pbrtool.lint], or defaults."""
+def find_project_config(path: Path, cache: dict | None = None) -> LintConfig:
+    """The settings for a file: the nearest pyproject.toml with [tool.pbrtool.lint], or defaults.
+
+    `cache` (directory -> config) saves re-reading when many files share folders.
+    """
+    cache = {} if cache is None else cache
     start = path.resolve()
-    return _config_in(start if start.is_dir() else start.parent) or LintConfig()
+    directory = start if start.is_dir() else start.parent
+    visited = []
+    found = None
+    while True:
+        if directory in cache:
+            found = cache[directory]
+            break
+        visited.append(directory)
+        candidate = directory / "pyproject.toml"
+        if candidate.is_file():
+            found = _read_table(candidate)
+            if found is not None:
+                break
+        if directory.parent == directory:
+            break
+        directory = directory.parent
+    for seen in visited:
+        cache[seen] = found
+    return found or LintConfig()

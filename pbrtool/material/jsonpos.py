@@ -163,6 +163,8 @@ class _Parser:
                 continue
             if i < len(self.text) and self.text[i] == "}":
                 return members, i + 1
+            if i >= len(self.text):
+                raise self.fail("unexpected end of file inside an object: the document is truncated", i)
             raise self.fail("expected ',' or '}' in the object", i)
 
     def array(self, i: int, pointer: str, depth: int) -> tuple[list, int]:

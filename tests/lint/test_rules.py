@@ -1,0 +1,95 @@
+"""Each rule: a material that triggers it, and a close one that does not."""
+
+import json
+
+import pytest
+
+from pbrtool.lint.config import LintConfig
+from pbrtool.lint.engine import lint_bytes
+from pbrtool.lint.registry import RULES
+
+
+def rule_ids(material: dict, **config) -> list[str]:
+    report = lint_bytes("m.json", json.dumps(material).encode(), LintConfig(**config))
+    return [f.rule for f in report.findings]
+
+
+CASES = [
+    # rule, triggers, does not trigger
+    ("PBR201", {"baseColor": [0.1, 0.5, 0.5]}, {"baseColor": [0.2, 0.5, 0.5]}),  # 26 < 50 <= 51
+    ("PBR201", {"baseColor": [0.5, 0.5, 0.95]}, {"baseColor": [0.5, 0.5, 0.94]}),  # 242 > 240 >= 240
+    ("PBR201", {"baseColor": {"linear": [0.02, 0.5, 0.5]}}, {"baseColor": {"linear": [0.04, 0.5, 0.5]}}),
+    ("PBR202", {"metallic": 1, "baseColor": [0.5, 0.5, 0.5]}, {"metallic": 1, "baseColor": [0.7, 0.7, 0.7]}),
+    ("PBR203", {"metallic": 0.5, "baseColor": [0.8, 0.8, 0.8]}, {"metallic": 1, "baseColor": [0.8, 0.8, 0.8]}),
+    ("PBR204", {"reflectance": 0.3, "baseColor": [0.5] * 3}, {"reflectance": 0.35, "baseColor": [0.5] * 3}),
+    ("PBR204", {"ior": 1.2, "baseColor": [0.5] * 3}, {"ior": 1.4, "baseColor": [0.5] * 3}),
+    ("PBR205", {"roughness": 0.02, "baseColor": [0.5] * 3}, {"roughness": 0.045, "baseColor": [0.5] * 3}),
+    ("PBR205", {"clearCoat": 1, "clearCoatRoughness": 0.0, "baseColor": [0.5] * 3},
+     {"clearCoat": 1, "clearCoatRoughness": 0.1, "baseColor": [0.5] * 3}),
+    ("PBR206", {"clearCoat": 0.5, "clearCoatRoughness": 0.1, "baseColor": [0.5] * 3},
+     {"clearCoat": 1, "clearCoatRoughness": 0.1, "baseColor": [0.5] * 3}),
+    ("PBR207", {"ior": 1.5, "reflectance": 0.7, "baseColor": [0.5] * 3},
+     {"ior": 1.5, "reflectance": 0.5, "baseColor": [0.5] * 3}),
+    ("PBR208", {"metallic": 1, "reflectance": 0.5, "baseColor": [0.9] * 3}, {"metallic": 1, "baseColor": [0.9] * 3}),
+    ("PBR208", {"metallic": 1, "ior": 1.5, "baseColor": [0.9] * 3}, {"metallic": 0, "ior": 1.5, "baseColor": [0.5] * 3}),
+    ("PBR209", {"anisotropy": 0.5, "anisotropyDirection": [1, 1, 0], "baseColor": [0.5] * 3},
+     {"anisotropy": 0.5, "anisotropyDirection": [0.6, 0.8, 0], "baseColor": [0.5] * 3}),
+    ("PBR209", {"anisotropy": 0.5, "anisotropyDirection": [0.6, 0, 0.8], "baseColor": [0.5] * 3},
+     {"anisotropy": 0.5, "anisotropyDirection": [1, 0, 0], "baseColor": [0.5] * 3}),
+    ("PBR209", {"anisotropy": 0.5, "anisotropyDirection": [0, 0, 0], "baseColor": [0.5] * 3},
+     {"anisotropy": 0.5, "baseColor": [0.5] * 3}),
+    ("PBR210", {"shadingModel": "cloth", "metallic": 0, "baseColor": [0.5] * 3},
+     {"shadingModel": "cloth", "baseColor": [0.5] * 3}),
+    ("PBR210", {"shadingModel": "unlit", "roughness": 0.5, "baseColor": [0.5] * 3},
+     {"shadingModel": "unlit", "emissive": [10, 10, 10], "baseColor": [0.5] * 3}),
+    ("PBR211", {"clearCoatRoughness": 0.3, "baseColor": [0.5] * 3},
+     {"clearCoat": 1, "clearCoatRoughness": 0.3, "baseColor": [0.5] * 3}),
+    ("PBR211", {"sheenRoughness": 0.3, "baseColor": [0.5] * 3},
+     {"sheenColor": [0.5] * 3, "sheenRoughness": 0.3, "baseColor": [0.5] * 3}),
+]
+
+
+@pytest.mark.parametrize("rule_id, triggers, clean", CASES)
+def test_rule_triggers_and_does_not(rule_id, triggers, clean):
+    assert rule_id in rule_ids(triggers)
+    assert rule_id not in rule_ids(clean)
+
+
+def test_every_lint_rule_has_a_case():
+    lint_rules = {r.id for r in RULES.values() if not r.is_schema}
+    assert lint_rules == {case[0] for case in CASES}
+
+
+def test_tolerant_profile_widens_the_dielectric_range():
+    dark = {"baseColor": [0.15, 0.5, 0.5]}  # 38 sRGB: bad strict, fine tolerant (30)
+    assert "PBR201" in rule_ids(dark, profile="strict")
+    assert "PBR201" not in rule_ids(dark, profile="tolerant")
+    assert "PBR201" in rule_ids({"baseColor": [0.1, 0.5, 0.5]}, profile="tolerant")
+
+
+def test_mobile_target_clamps_higher():
+    material = {"roughness": 0.06, "baseColor": [0.5] * 3}
+    assert "PBR205" not in rule_ids(material, target="desktop")
+    assert "PBR205" in rule_ids(material, target="mobile")
+
+
+def test_low_reflectance_message_gives_the_implied_ior():
+    report = lint_bytes("m.json", b'{"reflectance": 0.25, "baseColor": [0.5, 0.5, 0.5]}', LintConfig())
+    (finding,) = report.findings
+    # f0 = 0.16 * 0.25^2 = 0.01 -> IOR = (1 + 0.1) / (1 - 0.1) = 1.2222
+    assert "IOR 1.222" in finding.message and "1.00 %" in finding.message
+
+
+def test_gold_from_filament_is_bright_enough():
+    """Filament's gold f0 (1.00, 0.85, 0.57) has a dark blue channel but a bright luminosity."""
+    assert "PBR202" not in rule_ids({"metallic": 1, "baseColor": "#ffd891"})
+
+
+def test_default_reflectance_is_not_reported_on_a_metal():
+    assert rule_ids({"metallic": 1, "baseColor": [0.9, 0.9, 0.9]}) == []
+
+
+def test_findings_point_at_the_line_of_the_value():
+    text = b'{\n  "baseColor": [0.5, 0.5, 0.5],\n  "metallic": 0.3\n}'
+    (finding,) = lint_bytes("m.json", text, LintConfig()).findings
+    assert (finding.rule, finding.line, finding.column, finding.pointer) == ("PBR203", 3, 15, "/metallic")
