@@ -13,6 +13,7 @@ from pbrtool import __version__
 COMMANDS = {
     "lint": "pbrtool.cli.lint:lint",
     "show": "pbrtool.cli.show:show",
+    "bake-dfg": "pbrtool.cli.bake_dfg:bake_dfg",
 }
 
 

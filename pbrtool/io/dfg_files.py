@@ -1,0 +1,44 @@
+"""DFG table files other than EXR: an embeddable C/GLSL array and an 8-bit picture."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from pbrtool.io.files import write_text_atomic
+from pbrtool.io.images import write_png
+
+__all__ = ["write_dfg_header", "write_dfg_png"]
+
+
+def write_dfg_header(path: Path, image: np.ndarray, attributes: Mapping[str, object], *, half: bool) -> None:
+    """A C/C++ header: the table row by row from the
+    top scanline, channels interleaved; with `half`, IEEE half bits as uint16 (as Filament embeds it)."""
+    size, _, count = image.shape
+    lines = [f"// {key}: {value}" for key, value in attributes.items()]
+    lines += [
+        "#pragma once",
+        f"#define PBRTOOL_DFG_SIZE {size}",
+        f"#define PBRTOOL_DFG_CHANNELS {count}",
+    ]
+    flat = image.astype(np.float32).ravel()
+    if half:
+        bits = flat.astype(np.float16).view(np.uint16)
+        body = [", ".join(f"0x{b:04x}" for b in bits[i : i + 12]) for i in range(0, bits.size, 12)]
+        lines.append(f"const unsigned short PBRTOOL_DFG_LUT[{flat.size}] = {{")
+    else:
+        body = [", ".join(f"{v:.9g}f" if not float(v).is_integer() else f"{v:.1f}f" for v in flat[i : i + 8])
+                for i in range(0, flat.size, 8)]
+        lines.append(f"const float PBRTOOL_DFG_LUT[{flat.size}] = {{")
+    lines += ["    " + row + "," for row in body]
+    lines.append("};")
+    write_text_atomic(path, "\n".join(lines) + "\n")
+
+
+def write_dfg_png(path: Path, image: np.ndarray) -> None:
+    """8-bit RGB picture of the table: values x 255, clipped (a data picture, not sRGB-encoded)."""
+    rgb = np.zeros(image.shape[:2] + (3,), np.float64)
+    rgb[..., : image.shape[2]] = image
+    write_png(path, np.round(np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8))

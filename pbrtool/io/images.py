@@ -1,0 +1,114 @@
+"""Image files through OpenImageIO: the only module that imports it.
+
+EXR output is linear, scene-referred float32 (or half); PNG output is 8-bit, already encoded
+by the caller. Every write goes to a temporary file beside the target and is renamed into place,
+so a failed run leaves no half-written file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+import OpenImageIO as oiio
+
+from pbrtool.io.files import atomic_path
+
+__all__ = ["ImageWriteError", "write_exr", "write_png", "read_image", "read_attributes", "HALF_MAX"]
+
+HALF_MAX = 65504.0
+
+
+class ImageWriteError(OSError):
+    """An image could not be written (the message says which file and why)."""
+
+
+def _set_attribute(spec: "oiio.ImageSpec", name: str, value) -> None:
+    if isinstance(value, bool):
+        spec.attribute(name, int(value))
+    elif isinstance(value, (int, float, str)):
+        spec.attribute(name, value)
+    elif isinstance(value, (list, tuple, np.ndarray)):
+        values = np.asarray(value)
+        if values.dtype.kind in "iu":
+            spec.attribute(name, oiio.TypeDesc(f"int[{values.size}]"), values.astype(np.int32).ravel().tolist())
+        else:
+            spec.attribute(name, oiio.TypeDesc(f"float[{values.size}]"), values.astype(np.float32).ravel().tolist())
+    else:
+        spec.attribute(name, str(value))
+
+
+def write_exr(
+    path: Path,
+    image: np.ndarray,
+    *,
+    channels: Sequence[str] | None = None,
+    attributes: Mapping[str, object] | None = None,
+    half: bool = False,
+) -> None:
+    """Write an [H, W, C] linear image as OpenEXR (float32, or half with `half=True`), atomically."""
+    image = np.ascontiguousarray(image, dtype=np.float32)
+    if image.ndim == 2:
+        image = image[..., None]
+    height, width, count = image.shape
+    spec = oiio.ImageSpec(width, height, count, oiio.HALF if half else oiio.FLOAT)
+    if channels is not None:
+        spec.channelnames = tuple(channels)
+    spec.attribute("compression", "zip")
+    spec.attribute("DateTime", "")  # no capture date: same inputs give the same bytes
+    for name, value in (attributes or {}).items():
+        _set_attribute(spec, name, value)
+    _write(Path(path), spec, image)
+
+
+def write_png(path: Path, image: np.ndarray) -> None:
+    """Write an [H, W, C] uint8 image (already sRGB-encoded) as PNG, atomically."""
+    image = np.ascontiguousarray(image, dtype=np.uint8)
+    if image.ndim == 2:
+        image = image[..., None]
+    height, width, count = image.shape
+    spec = oiio.ImageSpec(width, height, count, oiio.UINT8)
+    _write(Path(path), spec, image)
+
+
+def _write(path: Path, spec: "oiio.ImageSpec", pixels: np.ndarray) -> None:
+    try:
+        with atomic_path(path) as temporary:
+            output = oiio.ImageOutput.create(str(temporary))
+            if output is None:
+                raise ImageWriteError(f"{path}: no image format for this extension ({oiio.geterror()})")
+            if not output.open(str(temporary), spec):
+                message = output.geterror()
+                raise ImageWriteError(f"{path}: cannot write: {message}")
+            ok = output.write_image(pixels)
+            message = output.geterror()
+            output.close()
+            del output  # release the file before it is renamed or read
+            if not ok:
+                raise ImageWriteError(f"{path}: cannot write: {message}")
+    except OSError as error:
+        if isinstance(error, ImageWriteError):
+            raise
+        raise ImageWriteError(f"{path}: cannot write: {error.strerror or error}") from None
+
+
+def read_image(path: Path) -> tuple[np.ndarray, "oiio.ImageSpec"]:
+    """Read a whole image as float32 [H, W, C] and its spec (for tests and inputs)."""
+    image_input = oiio.ImageInput.open(str(path))
+    if image_input is None:
+        raise OSError(f"{path}: cannot read it as an image: {oiio.geterror()}")
+    try:
+        spec = image_input.spec()
+        pixels = image_input.read_image(oiio.FLOAT)
+        if pixels is None:
+            raise OSError(f"{path}: cannot read its pixels: {image_input.geterror()}")
+        return np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels), spec
+    finally:
+        image_input.close()
+
+
+def read_attributes(path: Path) -> dict:
+    """An image file's header attributes by name."""
+    _, spec = read_image(path)
+    return {attribute.name: attribute.value for attribute in spec.extra_attribs}
