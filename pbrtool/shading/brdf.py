@@ -4,7 +4,8 @@ Every function takes NumPy arrays (or scalars) that broadcast together and retur
 their common shape and floating dtype: float32 in gives float32 out (enough for shading),
 float64 in gives float64 out (use it for bakes). Inputs are cosines clamped to [0, 1] by the
 caller, except where a docstring says otherwise. No term returns NaN or Inf for inputs in
-[0, 1]: singular limits (alpha -> 0, grazing angles) are bounded by ALPHA_MIN and EPSILON.
+[0, 1]: singular limits (alpha -> 0, grazing angles) are bounded by ALPHA_MIN and the dtype's
+smallest normal number.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "ALPHA_MIN",
-    "EPSILON",
     "d_ggx",
     "d_ggx_anisotropic",
     "v_smith_ggx_correlated",
@@ -33,8 +33,12 @@ __all__ = [
 # 1e-7 is perceptual roughness 3e-4, under the smallest texel center of a 1024-wide DFG table,
 # and keeps D <= 1/(pi alpha^2) ~ 3e13 finite in float32.
 ALPHA_MIN = 1e-7
-# Bound on denominators that vanish only at exactly grazing angles.
-EPSILON = 1e-12
+
+
+def _tiny(array: NDArray) -> float:
+    """Smallest normal number of the array's dtype: the floor of denominators that vanish only
+    at exactly grazing angles (a larger floor would bias bakes at NoV = 1e-7)."""
+    return float(np.finfo(array.dtype).tiny)
 
 
 def _float(*values: ArrayLike) -> list[NDArray]:
@@ -89,7 +93,7 @@ def v_smith_ggx_correlated(n_dot_v: ArrayLike, n_dot_l: ArrayLike, alpha: ArrayL
     a2 = alpha * alpha
     ggx_l = n_dot_v * np.sqrt((n_dot_l - n_dot_l * a2) * n_dot_l + a2)
     ggx_v = n_dot_l * np.sqrt((n_dot_v - n_dot_v * a2) * n_dot_v + a2)
-    return 0.5 / np.maximum(ggx_v + ggx_l, EPSILON)
+    return 0.5 / np.maximum(ggx_v + ggx_l, _tiny(n_dot_v))
 
 
 def v_smith_ggx_correlated_fast(n_dot_v: ArrayLike, n_dot_l: ArrayLike, alpha: ArrayLike) -> NDArray:
@@ -97,7 +101,7 @@ def v_smith_ggx_correlated_fast(n_dot_v: ArrayLike, n_dot_l: ArrayLike, alpha: A
     n_dot_v, n_dot_l, alpha = _float(n_dot_v, n_dot_l, alpha)
     ggx_v = n_dot_l * (n_dot_v * (1.0 - alpha) + alpha)
     ggx_l = n_dot_v * (n_dot_l * (1.0 - alpha) + alpha)
-    return 0.5 / np.maximum(ggx_v + ggx_l, EPSILON)
+    return 0.5 / np.maximum(ggx_v + ggx_l, _tiny(n_dot_v))
 
 
 def v_smith_ggx_correlated_anisotropic(
@@ -116,7 +120,7 @@ def v_smith_ggx_correlated_anisotropic(
     )
     lambda_v = n_dot_l * np.sqrt((at * t_dot_v) ** 2 + (ab * b_dot_v) ** 2 + n_dot_v * n_dot_v)
     lambda_l = n_dot_v * np.sqrt((at * t_dot_l) ** 2 + (ab * b_dot_l) ** 2 + n_dot_l * n_dot_l)
-    return 0.5 / np.maximum(lambda_v + lambda_l, EPSILON)
+    return 0.5 / np.maximum(lambda_v + lambda_l, _tiny(n_dot_v))
 
 
 def anisotropic_alphas(alpha: ArrayLike, anisotropy: ArrayLike) -> tuple[NDArray, NDArray]:
@@ -155,7 +159,7 @@ def fd_burley(n_dot_v: ArrayLike, n_dot_l: ArrayLike, l_dot_h: ArrayLike, alpha:
 def v_kelemen(l_dot_h: ArrayLike) -> NDArray:
     """Clear-coat visibility V = 1 / (4 LoH^2) (Filament.md eq. 'V_Kelemen'; Kelemen 2001)."""
     (l_dot_h,) = _float(l_dot_h)
-    return 0.25 / np.maximum(l_dot_h * l_dot_h, EPSILON)
+    return 0.25 / np.maximum(l_dot_h * l_dot_h, _tiny(l_dot_h))
 
 
 def d_charlie(n_dot_h: ArrayLike, alpha: ArrayLike, one_minus_n_dot_h_sq: ArrayLike | None = None) -> NDArray:
@@ -176,4 +180,4 @@ def d_charlie(n_dot_h: ArrayLike, alpha: ArrayLike, one_minus_n_dot_h_sq: ArrayL
 def v_neubelt(n_dot_v: ArrayLike, n_dot_l: ArrayLike) -> NDArray:
     """Cloth visibility V = 1 / (4 (NoL + NoV - NoL NoV)) (Filament.md eq. 'V_Neubelt'; Neubelt and Pettineo 2013)."""
     n_dot_v, n_dot_l = _float(n_dot_v, n_dot_l)
-    return 1.0 / np.maximum(4.0 * (n_dot_l + n_dot_v - n_dot_l * n_dot_v), EPSILON)
+    return 1.0 / np.maximum(4.0 * (n_dot_l + n_dot_v - n_dot_l * n_dot_v), _tiny(n_dot_v))

@@ -1,0 +1,163 @@
+"""The DFG table against independent references: scipy adaptive quadrature, closed-form limits
+and published white-furnace albedos."""
+
+import numpy as np
+import pytest
+
+from pbrtool.ibl import dfg
+from tests.ibl.dfg_reference import reference_dfg
+
+GOAL = 1e-4  # max absolute error of the default 128^2 bake, every channel
+SIZE = 128
+CENTERS = (np.arange(SIZE) + 0.5) / SIZE
+FIRST, LAST = CENTERS[0], CENTERS[-1]
+
+# texel centers where the integrals are hardest: grazing NoV, smooth and rough extremes, and
+# interior texels where the coarse methods were seen to be worst
+HARD_TEXELS = [
+    (FIRST, FIRST), (FIRST, LAST), (LAST, FIRST), (LAST, LAST),
+    (FIRST, CENTERS[2]), (FIRST, CENTERS[6]), (FIRST, CENTERS[24]), (FIRST, CENTERS[36]),
+    (CENTERS[1], CENTERS[64]), (CENTERS[3], CENTERS[10]), (CENTERS[18], CENTERS[61]),
+    (CENTERS[37], CENTERS[69]), (LAST, CENTERS[37]), (CENTERS[64], CENTERS[64]),
+]
+
+
+@pytest.fixture(scope="module")
+def references():
+    return np.array([[reference_dfg(nv, r, c) for c in ("x", "y", "cloth")] for nv, r in HARD_TEXELS])
+
+
+@pytest.mark.slow
+def test_default_quadrature_meets_the_goal_at_hard_texels(references):
+    nv, r = np.array(HARD_TEXELS).T
+    table = dfg.evaluate(nv, r, cloth=True)
+    assert np.max(np.abs(table - references)) <= GOAL
+
+
+@pytest.mark.slow
+def test_fine_quadrature_is_far_below_the_goal(references):
+    """16x the default samples: the estimate_error reference, itself accurate to 1e-6."""
+    nv, r = np.array(HARD_TEXELS).T
+    table = dfg.evaluate(nv, r, cloth=True, quality=dfg.DfgQuality("quadrature", 16 * dfg.DEFAULT_SAMPLES))
+    assert np.max(np.abs(table - references)) <= 1e-6
+
+
+def test_classic_estimator_is_off_by_more_than_a_percent_at_grazing():
+    """Filament cmgen's estimator (1024 Hammersley samples) is > 1e-2 off in the grazing column;
+    the reference is the fine quadrature (checked against scipy above)."""
+    roughness = CENTERS[::4]
+    mc = dfg.evaluate(FIRST, roughness, quality=dfg.DfgQuality("mc", 1024))
+    fine = dfg.evaluate(FIRST, roughness, quality=dfg.DfgQuality("quadrature", 16 * dfg.DEFAULT_SAMPLES))
+    error = np.abs(mc - fine)
+    assert error[roughness > 0.5].max() > 1e-2
+    assert error.max() < 0.05
+
+
+def test_mirror_limit_at_the_smallest_texel():
+    """As roughness -> 0: x -> (1 - NoV)^5, y -> 1 (DESIGN.md)."""
+    table = dfg.evaluate(CENTERS, FIRST)
+    assert np.max(np.abs(table[:, 0] - (1 - CENTERS) ** 5)) <= GOAL
+    assert np.max(np.abs(table[:, 1] - 1)) <= GOAL
+
+
+def test_exact_extremes_are_finite_and_the_mirror_is_exact():
+    nv, r = np.meshgrid([0.0, 1e-9, FIRST, LAST, 1.0], [0.0, 1e-9, FIRST, LAST, 1.0])
+    for method in dfg.METHODS:
+        table = dfg.evaluate(nv, r, cloth=True, quality=dfg.DfgQuality(method, 256))
+        assert np.all(np.isfinite(table))
+    mirror = dfg.evaluate(np.array([0.0, 0.3, 1.0]), 0.0)
+    assert np.allclose(mirror[:, 0], (1 - np.array([0.0, 0.3, 1.0])) ** 5, atol=1e-6)
+    assert np.allclose(mirror[:, 1], 1.0, atol=1e-6)
+
+
+def cosine_weighted_albedo(roughness, count=64):
+    """2 int E(mu) mu dmu with f0 = 1 (E = y), by Gauss-Legendre in mu."""
+    mu, w = np.polynomial.legendre.leggauss(count)
+    mu = 0.5 * (mu + 1)
+    w = 0.5 * w
+    y = dfg.evaluate(mu, roughness)[:, 1]
+    return 2 * np.sum(w * y * mu)
+
+
+def brute_force_albedo(roughness, samples=2_000_000, seed=7):
+    """(1/pi) int int f cos_v cos_l dv dl by uniform sampling of both directions, written out
+    from the GGX and Smith (Heitz 2014) formulas: mean and standard error."""
+    rng = np.random.default_rng(seed)
+    a2 = roughness**4
+    u = rng.random((samples, 4))
+
+    def direction(cos_theta, phi):
+        s = np.sqrt(1 - cos_theta**2)
+        return np.stack([s * np.cos(phi), s * np.sin(phi), cos_theta], -1)
+
+    v = direction(u[:, 0], 2 * np.pi * u[:, 1])
+    l = direction(u[:, 2], 2 * np.pi * u[:, 3])
+    h = v + l
+    n_dot_h = h[:, 2] / np.linalg.norm(h, axis=1)
+    d = a2 / (np.pi * (n_dot_h**2 * (a2 - 1) + 1) ** 2)
+    lam = lambda mu: 0.5 * (-1 + np.sqrt(1 + a2 * (1 - mu**2) / mu**2))
+    f = d / (1 + lam(v[:, 2]) + lam(l[:, 2])) / (4 * v[:, 2] * l[:, 2])
+    g = f * v[:, 2] * l[:, 2] * (2 * np.pi) ** 2 / np.pi
+    return g.mean(), g.std() / np.sqrt(samples)
+
+
+@pytest.mark.parametrize("roughness", [0.5, 0.75, 1.0])
+def test_white_furnace_albedo_matches_brute_force(roughness):
+    """The cosine-weighted albedo of the white furnace (DESIGN.md) from the table, against a
+    4-D brute-force Monte Carlo. Measured: 0.8823, 0.6563, 0.4092 at r = 0.5, 0.75, 1; DESIGN.md's
+    'about 0.882, 0.652, 0.401' are off at 0.75 and 1 by far more than this estimate's noise."""
+    mean, error = brute_force_albedo(roughness)
+    assert cosine_weighted_albedo(roughness) == pytest.approx(mean, abs=4 * error)
+
+
+def test_white_furnace_albedo_is_nearly_one_when_smooth():
+    # r = 0.25 (alpha 0.0625): the brute force is too noisy there; the loss is known to be ~1 %
+    assert 0.985 < cosine_weighted_albedo(0.25) < 0.99
+    assert cosine_weighted_albedo(0.02) == pytest.approx(1.0, abs=1e-4)
+
+
+def test_energy_bounds_over_the_whole_table():
+    table = dfg.bake(32, cloth=True)
+    x, y, cloth = table[..., 0], table[..., 1], table[..., 2]
+    assert np.all(x >= 0) and np.all(x <= y) and np.all(y <= 1 + 1e-9) and np.all(cloth >= 0)
+    # specular albedo falls with roughness at normal incidence (energy lost to single scattering)
+    assert np.all(np.diff(y[:, -1]) < 0)
+
+
+def test_methods_agree_as_samples_grow():
+    nv, r = np.meshgrid(CENTERS[::16], CENTERS[::16])
+    fine = dfg.evaluate(nv, r)
+    mc = dfg.evaluate(nv, r, quality=dfg.DfgQuality("mc", 1 << 16))
+    assert np.max(np.abs(mc - fine)) < 2e-3
+
+
+def test_texel_layout_rows_are_roughness_columns_are_nov():
+    table = dfg.bake(8)
+    assert np.allclose(table[2, 5], dfg.evaluate(5.5 / 8, 2.5 / 8))
+    assert dfg.texel_centers(4).tolist() == [0.125, 0.375, 0.625, 0.875]
+
+
+def test_split_sum_layout():
+    table = dfg.bake(4, cloth=True)
+    split = dfg.to_layout(table, "split-sum")
+    assert np.allclose(split[..., 0], table[..., 1] - table[..., 0])
+    assert np.allclose(split[..., 1], table[..., 0])
+    assert np.allclose(split[..., 2], table[..., 2])
+    with pytest.raises(ValueError):
+        dfg.to_layout(table, "karis")
+
+
+@pytest.mark.parametrize("size", [2, 3, 1024])
+def test_sizes(size):
+    table = dfg.bake(size, quality=dfg.DfgQuality("quadrature", 36))
+    assert table.shape == (size, size, 2) and np.all(np.isfinite(table))
+
+
+def test_estimated_error_tracks_the_true_error(references):
+    """The estimate printed by bake-dfg is of the right size (it is measured, not assumed)."""
+    coarse = dfg.DfgQuality("quadrature", 144)
+    table = dfg.bake(32, quality=coarse)
+    estimate = dfg.estimate_error(32, table, cloth=False, quality=coarse)
+    truth_at_corner = abs(table[0, 0, 1] - reference_dfg(0.5 / 32, 0.5 / 32, "y"))
+    assert np.all(estimate > 0) and np.all(estimate < 1e-2)
+    assert truth_at_corner <= estimate[1] + 1e-9
