@@ -23,7 +23,8 @@ MAX_SIZE = 4096
 @click.option("--method", type=click.Choice(["quadrature", "mc"]), default="quadrature", show_default=True,
               help="quadrature: deterministic, horizon-split Gauss-Legendre; mc: cmgen's Hammersley estimator.")
 @click.option("--samples", type=click.IntRange(1, 1 << 22), default=None,
-              help="Integrand evaluations per texel [default: 576 for quadrature, 1024 for mc].")
+              help="Integrand evaluations per texel [default: the least that meets 1e-4 at 128^2 for "
+                   "quadrature, 256 (576 with --cloth); 1024 for mc, as cmgen].")
 @click.option("--half", is_flag=True, help="Store half floats instead of float32.")
 @click.option("--png", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write an 8-bit picture of the table (values x 255, clipped to [0, 1]).")
@@ -34,7 +35,8 @@ def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_for
     """Bake the split-sum DFG table (with the multiscatter term) for image-based lighting.
 
     Column i holds NoV = (i + 0.5)/size, scanline j (from the top) perceptual roughness
-    (j + 0.5)/size. The default quadrature is accurate to about 1e-5 (x, y) at 128 x 128.
+    (j + 0.5)/size. The default quadrature is accurate to 1e-4 on every channel at 128 x 128
+    (measured max error 6.5e-5); the printed estimate is measured on each bake.
 
     \b
     Examples:
@@ -43,14 +45,14 @@ def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_for
       pbrtool bake-dfg --format header -o dfg.h --half
     """
     from pbrtool import __version__
-    from pbrtool.ibl.dfg import DEFAULT_SAMPLES, DfgQuality, bake, estimate_error, to_layout
+    from pbrtool.ibl.dfg import DfgQuality, bake, default_samples, estimate_error, to_layout
     from pbrtool.io.dfg_files import write_dfg_header, write_dfg_png
     from pbrtool.io.images import ImageWriteError, write_exr
 
     if output is None:
         output = Path("dfg.h" if output_format == "header" else "dfg.exr")
     if samples is None:
-        samples = DEFAULT_SAMPLES if method == "quadrature" else 1024
+        samples = default_samples(method, cloth)
     quality = DfgQuality(method, samples)
     with progress_bar(size, "DFG", quiet) as advance:
         table = bake(size, cloth=cloth, quality=quality, progress=advance)

@@ -39,6 +39,7 @@ __all__ = [
     "DEFAULT_NODES",
     "DEFAULT_SAMPLES",
     "nodes_for_samples",
+    "default_samples",
     "DfgQuality",
     "texel_centers",
     "dfg_quadrature",
@@ -51,10 +52,21 @@ __all__ = [
 
 METHODS = ("quadrature", "mc")
 LAYOUTS = ("filament", "split-sum")
-# Gauss-Legendre nodes (panel 1: z, phi; panel 2: z, phi): 576 integrand evaluations a texel,
-# max error 1.3e-5 (x, y) and 6.9e-5 (cloth) over a 128^2 table (benchmarks/dfg_accuracy.py).
+# The shape of the quadrature rule, Gauss-Legendre nodes (panel 1: z, phi; panel 2: z, phi),
+# scaled to a sample budget by nodes_for_samples. At 576 evaluations a texel (this shape) a
+# 128^2 table has max error 3.3e-6 (x), 1.3e-5 (y), 6.9e-5 (cloth) (benchmarks/dfg_accuracy.py).
 DEFAULT_NODES = (24, 8, 24, 16)
 DEFAULT_SAMPLES = 24 * 8 + 24 * 16
+# The least samples that meet max error <= 1e-4 at 128^2 (measured; benchmarks/dfg_accuracy.py):
+# x, y need 256 (6.5e-5, 5.2e-5); the cloth channel needs 576 (6.9e-5).
+GOAL_SAMPLES = {"quadrature": 256, "quadrature+cloth": 576, "mc": 1024}
+
+
+def default_samples(method: str, cloth: bool) -> int:
+    """Samples a texel that a default bake spends (mc: cmgen's 1024, which misses the goal)."""
+    if method == "quadrature":
+        return GOAL_SAMPLES["quadrature+cloth" if cloth else "quadrature"]
+    return GOAL_SAMPLES["mc"]
 NOV_MIN = 1e-7  # NoV = 0 is evaluated here: the integrals are continuous there
 _CHUNK_ELEMENTS = 1 << 21  # evaluation points held at once (bounds memory to ~ hundreds of MB)
 
@@ -68,10 +80,14 @@ def nodes_for_samples(samples: int) -> tuple[int, int, int, int]:
 
 @dataclass(frozen=True)
 class DfgQuality:
-    """How to integrate: `samples` is integrand evaluations a texel, for either method."""
+    """How to integrate: `samples` is integrand evaluations a texel, for either method (None:
+    default_samples, the least that meets the accuracy goal)."""
 
     method: str = "quadrature"
-    samples: int = DEFAULT_SAMPLES
+    samples: int | None = None
+
+    def resolved(self, cloth: bool) -> "DfgQuality":
+        return self if self.samples is not None else DfgQuality(self.method, default_samples(self.method, cloth))
 
 
 def texel_centers(size: int) -> NDArray:
@@ -284,6 +300,7 @@ def dfg_monte_carlo(n_dot_v: ArrayLike, roughness: ArrayLike, *, cloth: bool = F
 def evaluate(n_dot_v: ArrayLike, roughness: ArrayLike, *, cloth: bool = False,
              quality: DfgQuality = DfgQuality()) -> NDArray:
     """DFG terms [..., (x, y[, cloth])] at any (NoV, perceptual roughness) with the given method."""
+    quality = quality.resolved(cloth)
     if quality.method == "quadrature":
         return dfg_quadrature(n_dot_v, roughness, cloth=cloth, nodes=nodes_for_samples(quality.samples))
     if quality.method == "mc":
@@ -320,6 +337,7 @@ def estimate_error(size: int, table: NDArray, *, cloth: bool, quality: DfgQualit
     rows, columns = np.meshgrid(index, index, indexing="ij")
     rows = np.r_[rows.ravel(), np.arange(size), np.zeros(size, int)]
     columns = np.r_[columns.ravel(), np.zeros(size, int), np.arange(size)]
+    quality = quality.resolved(cloth)
     samples = DEFAULT_SAMPLES if quality.method == "mc" else min(max(quality.samples, DEFAULT_SAMPLES), 4 * DEFAULT_SAMPLES)
     finer = DfgQuality("quadrature", 16 * samples)
     reference = evaluate(centers[columns], centers[rows], cloth=cloth, quality=finer)
