@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import warnings
 
-__all__ = ["colour"]
+__all__ = ["colour", "rec709_luminance_weights"]
 
 
 def colour():
@@ -17,3 +17,15 @@ def colour():
         warnings.filterwarnings("ignore", message='"Matplotlib" related API')
         import colour as module
     return module
+
+
+_LUMINANCE_WEIGHTS = None
+
+
+def rec709_luminance_weights():
+    """Y row of the Rec.709 RGB -> XYZ matrix (D65): luminance of linear RGB is rgb @ weights."""
+    global _LUMINANCE_WEIGHTS
+    if _LUMINANCE_WEIGHTS is None:
+        space = colour().RGB_COLOURSPACES["ITU-R BT.709"]
+        _LUMINANCE_WEIGHTS = space.matrix_RGB_to_XYZ[1].copy()
+    return _LUMINANCE_WEIGHTS
