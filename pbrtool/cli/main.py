@@ -14,6 +14,7 @@ COMMANDS = {
     "lint": "pbrtool.cli.lint:lint",
     "show": "pbrtool.cli.show:show",
     "bake-dfg": "pbrtool.cli.bake_dfg:bake_dfg",
+    "prefilter": "pbrtool.cli.prefilter:prefilter",
 }
 
 

@@ -1,0 +1,44 @@
+"""Diffuse irradiance of an environment: 9-coefficient SH (Ramamoorthi and Hanrahan 2001) and a
+small cube map by direct summation. Both store E(n)/pi, the radiance a white Lambertian surface
+reflects, so that diffuse = diffuseColor * value (DESIGN.md "Spherical harmonics"). Float64 sums.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pbrtool.ibl import envmap
+from pbrtool.ibl.environment import Environment, cube_texels, resample_to_cube
+from pbrtool.shading import sh
+
+__all__ = ["sh_irradiance", "irradiance_cube", "irradiance_at"]
+
+
+def sh_irradiance(environment: Environment) -> NDArray:
+    """[9, 3] coefficients c_i with E(n)/pi = sum c_i Y_i(n), projected from every source texel."""
+    total = np.zeros((9, 3))
+    for directions, omega, radiance in environment.texels():
+        total += sh.project(directions, omega, radiance)
+    return sh.irradiance_coefficients(total)
+
+
+def irradiance_at(directions: NDArray, source_cube: NDArray) -> NDArray:
+    """E(n)/pi = (1/pi) sum_j L_j w_j <n . l_j> over the texels of an internal cube."""
+    texel_directions, omega, radiance = cube_texels(source_cube)
+    weighted = radiance.astype(np.float64) * omega[:, None]
+    out = np.empty((len(directions), 3))
+    step = max(1, (1 << 23) // len(omega))
+    for start in range(0, len(directions), step):
+        cosine = np.maximum(directions[start : start + step] @ texel_directions.T, 0.0)
+        out[start : start + step] = cosine @ weighted / np.pi
+    return out
+
+
+def irradiance_cube(environment: Environment, face: int = 32, source_face: int = 32) -> NDArray:
+    """An internal cube [6, face, face, 3] of E(n)/pi, summed over the environment resampled to
+    `source_face` (the clamped cosine is smooth: 32 x 32 faces leave errors near 1e-3)."""
+    source = resample_to_cube(environment, source_face)
+    d = envmap.cube_directions(face).reshape(-1, 3)
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    return irradiance_at(d, source).reshape(6, face, face, 3).astype(np.float32)

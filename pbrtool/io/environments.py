@@ -1,0 +1,171 @@
+"""Reading environment maps (lat-long or cube, EXR or Radiance HDR) with checks, and writing
+mip-mapped OpenEXR environments. OpenImageIO does the file work.
+
+Reading checks, before and after allocating: the file opens as an image; it has 3 or 4
+channels (alpha is ignored) or 1 (grey); its pixels fit in the memory limit; its shape is a
+2:1 lat-long or a 1:6 cube strip (or what its `envmap` attribute says); all pixels are finite
+and non-negative (or, with `sanitize`, such pixels are replaced by 0 and counted).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+import OpenImageIO as oiio
+
+from pbrtool.io.files import atomic_path
+from pbrtool.io.images import HALF_MAX, ImageWriteError, _set_attribute
+
+__all__ = [
+    "EnvironmentFileError",
+    "EnvironmentFile",
+    "read_environment",
+    "write_environment_levels",
+    "DEFAULT_MEMORY_LIMIT",
+]
+
+DEFAULT_MEMORY_LIMIT = 3 << 30  # bytes of float32 RGB pixels an input may take (an 8K map is 0.4 GB)
+TEXTUREFORMAT = {"latlong": "LatLong Environment", "cube": "CubeFace Environment"}
+
+
+class EnvironmentFileError(ValueError):
+    """An environment file that cannot be used; the message says why and what to do."""
+
+
+@dataclass
+class EnvironmentFile:
+    layout: str  # "latlong" or "cube"
+    image: np.ndarray  # float32 [H, W, 3] in the file's own layout (cube: the 1:6 strip)
+    replaced: int = 0  # pixels replaced by 0 with sanitize
+
+
+def _first(mask: np.ndarray) -> str:
+    y, x = np.unravel_index(int(np.flatnonzero(mask)[0]), mask.shape)
+    return f"x={x}, y={y}"
+
+
+def read_environment(path: Path, *, sanitize: bool = False, memory_limit: int = DEFAULT_MEMORY_LIMIT) -> EnvironmentFile:
+    """Read and check one environment map; raise EnvironmentFileError with a useful message."""
+    path = Path(path)
+    if not path.is_file():
+        raise EnvironmentFileError(f"{path}: no such file")
+    image_input = oiio.ImageInput.open(str(path))
+    if image_input is None:
+        message = oiio.geterror().strip() or "unknown format"
+        raise EnvironmentFileError(f"{path}: not a readable image ({message}); use an OpenEXR or Radiance .hdr map")
+    try:
+        spec = image_input.spec()
+        width, height, channels = spec.width, spec.height, spec.nchannels
+        needed = width * height * 3 * 4
+        if needed > memory_limit:
+            raise EnvironmentFileError(
+                f"{path}: {width}x{height} needs {needed / 2**30:.1f} GiB as float RGB, more than the "
+                f"{memory_limit / 2**30:.1f} GiB limit; downsample the map first (for example with oiiotool --resize)")
+        if channels not in (1, 3, 4):
+            raise EnvironmentFileError(f"{path}: {channels} channels; an environment is RGB, RGBA or grey")
+        tag = spec.get_string_attribute("textureformat")
+        if tag == TEXTUREFORMAT["cube"] or (not tag and height == 6 * width):
+            layout = "cube"
+        elif tag == TEXTUREFORMAT["latlong"] or not tag:
+            layout = "latlong"
+        else:
+            raise EnvironmentFileError(f"{path}: textureformat {tag!r} is not an environment map")
+        if layout == "latlong" and width != 2 * height:
+            raise EnvironmentFileError(
+                f"{path}: {width}x{height} is not a 2:1 lat-long map (nor a 1:6 cube strip); "
+                "pbrtool reads OpenEXR's lat-long and cube layouts")
+        if layout == "cube" and height != 6 * width:
+            raise EnvironmentFileError(f"{path}: a cube map is W wide and 6 W high, not {width}x{height}")
+        if width < 2 or height < 1:
+            raise EnvironmentFileError(f"{path}: {width}x{height} is too small for an environment map")
+        last = min(channels, 3)
+        pixels = image_input.read_image(0, 0, 0, last, oiio.FLOAT)
+        if pixels is None:
+            raise EnvironmentFileError(f"{path}: cannot read its pixels ({image_input.geterror().strip()}); "
+                                       "the file may be truncated")
+    finally:
+        image_input.close()
+    image = np.asarray(pixels, dtype=np.float32).reshape(height, width, last)
+    if last == 1:
+        image = np.repeat(image, 3, axis=-1)
+    bad = ~np.isfinite(image).all(axis=-1)
+    negative = ~bad & (image < 0).any(axis=-1)
+    replaced = 0
+    if bad.any() or negative.any():
+        if not sanitize:
+            problems = []
+            if bad.any():
+                problems.append(f"{int(bad.sum())} NaN or infinite pixels (first at {_first(bad)})")
+            if negative.any():
+                problems.append(f"{int(negative.sum())} negative pixels (first at {_first(negative)})")
+            raise EnvironmentFileError(f"{path}: {' and '.join(problems)}; pass --sanitize to replace them with 0")
+        replaced = int(bad.sum() + negative.sum())
+        image[bad | negative] = 0.0
+    return EnvironmentFile(layout, image, replaced)
+
+
+def _box_down(image: np.ndarray) -> np.ndarray:
+    """Next OpenEXR mip level (sizes rounded down): 2 x 2 box filter, 2 x 1 where a side is 1."""
+    height, width = image.shape[:2]
+    fy, fx = (2 if height > 1 else 1), (2 if width > 1 else 1)
+    h, w = height // fy, width // fx
+    return image[: h * fy, : w * fx].reshape(h, fy, w, fx, -1).mean(axis=(1, 3))
+
+
+def full_chain(levels: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """The given levels (file layout) followed by box-filtered copies of the last, down to 1 x 1."""
+    chain = [np.asarray(level, np.float32) for level in levels]
+    while chain[-1].shape[0] > 1 or chain[-1].shape[1] > 1:
+        chain.append(_box_down(chain[-1]).astype(np.float32))
+    return chain
+
+
+def write_environment_levels(path: Path, levels: Sequence[np.ndarray], layout: str, *,
+                             attributes: Mapping[str, object] | None = None, half: bool = False,
+                             clamp: bool = False, tile: int = 64) -> list[np.ndarray]:
+    """Write a tiled, mip-mapped OpenEXR environment (every level, down to 1 x 1), atomically.
+
+    `levels` are file-layout images (cube: 1:6 strips); returns the whole chain written. With
+    `half`, values above 65504 are an error unless `clamp`.
+    """
+    path = Path(path)
+    chain = full_chain(levels)
+    if half:
+        peak = max(float(level.max()) for level in chain)
+        if peak > HALF_MAX:
+            if not clamp:
+                over = sum(int((level > HALF_MAX).any(axis=-1).sum()) for level in chain)
+                raise ImageWriteError(
+                    f"{path}: {over} texels exceed the half-float maximum 65504 (peak {peak:.4g}); "
+                    "pass --clamp to clamp them, or drop --half: float32 output holds a sun")
+            chain = [np.minimum(level, HALF_MAX) for level in chain]
+    try:
+        with atomic_path(path) as temporary:
+            output = oiio.ImageOutput.create(str(temporary))
+            if output is None:
+                raise ImageWriteError(f"{path}: cannot create an OpenEXR writer ({oiio.geterror()})")
+            for index, level in enumerate(chain):
+                spec = oiio.ImageSpec(level.shape[1], level.shape[0], 3, oiio.HALF if half else oiio.FLOAT)
+                spec.tile_width = tile
+                spec.tile_height = tile
+                spec.channelnames = ("R", "G", "B")
+                spec.attribute("compression", "zip")
+                spec.attribute("DateTime", "")
+                spec.attribute("textureformat", TEXTUREFORMAT[layout])
+                for name, value in (attributes or {}).items():
+                    _set_attribute(spec, name, value)
+                mode = "create" if index == 0 else "AppendMIPLevel"
+                if not output.open(str(temporary), spec, mode) or not output.write_image(np.ascontiguousarray(level)):
+                    message = output.geterror()
+                    output.close()
+                    raise ImageWriteError(f"{path}: cannot write: {message}")
+            output.close()
+            del output
+    except OSError as error:
+        if isinstance(error, ImageWriteError):
+            raise
+        raise ImageWriteError(f"{path}: cannot write: {error.strerror or error}") from None
+    return chain
