@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
-from pbrtool.ibl.environment import Environment, cube_texels, resample_to_cube
+from pbrtool.ibl.environment import Environment, LightList, cube_texels, resample_to_cube, split_bright
 from pbrtool.shading import sh
 
 __all__ = ["sh_irradiance", "irradiance_cube", "irradiance_at"]
@@ -23,22 +23,29 @@ def sh_irradiance(environment: Environment) -> NDArray:
     return sh.irradiance_coefficients(total)
 
 
-def irradiance_at(directions: NDArray, source_cube: NDArray) -> NDArray:
-    """E(n)/pi = (1/pi) sum_j L_j w_j <n . l_j> over the texels of an internal cube."""
+def irradiance_at(directions: NDArray, source_cube: NDArray, lights: LightList | None = None) -> NDArray:
+    """E(n)/pi: the cosine-weighted mean of the cube's texels, sum L_j w_j <n.l_j> / sum w_j <n.l_j>
+    (the denominator is pi up to quadrature error, which this makes exact for a constant map),
+    plus the light list's (1/pi) sum_i power_i <n.l_i> exactly."""
     texel_directions, omega, radiance = cube_texels(source_cube)
-    weighted = radiance.astype(np.float64) * omega[:, None]
+    weighted = np.concatenate([radiance.astype(np.float64) * omega[:, None], omega[:, None]], axis=1)
     out = np.empty((len(directions), 3))
     step = max(1, (1 << 23) // len(omega))
     for start in range(0, len(directions), step):
         cosine = np.maximum(directions[start : start + step] @ texel_directions.T, 0.0)
-        out[start : start + step] = cosine @ weighted / np.pi
+        sums = cosine @ weighted
+        out[start : start + step] = sums[:, :3] / sums[:, 3:]
+    if lights is not None and lights.count:
+        out += np.maximum(directions @ lights.directions.T, 0.0) @ lights.power / np.pi
     return out
 
 
 def irradiance_cube(environment: Environment, face: int = 32, source_face: int = 32) -> NDArray:
-    """An internal cube [6, face, face, 3] of E(n)/pi, summed over the environment resampled to
-    `source_face` (the clamped cosine is smooth: 32 x 32 faces leave errors near 1e-3)."""
-    source = resample_to_cube(environment, source_face)
+    """An internal cube [6, face, face, 3] of E(n)/pi: the brightest texels exactly (as in the
+    prefilter), the rest summed over the environment resampled to `source_face` (the clamped
+    cosine is smooth, so coarse texels suffice)."""
+    smooth, lights = split_bright(environment)
+    source = resample_to_cube(smooth, source_face)
     d = envmap.cube_directions(face).reshape(-1, 3)
     d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-    return irradiance_at(d, source).reshape(6, face, face, 3).astype(np.float32)
+    return irradiance_at(d, source, lights).reshape(6, face, face, 3).astype(np.float32)

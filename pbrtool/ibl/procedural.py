@@ -39,6 +39,13 @@ def sky_with_sun(width: int = 512, height: int | None = None, *, sun_radiance: f
     ground = np.stack([0.15 + 0.15 * checker + 0.05 * stripes, 0.12 + 0.1 * checker, 0.08 + 0.05 * checker], axis=-1)
     image = np.where((y >= 0)[..., None], sky, ground)
     sun = direction_from_angles(sun_elevation_deg, sun_azimuth_deg)
-    inside = d @ sun >= np.cos(np.radians(0.5 * sun_diameter_deg))
-    image[inside] = sun_radiance * np.array([1.0, 0.95, 0.85])
+    cos_radius = np.cos(np.radians(0.5 * sun_diameter_deg))
+    inside = d @ sun >= cos_radius
+    color = np.array([1.0, 0.95, 0.85])
+    if inside.any():
+        image[inside] = sun_radiance * color
+    else:  # a map too coarse to resolve the disk: the nearest texel carries the sun's power
+        disk = 2.0 * np.pi * (1.0 - cos_radius)
+        y, x = np.unravel_index(np.argmax(d @ sun), d.shape[:2])
+        image[y, x] = sun_radiance * disk / envmap.latlong_solid_angles(width, height)[y, x] * color
     return image.astype(np.float32)

@@ -1,0 +1,44 @@
+import numpy as np
+import pytest
+
+from pbrtool.ibl import envmap, procedural
+from pbrtool.ibl.brute_force import irradiance_reference
+from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.irradiance import irradiance_cube, sh_irradiance
+from pbrtool.shading import sh
+
+
+def directions(count=200, seed=0):
+    d = np.random.default_rng(seed).normal(size=(count, 3))
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def test_constant_environment():
+    env = Environment("latlong", procedural.uniform(64, 32, (2.0, 1.0, 0.5)))
+    assert np.allclose(irradiance_cube(env, 8, 8), [2.0, 1.0, 0.5], rtol=1e-6)
+    # the projection sums texels (midpoint rule per cell): on 64 x 32 texels the l >= 1
+    # coefficients of a constant come out near 1e-3 instead of 0
+    assert np.allclose(sh.evaluate(sh_irradiance(env), directions()), [2.0, 1.0, 0.5], rtol=1e-3)
+
+
+def test_irradiance_cube_matches_brute_force_on_a_sun_map():
+    env = Environment("latlong", procedural.sky_with_sun(256))
+    cube = irradiance_cube(env, 16)
+    d = envmap.cube_directions(16).reshape(-1, 3)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    reference = irradiance_reference(d, env)
+    relative = np.abs(cube.reshape(-1, 3) - reference) / reference
+    assert relative.max() < 5e-3
+
+
+def test_sh_is_a_band_limited_approximation_on_a_sun_map():
+    """Measured on sky_with_sun(256) at 400 random directions: SH irradiance is off by a median
+    14 %, 90th percentile 89 %, max 240 % (relative to the brute-force irradiance): three bands
+    cannot hold a sun's terminator, and their ringing dominates the dim side. Use the
+    irradiance cube (or the prefiltered level L-1) when there is a sun."""
+    env = Environment("latlong", procedural.sky_with_sun(256))
+    d = directions(400)
+    reference = irradiance_reference(d, env)
+    relative = np.abs(sh.evaluate(sh_irradiance(env), d) - reference).max(axis=1) / reference.max(axis=1)
+    assert 0.05 < np.median(relative) < 0.3
+    assert relative.max() > 1.0  # it really is this far off: report it, do not hide it

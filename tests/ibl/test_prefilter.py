@@ -1,0 +1,151 @@
+"""Prefiltering against brute force (a sum over every source texel with its solid angle)."""
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+from pbrtool.ibl import envmap, prefilter, procedural
+from pbrtool.ibl.brute_force import prefiltered_reference
+from pbrtool.ibl.environment import Environment, resample_to_cube, split_bright
+from pbrtool.shading.brdf import d_ggx
+
+LEVELS = 5
+
+
+def random_directions(count, seed=0):
+    d = np.random.default_rng(seed).normal(size=(count, 3))
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def test_level_roughness_inverts_filaments_lod():
+    r = prefilter.level_roughness(LEVELS)
+    assert r[0] == 0 and r[-1] == 1
+    assert np.allclose((LEVELS - 1) * r * (2 - r), np.arange(LEVELS))
+
+
+@pytest.mark.parametrize("alpha", [0.0005, 0.018, 0.25, 1.0])
+def test_lobe_normalization_matches_scipy(alpha):
+    """int K dl = 2 pi int_0^1 D(sqrt((1+mu)/2)) mu dmu over mu = cos(gamma)."""
+    def integrand(mu):
+        c2 = 0.5 * (1 + mu)
+        a2 = alpha * alpha
+        return 2 * np.pi * a2 / (np.pi * (c2 * (a2 - 1) + 1) ** 2) * mu
+    reference, _ = integrate.quad(integrand, 0, 1, points=[1 - 4 * alpha**2, 1 - alpha**2] if alpha < 0.5 else None,
+                                  epsabs=1e-13, epsrel=1e-12, limit=500)
+    assert prefilter.lobe_normalization(alpha) == pytest.approx(reference, rel=1e-9)
+
+
+@pytest.mark.parametrize("layout", ["cube", "latlong"])
+def test_constant_environment_stays_constant(layout):
+    env = Environment("latlong", procedural.uniform(64, 32, (0.5, 1.0, 2.0)))
+    out = prefilter.prefilter_levels(env, 16, LEVELS, layout=layout)
+    for level in out.levels:
+        assert np.allclose(level, [0.5, 1.0, 2.0], rtol=1e-6, atol=0)
+
+
+def test_one_bright_texel_gives_the_ggx_lobe():
+    """A single bright texel over black: P(d) is proportional to D(h) <d.l> for the texel's
+    direction l, written here from d_ggx (not from the prefilter's kernel)."""
+    image = np.zeros((32, 64, 3), np.float32)
+    image[10, 20] = 1e4
+    env = Environment("latlong", image)
+    light = envmap.latlong_directions(64, 32)[10, 20]
+    out = prefilter.prefilter_levels(env, 16, LEVELS)
+    assert out.lights == 1
+    d = envmap.cube_directions(16 >> 2).reshape(-1, 3)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    alpha = out.roughness[2] ** 2
+    cos_gamma = d @ light
+    h = d + light
+    h /= np.linalg.norm(h, axis=1, keepdims=True)
+    shape = d_ggx(np.sum(h * d, axis=1), alpha) * np.maximum(cos_gamma, 0)  # n = v = d
+    value = out.levels[2].reshape(-1, 3)[:, 0]
+    lit = shape > 0
+    ratio = value[lit] / shape[lit]
+    assert np.allclose(ratio, ratio[0], rtol=1e-6)  # float32 output
+    assert np.all(value[~lit] == 0)
+
+
+def sky_environment(width=256):
+    return Environment("latlong", procedural.sky_with_sun(width))
+
+
+@pytest.fixture(scope="module")
+def sky_errors():
+    """Relative errors (max over RGB / max reference channel) at 300 random directions, per level."""
+    env = sky_environment()
+    smooth, lights = split_bright(env)
+    pyramid = prefilter.SmoothPyramid.build(smooth, prefilter._source_size(env, 128))
+    d = random_directions(300)
+    errors = {}
+    for k, r in enumerate(prefilter.level_roughness(LEVELS)[1:], start=1):
+        reference = prefiltered_reference(d, env, r * r)
+        value = prefilter.prefilter_directions(d, r * r, pyramid, lights, prefilter.QUALITY_SAMPLES["default"])
+        errors[k] = np.abs(value - reference).max(axis=1) / reference.max(axis=1)
+    return errors
+
+
+@pytest.mark.parametrize("level", range(1, LEVELS))
+def test_sky_with_sun_meets_the_accuracy_goal(sky_errors, level):
+    """Goal: median <= 1 %, 90th percentile <= 5 % at every level (cmgen: 5-7 % and 26-37 %)."""
+    errors = sky_errors[level]
+    assert np.median(errors) <= 0.01
+    assert np.percentile(errors, 90) <= 0.05
+
+
+def test_more_samples_reduce_the_error():
+    env = sky_environment(128)
+    smooth, lights = split_bright(env)
+    pyramid = prefilter.SmoothPyramid.build(smooth, 64)
+    d = random_directions(200, seed=3)
+    alpha = prefilter.level_roughness(LEVELS)[2] ** 2
+    reference = prefiltered_reference(d, env, alpha)
+    rms = []
+    for samples in (16, 64, 256):
+        value = prefilter.prefilter_directions(d, alpha, pyramid, lights, samples)
+        rms.append(np.sqrt(np.mean(((value - reference) / reference) ** 2)))
+    assert rms[0] > rms[1] > rms[2]
+
+
+def test_sun_is_split_off_exactly():
+    env = sky_environment(128)
+    smooth, lights = split_bright(env)
+    total = sum((omega[:, None] * radiance).sum(axis=0) for _, omega, radiance in env.texels())
+    rest = sum((omega[:, None] * radiance).sum(axis=0) for _, omega, radiance in smooth.texels())
+    assert lights.count > 0
+    assert np.allclose(rest + lights.power.sum(axis=0), total, rtol=1e-9)
+
+
+@pytest.mark.parametrize("width", [32, 512])
+def test_resampling_to_cube_keeps_the_energy(width):
+    """Both resampling paths (texel sums, supersampled lookups) preserve int L dw."""
+    env = sky_environment(width)
+    env = env.with_image(np.minimum(env.image, 10.0))  # no sun: lookups cannot see a sub-texel sun
+    total = sum((omega[:, None] * radiance).sum(axis=0) for _, omega, radiance in env.texels())
+    for size in (8, 64):
+        cube = resample_to_cube(env, size)
+        energy = (cube * envmap.cube_solid_angles(size)[None, ..., None]).sum(axis=(0, 1, 2))
+        assert np.allclose(energy, total, rtol=2e-2)
+
+
+def test_extremes_are_finite():
+    black = Environment("latlong", np.zeros((16, 32, 3), np.float32))
+    for level in prefilter.prefilter_levels(black, 8, 4).levels:
+        assert np.all(level == 0)
+    tiny = Environment("latlong", np.full((1, 2, 3), 3.0, np.float32))
+    for level in prefilter.prefilter_levels(tiny, 4, 3).levels:
+        assert np.allclose(level, 3.0)
+    hdr = sky_environment(64)
+    hdr = hdr.with_image(np.where(hdr.image > 100, 1e5, hdr.image).astype(np.float32))
+    for level in prefilter.prefilter_levels(hdr, 16, LEVELS).levels:
+        assert np.all(np.isfinite(level)) and np.all(level >= 0)
+
+
+def test_rotation_moves_the_sun():
+    env = sky_environment(128)
+    plain = prefilter.prefilter_levels(env, 16, LEVELS).levels[2]
+    turned = prefilter.prefilter_levels(Environment("latlong", env.image, rotation=90.0), 16, LEVELS).levels[2]
+    d = envmap.cube_directions(4).reshape(-1, 3)
+    brightest_plain = d[np.argmax(plain.reshape(-1, 3)[:, 0])]
+    brightest_turned = d[np.argmax(turned.reshape(-1, 3)[:, 0])]
+    assert np.allclose(envmap.rotate_y(brightest_plain, 90), brightest_turned, atol=0.5)

@@ -1,0 +1,56 @@
+import numpy as np
+import pytest
+
+from pbrtool.shading import sh
+
+
+def sphere_rule(n_theta=64, n_phi=128):
+    """Gauss-Legendre in cos(theta) on [-1, 0] and [0, 1] x uniform phi: exact for these
+    polynomials, and for ones with a kink at the equator."""
+    x, w = np.polynomial.legendre.leggauss(n_theta // 2)
+    mu = np.concatenate([0.5 * (x - 1), 0.5 * (x + 1)])
+    w = np.concatenate([0.5 * w, 0.5 * w])
+    phi = 2 * np.pi * (np.arange(n_phi) + 0.5) / n_phi
+    m, p = np.meshgrid(mu, phi, indexing="ij")
+    s = np.sqrt(1 - m * m)
+    d = np.stack([s * np.cos(p), s * np.sin(p), m], -1).reshape(-1, 3)
+    weights = (w[:, None] * np.full(n_phi, 2 * np.pi / n_phi)[None, :]).reshape(-1)
+    return d, weights
+
+
+def test_basis_is_orthonormal():
+    d, w = sphere_rule()
+    y = sh.sh_basis(d)
+    assert np.allclose((y * w[:, None]).T @ y, np.eye(9), atol=1e-10)
+
+
+def test_basis_constants_are_the_published_ones():
+    """The 6-digit constants written in the JSON (BASIS) match the exact normalization."""
+    x, y, z = 0.36, 0.48, 0.8
+    values = sh.sh_basis(np.array([x, y, z]))
+    written = [eval(formula, {"x": x, "y": y, "z": z}) for _, _, formula in sh.BASIS]
+    assert np.allclose(values, written, rtol=2e-6)
+
+
+def test_constant_radiance_gives_constant_irradiance():
+    """L = 1: L_00 = sqrt(4 pi), E/pi = 1 everywhere."""
+    d, w = sphere_rule()
+    coefficients = sh.project(d, w, np.ones((len(d), 1)))
+    assert coefficients[0, 0] == pytest.approx(np.sqrt(4 * np.pi))
+    assert np.allclose(coefficients[1:], 0, atol=1e-12)
+    irradiance = sh.irradiance_coefficients(coefficients)
+    assert np.allclose(sh.evaluate(irradiance, d), 1.0)
+
+
+def test_cosine_lobe_closed_form():
+    """L = max(z, 0): L_00 = sqrt(pi)/2, L_10 = sqrt(pi/3), L_20 = sqrt(5 pi)/8; and E/pi at the
+    pole is the exact (1/pi) int max(z,0)^2 = 2/3 for bands up to 2 only approximately."""
+    d, w = sphere_rule(256, 64)
+    radiance = np.maximum(d[:, 2:3], 0)
+    c = sh.project(d, w, radiance)[:, 0]
+    assert c[0] == pytest.approx(np.sqrt(np.pi) / 2, rel=1e-6)
+    assert c[2] == pytest.approx(np.sqrt(np.pi / 3), rel=1e-6)
+    assert c[6] == pytest.approx(np.sqrt(5 * np.pi) / 8, rel=1e-6)
+    assert np.allclose(c[[1, 3, 4, 5, 7, 8]], 0, atol=1e-10)
+    irradiance = sh.evaluate(sh.irradiance_coefficients(c[:, None]), np.array([[0, 0, 1.0]]))[0, 0]
+    assert irradiance == pytest.approx(2 / 3, abs=0.03)  # 3 bands miss about 1 % here
