@@ -1,0 +1,110 @@
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+from pbrtool.io.environments import (EnvironmentFileError, full_chain, read_environment,
+                                     write_environment_levels)
+from pbrtool.io.images import ImageWriteError, read_attributes, read_image, write_exr
+
+
+def latlong(tmp_path, image, name="env.exr", **attributes):
+    path = tmp_path / name
+    write_exr(path, image, channels=["R", "G", "B", "A"][: image.shape[-1]], attributes=attributes)
+    return path
+
+
+def test_reads_latlong_and_ignores_alpha(tmp_path):
+    image = np.random.default_rng(0).random((8, 16, 4)).astype(np.float32)
+    loaded = read_environment(latlong(tmp_path, image))
+    assert loaded.layout == "latlong" and np.array_equal(loaded.image, image[..., :3])
+
+
+def test_reads_cube_by_attribute_or_shape(tmp_path):
+    image = np.ones((24, 4, 3), np.float32)
+    assert read_environment(latlong(tmp_path, image, textureformat="CubeFace Environment")).layout == "cube"
+    assert read_environment(latlong(tmp_path, image, "plain.exr")).layout == "cube"
+
+
+def test_reads_radiance_hdr(tmp_path):
+    path = tmp_path / "sky.hdr"
+    out = oiio.ImageOutput.create(str(path))
+    out.open(str(path), oiio.ImageSpec(16, 8, 3, oiio.FLOAT))
+    out.write_image(np.full((8, 16, 3), 2.0, np.float32))
+    out.close()
+    del out
+    assert np.allclose(read_environment(path).image, 2.0)
+
+
+def test_nan_and_negative_pixels_are_reported_with_place(tmp_path):
+    image = np.ones((8, 16, 3), np.float32)
+    image[2, 5, 1] = np.nan
+    image[3, 1, 0] = np.inf
+    image[6, 7, 2] = -1.0
+    path = latlong(tmp_path, image)
+    with pytest.raises(EnvironmentFileError) as caught:
+        read_environment(path)
+    message = str(caught.value)
+    assert "2 NaN or infinite pixels (first at x=5, y=2)" in message
+    assert "1 negative pixels (first at x=7, y=6)" in message and "--sanitize" in message
+    cleaned = read_environment(path, sanitize=True)
+    assert cleaned.replaced == 3 and np.all(np.isfinite(cleaned.image)) and cleaned.image.min() == 0
+
+
+@pytest.mark.parametrize("shape", [(10, 16, 3), (16, 16, 3)])
+def test_wrong_aspect_ratio(tmp_path, shape):
+    with pytest.raises(EnvironmentFileError, match="not a 2:1 lat-long"):
+        read_environment(latlong(tmp_path, np.ones(shape, np.float32)))
+
+
+def test_not_an_image_and_truncated_files(tmp_path):
+    text = tmp_path / "notes.exr"
+    text.write_text("hello")
+    with pytest.raises(EnvironmentFileError, match="not a readable image"):
+        read_environment(text)
+    good = latlong(tmp_path, np.random.default_rng(1).random((64, 128, 3)).astype(np.float32))
+    truncated = tmp_path / "cut.exr"
+    truncated.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    with pytest.raises(EnvironmentFileError):
+        read_environment(truncated)
+
+
+def test_too_large_is_refused_before_reading(tmp_path):
+    path = latlong(tmp_path, np.ones((64, 128, 3), np.float32))
+    with pytest.raises(EnvironmentFileError, match="GiB limit"):
+        read_environment(path, memory_limit=1000)
+
+
+def test_mip_chain_is_complete_and_tagged(tmp_path):
+    levels = [np.full((6 * w, w, 3), float(w), np.float32) for w in (16, 8, 4)]
+    path = tmp_path / "ibl.exr"
+    chain = write_environment_levels(path, levels, "cube", attributes={"pbrtool:roughness": [0.0, 0.5, 1.0]})
+    assert [c.shape[:2] for c in chain] == [(96, 16), (48, 8), (24, 4), (12, 2), (6, 1), (3, 1), (1, 1)]
+    image_input = oiio.ImageInput.open(str(path))
+    spec = image_input.spec()
+    assert spec.tile_width == 64 and spec.get_int_attribute("oiio:miplevels") == 7
+    assert spec.get_string_attribute("textureformat") == "CubeFace Environment"
+    for level, expected in enumerate(chain):
+        assert image_input.seek_subimage(0, level)
+        pixels = image_input.read_image(oiio.FLOAT)
+        assert np.allclose(pixels, expected)
+    image_input.close()
+
+
+def test_box_filtered_chain_keeps_the_mean():
+    chain = full_chain([np.random.default_rng(2).random((12, 2, 3)).astype(np.float32)])
+    assert chain[-1].shape[:2] == (1, 1)
+    assert np.allclose(chain[1].mean(axis=(0, 1)), chain[0].mean(axis=(0, 1)), rtol=1e-6)
+
+
+def test_half_overflow_is_an_error_unless_clamped(tmp_path):
+    levels = [np.full((12, 2, 3), 5e4, np.float32)]
+    levels[0][0, 0] = 1e5
+    path = tmp_path / "h.exr"
+    with pytest.raises(ImageWriteError, match="exceed the half-float maximum 65504"):
+        write_environment_levels(path, levels, "cube", half=True)
+    assert not path.exists() and list(tmp_path.iterdir()) == []
+    write_environment_levels(path, levels, "cube", half=True, clamp=True)
+    image, spec = read_image(path)
+    assert spec.format == "half" and image.max() == 65504
+    write_environment_levels(tmp_path / "f.exr", levels, "cube")  # float32 holds a sun
+    assert read_image(tmp_path / "f.exr")[0].max() == 1e5
