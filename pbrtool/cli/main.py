@@ -15,6 +15,7 @@ COMMANDS = {
     "show": "pbrtool.cli.show:show",
     "bake-dfg": "pbrtool.cli.bake_dfg:bake_dfg",
     "prefilter": "pbrtool.cli.prefilter:prefilter",
+    "preview": "pbrtool.cli.preview:preview",
 }
 
 

@@ -33,6 +33,7 @@ __all__ = [
     "cube_to_image",
     "image_to_cube",
     "rotate_y",
+    "bilinear",
     "FACES",
 ]
 
@@ -81,7 +82,7 @@ def latlong_position(directions: NDArray, width: int, height: int) -> tuple[NDAr
     return x, y
 
 
-def _bilinear(image: NDArray, x: NDArray, y: NDArray, offset: NDArray | int = 0) -> NDArray:
+def bilinear(image: NDArray, x: NDArray, y: NDArray, offset: NDArray | int = 0) -> NDArray:
     """Bilinear samples of image[..., rows, cols, C] at continuous (x, y), clamped to the edges."""
     height, width = image.shape[-3], image.shape[-2]
     x = np.clip(x, 0.0, width - 1)
@@ -106,7 +107,7 @@ def latlong_lookup(image: NDArray, directions: NDArray) -> NDArray:
     """Bilinear radiance [..., C] of a lat-long image [H, W, C] in the given directions."""
     height, width = image.shape[:2]
     x, y = latlong_position(directions, width, height)
-    return _bilinear(image, x, y)
+    return bilinear(image, x, y)
 
 
 def _face_coordinates(size: int) -> NDArray:
@@ -165,7 +166,7 @@ def cube_lookup(cube: NDArray, directions: NDArray) -> NDArray:
     """Bilinear radiance [..., C] of a cube [6, S, S, C] in the given directions."""
     size = cube.shape[1]
     face, i, j = cube_position(directions, size)
-    return _bilinear(cube, i, j, offset=face * size * size)
+    return bilinear(cube, i, j, offset=face * size * size)
 
 
 # Image row/column of position-in-face (i, j) for each face, in a face of size S (ImfEnvmap's

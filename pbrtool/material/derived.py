@@ -51,6 +51,7 @@ class ShadingInputs:
     """Linear shading inputs for one material (what Filament's shader computes in `getPixelParams`)."""
 
     shading_model: str
+    base_color: tuple[float, float, float]
     diffuse_color: tuple[float, float, float]
     f0: tuple[float, float, float]
     f90: float
@@ -95,6 +96,7 @@ def shading_inputs(material: Material, roughness_clamp: float = ROUGHNESS_CLAMP[
     direction = material.anisotropyDirection
     return ShadingInputs(
         shading_model=material.shadingModel,
+        base_color=base,
         diffuse_color=diffuse,
         f0=f0,
         f90=1.0,

@@ -1,0 +1,59 @@
+"""The preview camera and the unit sphere it looks at (DESIGN.md "Preview camera").
+
+Camera at +Z looking towards -Z, +Y up, +X right. Orthographic by default: pixel (i, j) of a
+W x H cell is at x = -1.05 + 2.1 (i + 0.5)/W, y = 1.05 - 2.1 (j + 0.5)/H. With a field of view,
+a pinhole at distance 1.05/tan(fov/2) + ... frames the same square at the sphere's center plane.
+Float64 geometry.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["SphereHits", "primary_rays", "intersect_unit_sphere", "HALF_EXTENT"]
+
+HALF_EXTENT = 1.05
+
+
+def primary_rays(width: int, height: int, fov_deg: float | None = None) -> tuple[NDArray, NDArray]:
+    """Ray origins and unit directions [H, W, 3] for one cell."""
+    i = (np.arange(width) + 0.5) / width
+    j = (np.arange(height) + 0.5) / height
+    x = -HALF_EXTENT + 2 * HALF_EXTENT * i[None, :]
+    y = HALF_EXTENT - 2 * HALF_EXTENT * j[:, None]
+    x, y = np.broadcast_arrays(x, y)
+    if fov_deg is None:
+        origins = np.stack([x, y, np.full_like(x, 10.0)], axis=-1)
+        directions = np.broadcast_to(np.array([0.0, 0.0, -1.0]), origins.shape).copy()
+        return origins, directions
+    distance = HALF_EXTENT / np.tan(np.radians(fov_deg) / 2)  # the image plane through the center
+    eye = np.array([0.0, 0.0, distance])
+    target = np.stack([x, y, np.zeros_like(x)], axis=-1)
+    directions = target - eye
+    directions /= np.linalg.norm(directions, axis=-1, keepdims=True)
+    return np.broadcast_to(eye, directions.shape).copy(), directions
+
+
+@dataclass
+class SphereHits:
+    mask: NDArray  # [H, W] bool
+    normal: NDArray  # [n, 3] at hit pixels
+    view: NDArray  # [n, 3] unit vector towards the camera
+    background: NDArray  # [H, W, 3] ray directions (for the environment behind)
+
+
+def intersect_unit_sphere(origins: NDArray, directions: NDArray) -> SphereHits:
+    """Analytic ray / unit sphere intersection (nearest positive root)."""
+    b = np.sum(origins * directions, axis=-1)
+    c = np.sum(origins * origins, axis=-1) - 1.0
+    disc = b * b - c
+    mask = disc >= 0.0
+    t = -b - np.sqrt(np.where(mask, disc, 0.0))
+    mask &= t > 0.0
+    points = origins[mask] + t[mask][:, None] * directions[mask]
+    normal = points / np.linalg.norm(points, axis=-1, keepdims=True)
+    view = -directions[mask]
+    return SphereHits(mask, normal, view, directions)

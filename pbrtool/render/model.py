@@ -1,0 +1,139 @@
+"""Filament's surface model for one material, evaluated for pixels (Filament.md "Standard model",
+"Clear coat model", "Anisotropic model", "Cloth model").
+
+    lit:   f = [(1 - E(NoV)) diffuseColor Fd + EC(NoV) D V F] (1 - Fc) + D_c V_Kelemen Fc
+    cloth: f = diffuseColor / pi + D_Charlie V_Neubelt sheenColor
+with E(NoV) = x + f0 (y - x) and EC = 1 + f0 (1/y - 1) from the DFG table (multiscatter energy
+compensation; Kulla and Conty 2017), Fc = F_Schlick(0.04, 1, LoH) clearCoat. The (1 - E) on the
+diffuse lobe is what Filament's image-based lighting applies; both integrators use the same f,
+so they differ only by how they integrate. Lobes whose weight is zero are not evaluated.
+Float64.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pbrtool.ibl import envmap
+from pbrtool.material.derived import CLEAR_COAT_F0, ShadingInputs
+from pbrtool.shading import brdf
+
+__all__ = ["SurfaceModel", "DfgTable", "tangent_frame"]
+
+
+@dataclass
+class DfgTable:
+    """A baked DFG table [N, N, 2|3] (Filament layout) with bilinear lookups at texel centers."""
+
+    table: NDArray
+
+    def lookup(self, n_dot_v: NDArray, roughness: float) -> NDArray:
+        size = self.table.shape[0]
+        x = np.asarray(n_dot_v, np.float64) * size - 0.5
+        y = np.full_like(x, roughness * size - 0.5)
+        return envmap.bilinear(self.table, x, y)
+
+
+def tangent_frame(normal: NDArray) -> tuple[NDArray, NDArray]:
+    """Tangent along increasing longitude about +Y (brush strokes circle the sphere), bitangent n x t."""
+    up = np.array([0.0, 1.0, 0.0])
+    t = np.cross(up, normal)
+    length = np.linalg.norm(t, axis=-1, keepdims=True)
+    fallback = np.broadcast_to(np.array([1.0, 0.0, 0.0]), t.shape)
+    t = np.where(length > 1e-8, t / np.maximum(length, 1e-300), fallback)
+    b = np.cross(normal, t)
+    return t, b
+
+
+@dataclass
+class SurfaceModel:
+    """A material's shading inputs and which lobes it has."""
+
+    inputs: ShadingInputs
+    dfg: DfgTable
+    energy_compensation: bool = True
+    diffuse_model: str = "lambert"  # or "burley"
+    lobes: tuple[str, ...] = field(default=())
+
+    def __post_init__(self):
+        s = self.inputs
+        if not self.lobes:
+            lobes = []
+            if s.shading_model == "unlit":
+                lobes = []
+            elif s.shading_model == "cloth":
+                lobes = ["diffuse", "sheen"]
+            else:
+                lobes.append("specular")
+                if max(s.diffuse_color) > 0:
+                    lobes.append("diffuse")
+                if s.clear_coat > 0:
+                    lobes.append("clearcoat")
+            self.lobes = tuple(lobes)
+        self.f0 = np.asarray(s.f0)
+        self.diffuse_color = np.asarray(s.diffuse_color)
+
+    @property
+    def anisotropic(self) -> bool:
+        return self.inputs.anisotropy != 0.0 and "specular" in self.lobes
+
+    def albedo_terms(self, n_dot_v: NDArray) -> tuple[NDArray, NDArray]:
+        """E(NoV) [n, 3] and the energy compensation EC(NoV) [n, 3]."""
+        dfg = self.dfg.lookup(n_dot_v, self.inputs.perceptual_roughness)
+        x, y = dfg[:, :1], dfg[:, 1:2]
+        if "specular" not in self.lobes:  # no specular lobe: nothing to conserve against
+            zeros = np.zeros((len(x), 3))
+            return zeros, zeros + 1.0
+        e = x + self.f0 * (y - x)
+        ec = 1.0 + self.f0 * (1.0 / y - 1.0) if self.energy_compensation else np.ones_like(e)
+        return e, ec
+
+    def cloth_albedo(self, n_dot_v: NDArray) -> NDArray:
+        return self.dfg.lookup(n_dot_v, self.inputs.perceptual_roughness)[:, 2:3] * np.asarray(self.inputs.f0)
+
+    def evaluate(self, n: NDArray, v: NDArray, l: NDArray) -> NDArray:
+        """f(v, l) <n.l> [n, 3] for unit vectors [n, 3] (zero below the horizon)."""
+        s = self.inputs
+        n_dot_v = np.clip(np.sum(n * v, axis=-1), 1e-5, 1.0)
+        n_dot_l = np.clip(np.sum(n * l, axis=-1), 0.0, 1.0)
+        h = v + l
+        h /= np.maximum(np.linalg.norm(h, axis=-1, keepdims=True), 1e-300)
+        n_dot_h = np.clip(np.sum(n * h, axis=-1), 0.0, 1.0)
+        l_dot_h = np.clip(np.sum(l * h, axis=-1), 0.0, 1.0)
+        out = np.zeros(n.shape[:-1] + (3,))
+        if s.shading_model == "unlit":
+            return out
+        cross = np.maximum(np.sum(np.cross(n, h) ** 2, axis=-1), 0.0)
+        if s.shading_model == "cloth":
+            d = brdf.d_charlie(n_dot_h, s.alpha, cross)
+            vis = brdf.v_neubelt(n_dot_v, n_dot_l)
+            out += (d * vis)[:, None] * np.asarray(s.f0)
+            out += self.diffuse_color / np.pi
+            return out * n_dot_l[:, None]
+        e, ec = self.albedo_terms(n_dot_v)
+        if "specular" in self.lobes:
+            if self.anisotropic:
+                t, b = tangent_frame(n)
+                at, ab = brdf.anisotropic_alphas(s.alpha, s.anisotropy)
+                d = brdf.d_ggx_anisotropic(n_dot_h, np.sum(t * h, -1), np.sum(b * h, -1), at, ab)
+                vis = brdf.v_smith_ggx_correlated_anisotropic(
+                    at, ab, np.sum(t * v, -1), np.sum(b * v, -1), np.sum(t * l, -1), np.sum(b * l, -1),
+                    n_dot_v, n_dot_l)
+            else:
+                d = brdf.d_ggx(n_dot_h, s.alpha, cross)
+                vis = brdf.v_smith_ggx_correlated(n_dot_v, n_dot_l, s.alpha)
+            out += (d * vis)[:, None] * brdf.f_schlick(l_dot_h[:, None], self.f0, 1.0) * ec
+        if "diffuse" in self.lobes:
+            if self.diffuse_model == "burley":
+                fd = brdf.fd_burley(n_dot_v, n_dot_l, l_dot_h, s.alpha)[:, None]
+            else:
+                fd = 1.0 / np.pi
+            out += (1.0 - e) * self.diffuse_color * fd
+        if "clearcoat" in self.lobes:
+            fc = brdf.f_schlick(l_dot_h, CLEAR_COAT_F0, 1.0) * s.clear_coat
+            coat = brdf.d_ggx(n_dot_h, s.clear_coat_alpha, cross) * brdf.v_kelemen(l_dot_h) * fc
+            out = out * (1.0 - fc)[:, None] + coat[:, None]
+        return out * n_dot_l[:, None]

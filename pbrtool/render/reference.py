@@ -1,0 +1,193 @@
+"""The reference integrator: Monte Carlo integration of the exact model (pbrtool.render.model)
+against the raw environment, L_o = int f(v, l) <n.l> L(l) dl.
+
+The environment is taken as piecewise constant over its lat-long texels (each texel's cell, in
+OpenEXR's convention), which is exactly what brute-force summation integrates. Two strategies,
+combined by Veach's multi-sample balance heuristic (half the samples each):
+- BRDF sampling: a mixture of the material's lobes (GGX visible normals, Heitz 2018, for the
+  specular and clear-coat lobes; cosine-weighted for diffuse and cloth);
+- environment sampling: a texel with probability proportional to its brightness x solid angle,
+  then a uniform direction inside its cell.
+Sample points are 2-D Hammersley sets, shifted per pixel by a seeded random rotation
+(Cranley-Patterson), so renders are deterministic. The per-pixel standard error comes from the
+spread of the per-sample estimates (conservative for stratified points). Float64.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pbrtool.ibl import envmap
+from pbrtool.material.derived import CLEAR_COAT_F0
+from pbrtool.render.model import SurfaceModel, tangent_frame
+from pbrtool.shading import brdf, sampling
+
+__all__ = ["EnvironmentSampler", "ReferenceResult", "render_reference"]
+
+
+class EnvironmentSampler:
+    """A lat-long map [H, W, 3] as a piecewise-constant radiance with an importance distribution."""
+
+    def __init__(self, image: NDArray):
+        self.image = np.asarray(image, np.float64)
+        self.height, self.width = image.shape[:2]
+        latitude, longitude = envmap.latlong_angles(self.width, self.height)
+        half_lat = 0.5 * np.pi / max(self.height - 1, 1)
+        half_lon = np.pi / max(self.width - 1, 1)
+        self.lat_top = np.minimum(latitude + half_lat, 0.5 * np.pi)
+        self.lat_bottom = np.maximum(latitude - half_lat, -0.5 * np.pi)
+        self.lon_left = np.minimum(longitude + half_lon, np.pi)
+        self.lon_right = np.maximum(longitude - half_lon, -np.pi)
+        self.omega = envmap.latlong_solid_angles(self.width, self.height)
+        weight = (self.image.max(axis=-1) + 1e-3 * max(self.image.mean(), 1e-12)) * self.omega
+        self.cdf = np.cumsum(weight.ravel())
+        self.total = self.cdf[-1]
+        self.probability = (weight / self.total)
+
+    def texel_of(self, directions: NDArray) -> tuple[NDArray, NDArray]:
+        x, y = envmap.latlong_position(directions, self.width, self.height)
+        return np.clip(np.rint(y), 0, self.height - 1).astype(np.int64), np.clip(np.rint(x), 0, self.width - 1).astype(np.int64)
+
+    def radiance(self, directions: NDArray) -> NDArray:
+        row, column = self.texel_of(directions)
+        return self.image[row, column]
+
+    def pdf(self, directions: NDArray) -> NDArray:
+        row, column = self.texel_of(directions)
+        return self.probability[row, column] / self.omega[row, column]
+
+    def sample(self, u_texel: NDArray, u: NDArray) -> NDArray:
+        """Directions: a texel by inverse CDF, then uniform in solid angle over its cell."""
+        index = np.minimum(np.searchsorted(self.cdf, u_texel * self.total, side="right"), self.cdf.size - 1)
+        row, column = np.divmod(index, self.width)
+        s_top, s_bottom = np.sin(self.lat_top[row]), np.sin(self.lat_bottom[row])
+        latitude = np.arcsin(np.clip(s_bottom + u[..., 0] * (s_top - s_bottom), -1.0, 1.0))
+        longitude = self.lon_right[column] + u[..., 1] * (self.lon_left[column] - self.lon_right[column])
+        c = np.cos(latitude)
+        return np.stack([np.sin(longitude) * c, np.sin(latitude), np.cos(longitude) * c], axis=-1)
+
+
+@dataclass
+class ReferenceResult:
+    radiance: NDArray  # [n, 3]
+    standard_error: NDArray  # [n, 3]
+
+
+def _to_world(local: NDArray, t: NDArray, b: NDArray, n: NDArray) -> NDArray:
+    return local[..., :1] * t + local[..., 1:2] * b + local[..., 2:3] * n
+
+
+def _to_local(world: NDArray, t: NDArray, b: NDArray, n: NDArray) -> NDArray:
+    return np.stack([np.sum(world * t, -1), np.sum(world * b, -1), np.sum(world * n, -1)], axis=-1)
+
+
+class _BrdfSampler:
+    """The lobe mixture of one material: sampling and its solid-angle pdf."""
+
+    def __init__(self, model: SurfaceModel):
+        s = model.inputs
+        self.model = model
+        lobes, weights = [], []
+        if s.shading_model == "cloth":
+            lobes, weights = ["cosine"], [1.0]
+        else:
+            if "specular" in model.lobes:
+                lobes.append("specular")
+                weights.append(max(float(np.mean(model.f0)), 0.04) + 0.3)
+            if "diffuse" in model.lobes:
+                lobes.append("cosine")
+                weights.append(float(np.mean(model.diffuse_color)))
+            if "clearcoat" in model.lobes:
+                lobes.append("clearcoat")
+                weights.append(0.25 * s.clear_coat)
+        if not lobes:
+            lobes, weights = ["cosine"], [1.0]
+        self.lobes = lobes
+        self.weights = np.asarray(weights) / np.sum(weights)
+        self.at, self.ab = brdf.anisotropic_alphas(s.alpha, s.anisotropy)
+        self.coat_alpha = s.clear_coat_alpha
+
+    def _alphas(self, lobe):
+        return (self.at, self.ab) if lobe == "specular" else (self.coat_alpha, self.coat_alpha)
+
+    def sample(self, u: NDArray, v_local: NDArray) -> NDArray:
+        """Local directions for points u [..., 2]; the first coordinate also picks the lobe."""
+        edges = np.concatenate([[0.0], np.cumsum(self.weights)])
+        out = np.zeros(u.shape[:-1] + (3,))
+        for k, lobe in enumerate(self.lobes):
+            pick = (u[..., 0] >= edges[k]) & (u[..., 0] < edges[k + 1]) if k < len(self.lobes) - 1 else u[..., 0] >= edges[k]
+            if not pick.any():
+                continue
+            uu = u[pick].copy()
+            uu[:, 0] = np.clip((uu[:, 0] - edges[k]) / max(edges[k + 1] - edges[k], 1e-300), 0.0, 1 - 1e-12)
+            if lobe == "cosine":
+                out[pick] = sampling.sample_cosine_hemisphere(uu)
+            else:
+                ax, ay = self._alphas(lobe)
+                h = sampling.sample_ggx_vndf(uu, v_local[pick], ax, ay)
+                out[pick] = sampling.reflect(v_local[pick], h)
+        return out
+
+    def pdf(self, l_local: NDArray, v_local: NDArray) -> NDArray:
+        total = np.zeros(l_local.shape[:-1])
+        for weight, lobe in zip(self.weights, self.lobes):
+            if lobe == "cosine":
+                total += weight * sampling.pdf_cosine_hemisphere(l_local)
+                continue
+            ax, ay = self._alphas(lobe)
+            h = v_local + l_local
+            h /= np.maximum(np.linalg.norm(h, axis=-1, keepdims=True), 1e-300)
+            v_dot_h = np.maximum(np.sum(v_local * h, -1), 1e-300)
+            total += weight * sampling.pdf_ggx_vndf(h, v_local, ax, ay) / (4.0 * v_dot_h)
+        return np.where(l_local[..., 2] > 0.0, total, 0.0)
+
+
+def render_reference(model: SurfaceModel, n: NDArray, v: NDArray, environment: EnvironmentSampler,
+                     spp: int, seed: int = 0, chunk: int = 1 << 14) -> ReferenceResult:
+    """Outgoing radiance and its standard error [n, 3] at pixels, spp samples a pixel (even)."""
+    count = len(n)
+    out = np.zeros((count, 3))
+    error = np.zeros((count, 3))
+    if model.inputs.shading_model == "unlit":
+        out[:] = np.asarray(model.inputs.base_color) + np.asarray(model.inputs.emissive)
+        return ReferenceResult(out, error)
+    half = max(spp // 2, 1)
+    points = sampling.hammersley(half)
+    points_texel = (np.arange(half) + 0.5) / half
+    rng = np.random.default_rng(seed)
+    shifts = rng.random((count, 5))
+    sampler = _BrdfSampler(model)
+    step = max(1, chunk // half)
+    for start in range(0, count, step):
+        part = slice(start, min(start + step, count))
+        nn, vv = n[part], v[part]
+        t, b = tangent_frame(nn)
+        v_local = _to_local(vv, t, b, nn)[:, None, :].repeat(half, axis=1)
+        shift = shifts[part]
+        # strategy 1: BRDF samples
+        u = np.mod(points[None, :, :] + shift[:, None, :2], 1.0)
+        l_brdf = _to_world(sampler.sample(u, v_local), t[:, None], b[:, None], nn[:, None])
+        # strategy 2: environment samples
+        u_texel = np.mod(points_texel[None, :] + shift[:, None, 2], 1.0)
+        u_cell = np.mod(points[None, :, ::-1] + shift[:, None, 3:5], 1.0)
+        l_env = environment.sample(u_texel, u_cell)
+        estimates = []
+        for l in (l_brdf, l_env):
+            flat_l = l.reshape(-1, 3)
+            flat_n = np.repeat(nn, half, axis=0)
+            flat_v = np.repeat(vv, half, axis=0)
+            f = model.evaluate(flat_n, flat_v, flat_l).reshape(-1, half, 3)
+            l_local = _to_local(l, t[:, None], b[:, None], nn[:, None])
+            p_brdf = sampler.pdf(l_local, v_local)
+            p_env = environment.pdf(flat_l).reshape(-1, half)
+            radiance = environment.radiance(flat_l).reshape(-1, half, 3)
+            # balance heuristic with equal counts: f L / ((p_brdf + p_env) / 2) / 2 per strategy
+            estimates.append(f * radiance / np.maximum(p_brdf + p_env, 1e-300)[..., None])
+        per_sample = estimates[0] + estimates[1]  # each pair of samples estimates L_o
+        out[part] = per_sample.mean(axis=1)
+        error[part] = per_sample.std(axis=1, ddof=1) / np.sqrt(half) if half > 1 else 0.0
+    out += np.asarray(model.inputs.emissive)
+    return ReferenceResult(out, error)

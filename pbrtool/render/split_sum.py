@@ -1,0 +1,87 @@
+"""The fast integrator: split-sum image-based lighting exactly as a real-time Filament renderer
+computes it (Filament.md "Image based lights", "Processing light probes"; Karis 2013).
+
+    specular = E(NoV) EC(NoV) P(r, lod)   lod = (L-1) r (2 - r), r = reflect(-v, n) or the
+                                          bent normal's reflection for anisotropy
+    diffuse  = (1 - E) diffuseColor SH(n) (Lambert; SH irradiance E(n)/pi)
+    clear coat: base x (1 - Fc(NoV)), + Fc(NoV) P(r, clearCoatRoughness)
+    cloth:   sheenColor DFG_cloth(NoV) P(r, lod) + diffuseColor SH(n)
+Float64 arithmetic over pixel arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pbrtool.ibl import envmap
+from pbrtool.material.derived import CLEAR_COAT_F0
+from pbrtool.render.model import SurfaceModel, tangent_frame
+from pbrtool.shading import brdf, sh
+
+__all__ = ["IblLighting", "shade_split_sum", "bent_reflection"]
+
+
+@dataclass
+class IblLighting:
+    """Prefiltered levels (internal cubes, level k at roughness r_k) and SH irradiance [9, 3]."""
+
+    levels: list[NDArray]
+    roughness: NDArray
+    sh_coefficients: NDArray
+
+    def prefiltered(self, directions: NDArray, perceptual_roughness: float) -> NDArray:
+        """Trilinear lookup at lod = (L-1) r (2 - r) (Filament's mapping; level k holds r_k)."""
+        last = len(self.levels) - 1
+        lod = float(np.clip(last * perceptual_roughness * (2.0 - perceptual_roughness), 0.0, last))
+        low = int(np.floor(lod))
+        value = envmap.cube_lookup(self.levels[low], directions).astype(np.float64)
+        if lod > low and low < last:
+            value += (lod - low) * (envmap.cube_lookup(self.levels[low + 1], directions) - value)
+        return value
+
+    def irradiance(self, normals: NDArray) -> NDArray:
+        return np.maximum(sh.evaluate(self.sh_coefficients, normals), 0.0)
+
+
+def _reflect(v: NDArray, n: NDArray) -> NDArray:
+    return 2.0 * np.sum(v * n, axis=-1, keepdims=True) * n - v
+
+
+def bent_reflection(model: SurfaceModel, n: NDArray, v: NDArray) -> NDArray:
+    """Reflection of v about Filament's bent normal for anisotropy (Filament.md "Anisotropic model", McAuley 2016)."""
+    s = model.inputs
+    t, b = tangent_frame(n)
+    direction = b if s.anisotropy >= 0.0 else t
+    anisotropic_tangent = np.cross(direction, v)
+    anisotropic_normal = np.cross(anisotropic_tangent, direction)
+    bend = abs(s.anisotropy) * np.clip(5.0 * s.perceptual_roughness, 0.0, 1.0)
+    bent = n + bend * (anisotropic_normal - n)
+    bent /= np.maximum(np.linalg.norm(bent, axis=-1, keepdims=True), 1e-300)
+    return _reflect(v, bent)
+
+
+def shade_split_sum(model: SurfaceModel, n: NDArray, v: NDArray, ibl: IblLighting) -> NDArray:
+    """Outgoing radiance [n, 3] of the image-based lighting at pixels with normals n, views v."""
+    s = model.inputs
+    out = np.zeros(n.shape[:-1] + (3,)) + np.asarray(s.emissive)
+    if s.shading_model == "unlit":
+        return out + np.asarray(s.base_color)
+    n_dot_v = np.clip(np.sum(n * v, axis=-1), 1e-5, 1.0)
+    r = bent_reflection(model, n, v) if model.anisotropic else _reflect(v, n)
+    if s.shading_model == "cloth":
+        out += model.cloth_albedo(n_dot_v) * ibl.prefiltered(r, s.perceptual_roughness)
+        out += model.diffuse_color * ibl.irradiance(n)
+        return out
+    e, ec = model.albedo_terms(n_dot_v)
+    base = np.zeros_like(out)
+    if "specular" in model.lobes:
+        base += e * ec * ibl.prefiltered(r, s.perceptual_roughness)
+    if "diffuse" in model.lobes:
+        base += (1.0 - e) * model.diffuse_color * ibl.irradiance(n)
+    if "clearcoat" in model.lobes:
+        fc = (brdf.f_schlick(n_dot_v, CLEAR_COAT_F0, 1.0) * s.clear_coat)[:, None]
+        base = base * (1.0 - fc) + fc * ibl.prefiltered(_reflect(v, n), s.clear_coat_perceptual_roughness)
+    return out + base

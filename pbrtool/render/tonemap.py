@@ -1,0 +1,52 @@
+"""Exposure and display transform for PNG previews (EXR output stays linear, scene-referred).
+
+Exposure (Filament.md "Physically based camera"): EV100 = log2(N^2 / t * 100 / S),
+exposure = 1 / (1.2 * 2^EV100). Tone curve: the ACES filmic fit of Narkowicz 2015,
+f(x) = x (2.51 x + 0.03) / (x (2.43 x + 0.59) + 0.14), clipped to [0, 1], then the sRGB
+transfer function (colour-science). Float32 is enough here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pbrtool.colour_science import colour
+
+__all__ = ["ev100_from_camera", "exposure_from_ev100", "auto_ev100", "aces_filmic", "to_srgb8"]
+
+
+def ev100_from_camera(aperture: float, shutter: float, iso: float) -> float:
+    """EV100 = log2(N^2 / t * 100 / S) (Filament.md "Physically based camera")."""
+    return float(np.log2(aperture * aperture / shutter * 100.0 / iso))
+
+
+def exposure_from_ev100(ev100: float) -> float:
+    """Photometric exposure 1 / (1.2 * 2^EV100) (Filament.md "Exposure", saturation-based, S = 100)."""
+    return 1.0 / (1.2 * 2.0**ev100)
+
+
+def auto_ev100(luminance: NDArray, key: float = 0.18) -> float:
+    """EV100 that maps the geometric mean luminance of the given pixels to `key` (Reinhard 2002)."""
+    luminance = np.asarray(luminance, np.float64)
+    luminance = luminance[np.isfinite(luminance) & (luminance > 0)]
+    if luminance.size == 0:
+        return 0.0
+    mean = float(np.exp(np.mean(np.log(luminance))))
+    return float(np.log2(mean / (1.2 * key)))
+
+
+def aces_filmic(x: NDArray) -> NDArray:
+    """ACES filmic tone curve fit (Narkowicz 2015), clipped to [0, 1]."""
+    x = np.maximum(np.asarray(x, np.float32), 0.0)
+    return np.clip(x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0)
+
+
+def to_srgb8(linear: NDArray, exposure: float, alpha: NDArray | None = None) -> NDArray:
+    """Exposed, tone-mapped, sRGB-encoded 8-bit RGB (or RGBA with `alpha`)."""
+    mapped = aces_filmic(np.asarray(linear, np.float32) * np.float32(exposure))
+    encoded = colour().models.eotf_inverse_sRGB(mapped)
+    rgb = np.round(np.clip(encoded, 0.0, 1.0) * 255.0).astype(np.uint8)
+    if alpha is None:
+        return rgb
+    return np.concatenate([rgb, np.round(np.clip(alpha, 0, 1) * 255).astype(np.uint8)[..., None]], axis=-1)
