@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
+from pbrtool.ibl.dfg import evaluate as dfg_terms
 from pbrtool.material.derived import CLEAR_COAT_F0, ShadingInputs
 from pbrtool.shading import brdf
 
@@ -91,11 +92,24 @@ class SurfaceModel:
         ec = 1.0 + self.f0 * (1.0 / y - 1.0) if self.energy_compensation else np.ones_like(e)
         return e, ec
 
+    def exact_albedo_terms(self, n_dot_v: NDArray) -> tuple[NDArray, NDArray]:
+        """E and EC from the DFG integrals at each NoV by quadrature (not the table): for the
+        reference integrator, whose ground truth should not inherit the table's interpolation."""
+        if "specular" not in self.lobes:
+            zeros = np.zeros((len(n_dot_v), 3))
+            return zeros, zeros + 1.0
+        dfg = dfg_terms(n_dot_v, self.inputs.perceptual_roughness)
+        x, y = dfg[:, :1], dfg[:, 1:2]
+        e = x + self.f0 * (y - x)
+        ec = 1.0 + self.f0 * (1.0 / y - 1.0) if self.energy_compensation else np.ones_like(e)
+        return e, ec
+
     def cloth_albedo(self, n_dot_v: NDArray) -> NDArray:
         return self.dfg.lookup(n_dot_v, self.inputs.perceptual_roughness)[:, 2:3] * np.asarray(self.inputs.f0)
 
-    def evaluate(self, n: NDArray, v: NDArray, l: NDArray) -> NDArray:
-        """f(v, l) <n.l> [n, 3] for unit vectors [n, 3] (zero below the horizon)."""
+    def evaluate(self, n: NDArray, v: NDArray, l: NDArray, albedo: tuple[NDArray, NDArray] | None = None) -> NDArray:
+        """f(v, l) <n.l> [n, 3] for unit vectors [n, 3] (zero below the horizon); `albedo` = (E, EC)
+        per row when precomputed, else from the DFG table."""
         s = self.inputs
         n_dot_v = np.clip(np.sum(n * v, axis=-1), 1e-5, 1.0)
         n_dot_l = np.clip(np.sum(n * l, axis=-1), 0.0, 1.0)
@@ -113,7 +127,7 @@ class SurfaceModel:
             out += (d * vis)[:, None] * np.asarray(s.f0)
             out += self.diffuse_color / np.pi
             return out * n_dot_l[:, None]
-        e, ec = self.albedo_terms(n_dot_v)
+        e, ec = albedo if albedo is not None else self.albedo_terms(n_dot_v)
         if "specular" in self.lobes:
             if self.anisotropic:
                 t, b = tangent_frame(n)

@@ -3,7 +3,8 @@ against the raw environment, L_o = int f(v, l) <n.l> L(l) dl.
 
 The environment is taken as piecewise constant over its lat-long texels (each texel's cell, in
 OpenEXR's convention), which is exactly what brute-force summation integrates. Two strategies,
-combined by Veach's multi-sample balance heuristic (half the samples each):
+combined by Veach's multi-sample power heuristic; the share of environment samples grows with
+the map's contrast (none for a uniform map, half for a sun, `environment_fraction`):
 - BRDF sampling: a mixture of the material's lobes (GGX visible normals, Heitz 2018, for the
   specular and clear-coat lobes; cosine-weighted for diffuse and cloth);
 - environment sampling: a texel with probability proportional to its brightness x solid angle,
@@ -145,49 +146,68 @@ class _BrdfSampler:
         return np.where(l_local[..., 2] > 0.0, total, 0.0)
 
 
+def environment_fraction(environment: EnvironmentSampler) -> float:
+    """Share of samples spent on environment sampling: none for a uniform map (BRDF sampling is
+    then nearly exact), half for a map whose brightest texel is 16x its mean or more (a sun)."""
+    brightness = environment.image.max(axis=-1)
+    mean = float(np.sum(brightness * environment.omega) / np.sum(environment.omega))
+    if mean <= 0.0:
+        return 0.0
+    contrast = float(brightness.max()) / mean
+    return 0.5 * float(np.clip(np.log2(max(contrast, 1.0)) / 4.0, 0.0, 1.0))
+
+
 def render_reference(model: SurfaceModel, n: NDArray, v: NDArray, environment: EnvironmentSampler,
                      spp: int, seed: int = 0, chunk: int = 1 << 14) -> ReferenceResult:
-    """Outgoing radiance and its standard error [n, 3] at pixels, spp samples a pixel (even)."""
+    """Outgoing radiance and its standard error [n, 3] at pixels, spp samples a pixel."""
     count = len(n)
     out = np.zeros((count, 3))
     error = np.zeros((count, 3))
     if model.inputs.shading_model == "unlit":
         out[:] = np.asarray(model.inputs.base_color) + np.asarray(model.inputs.emissive)
         return ReferenceResult(out, error)
-    half = max(spp // 2, 1)
-    points = sampling.hammersley(half)
-    points_texel = (np.arange(half) + 0.5) / half
+    n_env = int(round(environment_fraction(environment) * spp))
+    n_brdf = max(spp - n_env, 1)
+    counts = (n_brdf, n_env)
     rng = np.random.default_rng(seed)
     shifts = rng.random((count, 5))
     sampler = _BrdfSampler(model)
-    step = max(1, chunk // half)
+    step = max(1, chunk // spp)
     for start in range(0, count, step):
         part = slice(start, min(start + step, count))
         nn, vv = n[part], v[part]
         t, b = tangent_frame(nn)
-        v_local = _to_local(vv, t, b, nn)[:, None, :].repeat(half, axis=1)
         shift = shifts[part]
-        # strategy 1: BRDF samples
-        u = np.mod(points[None, :, :] + shift[:, None, :2], 1.0)
-        l_brdf = _to_world(sampler.sample(u, v_local), t[:, None], b[:, None], nn[:, None])
-        # strategy 2: environment samples
-        u_texel = np.mod(points_texel[None, :] + shift[:, None, 2], 1.0)
-        u_cell = np.mod(points[None, :, ::-1] + shift[:, None, 3:5], 1.0)
-        l_env = environment.sample(u_texel, u_cell)
-        estimates = []
-        for l in (l_brdf, l_env):
+        e_px, ec_px = model.exact_albedo_terms(np.clip(np.sum(nn * vv, -1), 1e-5, 1.0))
+        total = np.zeros((len(nn), 3))
+        variance = np.zeros((len(nn), 3))
+        for strategy, samples in enumerate(counts):
+            if samples == 0:
+                continue
+            points = sampling.hammersley(samples)
+            v_local = _to_local(vv, t, b, nn)[:, None, :].repeat(samples, axis=1)
+            if strategy == 0:  # BRDF samples
+                u = np.mod(points[None, :, :] + shift[:, None, :2], 1.0)
+                l = _to_world(sampler.sample(u, v_local), t[:, None], b[:, None], nn[:, None])
+            else:  # environment samples
+                u_texel = np.mod((np.arange(samples) + 0.5)[None, :] / samples + shift[:, None, 2], 1.0)
+                u_cell = np.mod(points[None, :, ::-1] + shift[:, None, 3:5], 1.0)
+                l = environment.sample(u_texel, u_cell)
             flat_l = l.reshape(-1, 3)
-            flat_n = np.repeat(nn, half, axis=0)
-            flat_v = np.repeat(vv, half, axis=0)
-            f = model.evaluate(flat_n, flat_v, flat_l).reshape(-1, half, 3)
-            l_local = _to_local(l, t[:, None], b[:, None], nn[:, None])
-            p_brdf = sampler.pdf(l_local, v_local)
-            p_env = environment.pdf(flat_l).reshape(-1, half)
-            radiance = environment.radiance(flat_l).reshape(-1, half, 3)
-            # balance heuristic with equal counts: f L / ((p_brdf + p_env) / 2) / 2 per strategy
-            estimates.append(f * radiance / np.maximum(p_brdf + p_env, 1e-300)[..., None])
-        per_sample = estimates[0] + estimates[1]  # each pair of samples estimates L_o
-        out[part] = per_sample.mean(axis=1)
-        error[part] = per_sample.std(axis=1, ddof=1) / np.sqrt(half) if half > 1 else 0.0
+            albedo = (np.repeat(e_px, samples, axis=0), np.repeat(ec_px, samples, axis=0))
+            f = model.evaluate(np.repeat(nn, samples, axis=0), np.repeat(vv, samples, axis=0), flat_l, albedo)
+            f = f.reshape(-1, samples, 3)
+            p_brdf = counts[0] * sampler.pdf(_to_local(l, t[:, None], b[:, None], nn[:, None]), v_local)
+            p_env = counts[1] * environment.pdf(flat_l).reshape(-1, samples)
+            radiance = environment.radiance(flat_l).reshape(-1, samples, 3)
+            # power heuristic (beta = 2) with sample counts: w_s f L / p_s, p_s scaled by its count
+            own = p_brdf if strategy == 0 else p_env
+            weight = own / np.maximum(p_brdf * p_brdf + p_env * p_env, 1e-300)  # = w_s / (n_s p_s)
+            estimate = f * radiance * (weight * samples)[..., None]  # per-sample estimates of this share
+            total += estimate.mean(axis=1)
+            if samples > 1:
+                variance += estimate.var(axis=1, ddof=1) / samples
+        out[part] = total
+        error[part] = np.sqrt(variance)
     out += np.asarray(model.inputs.emissive)
     return ReferenceResult(out, error)

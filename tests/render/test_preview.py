@@ -1,0 +1,159 @@
+"""Preview integrators against closed forms: white furnace, Lambert, convergence, extremes."""
+
+import numpy as np
+import pytest
+
+from pbrtool.ibl import dfg, envmap, procedural
+from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.irradiance import sh_irradiance
+from pbrtool.ibl.prefilter import prefilter_levels
+from pbrtool.material.derived import shading_inputs
+from pbrtool.material.schema import Material
+from pbrtool.render.camera import intersect_unit_sphere, primary_rays
+from pbrtool.render.model import DfgTable, SurfaceModel
+from pbrtool.render.preview import PreviewSettings, render_preview
+from pbrtool.render.reference import EnvironmentSampler, render_reference
+from pbrtool.render.split_sum import IblLighting, shade_split_sum
+
+ROUGHNESS = [0.0, 0.25, 0.5, 0.75, 1.0]
+DFG = DfgTable(dfg.bake(64, cloth=True))
+
+
+def lighting(image, face=16):
+    env = Environment("latlong", image)
+    result = prefilter_levels(env, face, 5)
+    return IblLighting(result.levels, result.roughness, sh_irradiance(env))
+
+
+def sphere(cell=24):
+    return intersect_unit_sphere(*primary_rays(cell, cell))
+
+
+def inputs(**properties):
+    return shading_inputs(Material.model_validate(properties))
+
+
+WHITE = procedural.uniform(32, 16)
+
+
+@pytest.mark.parametrize("roughness", ROUGHNESS)
+def test_white_furnace_fast(roughness):
+    """f0 = 1 in a uniform environment of 1: every pixel is 1 with energy compensation."""
+    hits = sphere()
+    model = SurfaceModel(inputs(metallic=1, baseColor=[1, 1, 1], roughness=roughness), DFG)
+    value = shade_split_sum(model, hits.normal, hits.view, lighting(WHITE))
+    assert np.max(np.abs(value - 1)) < 1e-3
+
+
+@pytest.mark.parametrize("roughness", ROUGHNESS)
+def test_white_furnace_reference(roughness):
+    """Measured at 512 spp: mean error under 1.5e-4 at every roughness, the worst pixel 3.5e-3
+    (a stratum whose visible-normal sample reflects below the horizon); not 1e-3 per pixel."""
+    hits = sphere(16)
+    model = SurfaceModel(inputs(metallic=1, baseColor=[1, 1, 1], roughness=roughness), DFG)
+    result = render_reference(model, hits.normal, hits.view, EnvironmentSampler(WHITE), spp=512)
+    assert abs(np.mean(result.radiance - 1)) < 2e-4
+    assert np.max(np.abs(result.radiance - 1)) < 5e-3
+
+
+@pytest.mark.parametrize("roughness", [0.25, 0.5, 1.0])
+def test_without_energy_compensation_the_loss_is_one_minus_y(roughness):
+    hits = sphere()
+    model = SurfaceModel(inputs(metallic=1, baseColor=[1, 1, 1], roughness=roughness), DFG, energy_compensation=False)
+    value = shade_split_sum(model, hits.normal, hits.view, lighting(WHITE))
+    n_dot_v = np.clip(hits.normal[:, 2], 1e-5, 1)
+    y_table = DFG.lookup(n_dot_v, roughness)[:, 1]  # what a real-time renderer reads
+    assert np.allclose(value[:, 0], y_table, atol=1e-4)
+    # and the table is the integral: within its interpolation error (it clamps at r = 1 - 1/128)
+    assert np.allclose(value[:, 0], dfg.evaluate(n_dot_v, roughness)[:, 1], atol=1e-2)
+
+
+def test_lambert_only_gives_base_color():
+    hits = sphere()
+    model = SurfaceModel(inputs(baseColor=[0.5, 0.7, 0.9]), DFG, lobes=("diffuse",))
+    expected = np.asarray(model.inputs.diffuse_color)
+    fast = shade_split_sum(model, hits.normal, hits.view, lighting(WHITE))
+    assert np.allclose(fast, expected, atol=2e-3)  # SH of a texel-summed constant: ~1e-3
+    reference = render_reference(model, hits.normal, hits.view, EnvironmentSampler(WHITE), spp=64)
+    assert np.allclose(reference.radiance, expected, atol=1e-6)  # cosine sampling is exact here
+
+
+def two_tone(width=64):
+    """Radiance 2 above the horizon, 0.5 below."""
+    y = envmap.latlong_directions(width, width // 2)[..., 1]
+    return np.repeat(np.where(y >= 0, 2.0, 0.5)[..., None], 3, axis=-1).astype(np.float32)
+
+
+def test_reference_converges_as_one_over_root_spp():
+    """A Lambertian at normal n = +Z in a two-tone sky: the closed form is 1.25 (half of each
+    hemisphere's cosine weight); error falls with spp and the standard error covers it."""
+    model = SurfaceModel(inputs(baseColor={"linear": [1, 1, 1]}), DFG, lobes=("diffuse",))
+    n = np.tile([0.0, 0.0, 1.0], (400, 1))
+    v = np.tile([0.0, 0.0, 1.0], (400, 1))
+    sampler = EnvironmentSampler(two_tone())
+    exact = np.sum(sampler.image[..., 0] * sampler.omega * np.maximum(envmap.latlong_directions(64, 32)[..., 2], 0)) / np.pi
+    assert exact == pytest.approx(1.25, rel=2e-2)
+    errors, spread = [], []
+    for spp in (8, 32, 128):
+        result = render_reference(model, n, v, sampler, spp=spp, seed=1)
+        errors.append(np.sqrt(np.mean((result.radiance[:, 0] - exact) ** 2)))
+        spread.append(np.sqrt(np.mean(result.standard_error[:, 0] ** 2)))
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < errors[0] / 3  # 16x the samples: at least 1/sqrt(16) less, stratified points do better
+    assert all(e <= 1.5 * s for e, s in zip(errors, spread))
+
+
+def test_fast_matches_reference_where_split_sum_is_good():
+    """Low roughness, looking straight on: the split-sum approximation is close to the truth."""
+    image = procedural.sky_with_sun(128)
+    image = np.minimum(image, 50.0)  # no sub-texel sun: compare the integrators, not the sun's aliasing
+    cell = 32
+    hits = intersect_unit_sphere(*primary_rays(cell, cell))
+    center = hits.normal[:, 2] > 0.9
+    model = SurfaceModel(inputs(metallic=1, baseColor=[0.9, 0.9, 0.9], roughness=0.2), DFG)
+    fast = shade_split_sum(model, hits.normal, hits.view, lighting(image, 64))
+    reference = render_reference(model, hits.normal, hits.view, EnvironmentSampler(image), spp=256).radiance
+    relative = np.abs(fast - reference)[center].max(axis=1) / reference[center].max(axis=1)
+    assert np.median(relative) < 0.05
+
+
+def test_mirror_reflects_the_environment():
+    image = two_tone(256)
+    hits = sphere(32)
+    model = SurfaceModel(inputs(metallic=1, baseColor=[1, 1, 1], roughness=0), DFG)
+    value = shade_split_sum(model, hits.normal, hits.view, lighting(image, 64))
+    r = 2 * hits.normal[:, 2:3] * hits.normal - hits.view
+    away = np.abs(r[:, 1]) > 0.2  # not at the horizon's edge
+    expected = np.where(r[:, 1] >= 0, 2.0, 0.5)
+    assert np.allclose(value[away, 0], expected[away], rtol=0.05)
+
+
+@pytest.mark.parametrize("mode", ["fast", "reference"])
+@pytest.mark.parametrize("image", ["black", "sun"])
+def test_extremes_are_finite(mode, image):
+    env = np.zeros((16, 32, 3), np.float32) if image == "black" else procedural.sky_with_sun(64, sun_radiance=1e5)
+    materials = [inputs(roughness=0), inputs(roughness=1, metallic=1, baseColor=[1, 1, 1]),
+                 inputs(clearCoat=1, anisotropy=0.8, baseColor=[0.5, 0.5, 0.5]),
+                 inputs(shadingModel="cloth", baseColor=[0.5, 0.3, 0.3]), inputs(shadingModel="unlit")]
+    settings = PreviewSettings(cell=16, columns=5, mode=mode, spp=8)
+    ibl = lighting(env) if mode == "fast" else None
+    result = render_preview(materials, settings, env, DFG, ibl)
+    assert np.all(np.isfinite(result.radiance)) and np.all(result.radiance >= 0)
+    if image == "black":
+        lit = result.radiance[:, : 4 * 16][result.sphere_mask[:, : 4 * 16]]
+        assert np.all(lit == 0)
+
+
+def test_zero_weight_lobes_are_not_modelled():
+    assert SurfaceModel(inputs(metallic=1, baseColor=[1, 1, 1]), DFG).lobes == ("specular",)
+    assert SurfaceModel(inputs(baseColor=[0.5] * 3), DFG).lobes == ("specular", "diffuse")
+    assert "clearcoat" in SurfaceModel(inputs(clearCoat=1), DFG).lobes
+    assert SurfaceModel(inputs(shadingModel="unlit"), DFG).lobes == ()
+
+
+def test_orthographic_camera_follows_design():
+    origins, directions = primary_rays(4, 4)
+    assert np.allclose(origins[0, 0, :2], [-1.05 + 2.1 * 0.5 / 4, 1.05 - 2.1 * 0.5 / 4])
+    assert np.allclose(directions, [0, 0, -1])
+    hits = intersect_unit_sphere(*primary_rays(5, 5))
+    assert hits.mask[2, 2] and np.allclose(hits.normal[np.flatnonzero(hits.mask.ravel()) == 12], [0, 0, 1])
