@@ -39,13 +39,13 @@ def main() -> None:
     smooth, lights = split_bright(env)
     pyramid = prefilter.SmoothPyramid.build(smooth, prefilter._source_size(env, FACE))
     print(f"sky with sun {args.width}x{args.width // 2}, {lights.count} sun texels; cube {FACE}, {LEVELS} levels")
-    print("| quality (nodes/texel) | level: median / p90 relative error | whole prefilter (s) |")
+    print("| quality (nodes/texel at level 1, x2 per level) | level: median / p90 relative error | whole prefilter (s) |")
     print("|---|---|---|")
     for name, samples in [("draft", 24), ("", 48), ("default", 64), ("", 128), ("high", 256)]:
         cells = []
         for k in range(1, LEVELS):
             r = roughness[k]
-            value = prefilter.prefilter_directions(d, r * r, pyramid, lights, samples)
+            value = prefilter.prefilter_directions(d, r * r, pyramid, lights, min(samples << (k - 1), 1024))
             error = np.abs(value - references[k]).max(axis=1) / references[k].max(axis=1)
             cells.append(f"r={r:.2f}: {100 * np.median(error):.2f} / {100 * np.percentile(error, 90):.2f} %")
         best = float("inf")

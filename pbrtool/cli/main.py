@@ -16,6 +16,7 @@ COMMANDS = {
     "bake-dfg": "pbrtool.cli.bake_dfg:bake_dfg",
     "prefilter": "pbrtool.cli.prefilter:prefilter",
     "preview": "pbrtool.cli.preview:preview",
+    "env": "pbrtool.cli.env:env",
 }
 
 

@@ -160,7 +160,7 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
     modes = ["fast", "reference"] if compare else [mode]
     images = {}
     for current in modes:
-        lighting = load_ibl(ibl, environment, size) if current == "fast" else None
+        lighting = load_ibl(ibl, environment, size, inputs) if current == "fast" else None
         settings.mode = current
         with progress_bar(len(inputs), current, quiet) as advance:
             images[current] = render_preview(inputs, settings, environment, dfg, lighting, progress=advance)

@@ -34,19 +34,39 @@ def load_environment(env: str, scale: float = 1.0) -> np.ndarray:
     return (image * np.float32(scale)).astype(np.float32)
 
 
-def load_ibl(path: Path | None, environment: np.ndarray, face: int):
-    """IblLighting from a `pbrtool prefilter` file, or prefiltered now from the environment."""
+def needed_levels(materials, levels: int = 5) -> set[int]:
+    """Prefiltered levels the materials' specular, clear-coat and sheen lookups read."""
+    from pbrtool.render.split_sum import IblLighting
+
+    probe = IblLighting([None] * levels, np.zeros(levels), np.zeros((9, 3)))
+    needed = set()
+    for m in materials:
+        if m.shading_model == "unlit":
+            continue
+        needed |= probe.levels_for(m.perceptual_roughness)
+        if m.clear_coat > 0:
+            needed |= probe.levels_for(m.clear_coat_perceptual_roughness)
+    return needed
+
+
+def load_ibl(path: Path | None, environment: np.ndarray, face: int, materials=()):
+    """IblLighting from a `pbrtool prefilter` file, or prefiltered now from the environment
+    (only the levels the materials read)."""
     from pbrtool.ibl import envmap
     from pbrtool.ibl.environment import Environment
     from pbrtool.ibl.irradiance import sh_irradiance
-    from pbrtool.ibl.prefilter import prefilter_levels
+    from pbrtool.ibl.prefilter import PrefilterQuality, prefilter_levels
     from pbrtool.io.images import read_attributes
     from pbrtool.render.split_sum import IblLighting
 
     env = Environment("latlong", environment)
     sh = sh_irradiance(env)
     if path is None:
-        result = prefilter_levels(env, min(PREVIEW_IBL_FACE, max(16, 1 << (face - 1).bit_length())), 5)
+        # a face of about half the sphere's pixel size keeps reflections sharp; the pyramid's base
+        # is the face itself (pbrtool prefilter goes up to twice as fine, for its accuracy figures)
+        size = int(np.clip(1 << max(face - 1, 1).bit_length() - 1, 16, PREVIEW_IBL_FACE))
+        result = prefilter_levels(env, size, 5, quality=PrefilterQuality(samples=48), source_face=size,
+                                  needed=needed_levels(materials) if materials else None)
         return IblLighting(result.levels, result.roughness, sh)
     import OpenImageIO as oiio
 
@@ -63,7 +83,10 @@ def load_ibl(path: Path | None, environment: np.ndarray, face: int):
             if not image_input.seek_subimage(0, level):
                 raise InputProblem(f"{path}: has fewer mip levels than its pbrtool:levels says")
             spec = image_input.spec()
-            pixels = np.asarray(image_input.read_image(0, 3, oiio.FLOAT)).reshape(spec.height, spec.width, 3)
+            pixels = image_input.read_image(0, level, 0, 3, oiio.FLOAT)
+            if pixels is None:
+                raise InputProblem(f"{path}: cannot read mip level {level} ({image_input.geterror()})")
+            pixels = np.asarray(pixels).reshape(spec.height, spec.width, 3)
             levels.append(envmap.image_to_cube(pixels))
     finally:
         image_input.close()

@@ -198,7 +198,7 @@ def prefilter_directions(directions: NDArray, alpha: float, pyramid: SmoothPyram
 
 @dataclass(frozen=True)
 class PrefilterQuality:
-    samples: int = QUALITY_SAMPLES["default"]  # quadrature nodes per output texel
+    samples: int = QUALITY_SAMPLES["default"]  # quadrature nodes per texel of level 1 (x 2 each level down)
     contrast: float = 32.0  # texels above contrast x mean luminance are exact lights
     max_lights: int = 8192
 
@@ -206,7 +206,7 @@ class PrefilterQuality:
 @dataclass
 class Prefiltered:
     roughness: NDArray  # per level
-    levels: list[NDArray]  # internal cubes [6, w_k, w_k, 3] or lat-long [2 w_k, 4 w_k, 3], float32
+    levels: list[NDArray | None]  # internal cubes [6, w_k, w_k, 3] or lat-long [2 w_k, 4 w_k, 3], float32
     lights: int  # texels integrated exactly
 
 
@@ -217,19 +217,27 @@ def _source_size(environment: Environment, face: int) -> int:
 
 
 def prefilter_levels(environment: Environment, face: int, levels: int, *, layout: str = "cube",
-                     quality: PrefilterQuality = PrefilterQuality(),
+                     quality: PrefilterQuality = PrefilterQuality(), source_face: int | None = None,
+                     needed: set[int] | None = None,
                      progress: Callable[[int], None] | None = None) -> Prefiltered:
     """Every level of the prefiltered environment: level k has face size face >> k (lat-long:
-    4 w x 2 w for w = face >> k) and roughness level_roughness(levels)[k]."""
+    4 w x 2 w for w = face >> k) and roughness level_roughness(levels)[k]. With `needed`, only
+    those levels are computed; the others are None (a renderer that reads two levels per
+    roughness needs no more)."""
     roughness = level_roughness(levels)
     smooth, lights = split_bright(environment, contrast=quality.contrast, max_lights=quality.max_lights)
-    source = _source_size(environment, face)
+    source = source_face or _source_size(environment, face)
     # one resampling pass for both the smooth part (channels 0-2) and the whole map (3-5)
     both = resample_to_cube(smooth.with_image(np.concatenate([smooth.image, environment.image], -1)), source)
     pyramid = SmoothPyramid.build_from(both[..., :3])
     whole = both[..., 3:]
     out = []
     for k, r in enumerate(roughness):
+        if needed is not None and k not in needed:
+            out.append(None)
+            if progress is not None:
+                progress(1)
+            continue
         w = max(face >> k, 1)
         if layout == "cube":
             shape = (6, w, w)
@@ -247,7 +255,10 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
                 mirror = envmap.cube_lookup(whole, d).reshape(*shape, 3)
             out.append(mirror.astype(np.float32))
         else:
-            value = prefilter_directions(d, float(r * r), pyramid, lights, quality.samples)
+            # level k has a quarter of the texels of level k-1: twice the nodes cost half as much,
+            # and the broad lobes of rough levels are where the error was largest
+            samples = min(quality.samples << (k - 1), 1024)
+            value = prefilter_directions(d, float(r * r), pyramid, lights, samples)
             out.append(value.reshape(*shape, 3).astype(np.float32))
         if progress is not None:
             progress(1)

@@ -32,13 +32,22 @@ class IblLighting:
     roughness: NDArray
     sh_coefficients: NDArray
 
+    def levels_for(self, perceptual_roughness: float) -> set[int]:
+        """The (at most two) levels a lookup at this roughness reads."""
+        lod = self.lod(perceptual_roughness)
+        return {int(np.floor(lod)), min(int(np.ceil(lod)), len(self.roughness) - 1)}
+
+    def lod(self, perceptual_roughness: float) -> float:
+        last = len(self.roughness) - 1
+        return float(np.clip(last * perceptual_roughness * (2.0 - perceptual_roughness), 0.0, last))
+
     def prefiltered(self, directions: NDArray, perceptual_roughness: float) -> NDArray:
         """Trilinear lookup at lod = (L-1) r (2 - r) (Filament's mapping; level k holds r_k)."""
         last = len(self.levels) - 1
-        lod = float(np.clip(last * perceptual_roughness * (2.0 - perceptual_roughness), 0.0, last))
+        lod = self.lod(perceptual_roughness)
         low = int(np.floor(lod))
         value = envmap.cube_lookup(self.levels[low], directions).astype(np.float64)
-        if lod > low and low < last:
+        if lod > low and low < last:  # both levels exist: levels_for() asked for them
             value += (lod - low) * (envmap.cube_lookup(self.levels[low + 1], directions) - value)
         return value
 
