@@ -1,0 +1,99 @@
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from pbrtool.cli.main import main
+from pbrtool.io.images import read_attributes, read_image
+
+
+def run(*args):
+    return CliRunner().invoke(main, list(args))
+
+
+@pytest.fixture
+def here(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def test_default_chart_writes_exr_and_png(here):
+    result = run("preview", "--env", "white", "--size", "16")
+    assert result.exit_code == 0, result.output
+    assert "wrote preview.exr" in result.output and "wrote preview.png" in result.output
+    image, spec = read_image(here / "preview.exr")
+    assert image.shape == (32, 80, 3) and spec.format == "float"
+    picture, spec = read_image(here / "preview.png")
+    assert picture.shape == (32, 80, 3) and spec.format == "uint8"
+    assert read_attributes(here / "preview.exr")["pbrtool:spheres"] == 10
+
+
+def test_white_furnace_through_the_command(here, tmp_path):
+    (tmp_path / "chrome.json").write_text(json.dumps({"baseColor": [1, 1, 1], "metallic": 1, "roughness": 0.6}))
+    assert run("preview", "chrome.json", "--env", "white", "--size", "24", "-q").exit_code == 0
+    image, _ = read_image(here / "preview.exr")
+    assert np.allclose(image, 1.0, atol=1e-3)  # background and sphere alike
+
+
+def test_material_grid_alpha_and_reference(here, tmp_path):
+    material = tmp_path / "m.json"
+    material.write_text(json.dumps({"baseColor": [0.8, 0.3, 0.2], "roughness": 0.5}))
+    result = run("preview", str(material), "--env", "sky", "--size", "16", "--grid", "roughness=0.1,0.9",
+                 "--grid", "metallic=0,1", "--alpha", "--mode", "reference", "--spp", "8", "-o", "m.exr")
+    assert result.exit_code == 0, result.output
+    image, _ = read_image(here / "m.exr")
+    assert image.shape == (32, 32, 4)
+    assert image[0, 0, 3] == 0 and image[8, 8, 3] == 1
+    assert (here / "m_stderr.exr").exists() and (here / "m.png").exists()
+
+
+def test_compare_reports_metrics(here):
+    result = run("preview", "--env", "sky", "--size", "16", "--compare", "--spp", "8", "--grid", "roughness=0.3")
+    assert result.exit_code == 0, result.output
+    assert "RMSE" in result.output and "PSNR" in result.output
+    assert (here / "preview_error.exr").exists()
+
+
+def test_sun_and_exposure(here):
+    dark = run("preview", "--env", "white", "--env-scale", "0", "--size", "16", "--grid", "roughness=0.5",
+               "-o", "dark.exr", "-q")
+    sunny = run("preview", "--env", "white", "--env-scale", "0", "--size", "16", "--grid", "roughness=0.5",
+                "--sun", "0,1,1", "--sun-lux", "1000", "--ev100", "10", "-o", "sun.exr", "-q")
+    assert dark.exit_code == sunny.exit_code == 0
+    assert read_image(here / "dark.exr")[0].max() == 0
+    lit = read_image(here / "sun.exr")[0]
+    assert lit.max() > 10 and np.all(np.isfinite(lit))
+    assert read_attributes(here / "sun.exr")["pbrtool:ev100"] == 10
+
+
+def test_prebaked_ibl(here):
+    assert run("env", "sky", "--width", "128", "-o", "sky.exr").exit_code == 0
+    assert run("prefilter", "sky.exr", "-o", "sky_ibl.exr", "--size", "16", "-q").exit_code == 0
+    result = run("preview", "--env", "sky.exr", "--ibl", "sky_ibl.exr", "--size", "16", "-q")
+    assert result.exit_code == 0, result.output
+
+
+@pytest.mark.parametrize("args", [["--grid", "shininess=1,2"], ["--grid", "roughness=a"],
+                                  ["--grid", "roughness=2"], ["--sun", "1,2"], ["--aperture", "2"],
+                                  ["--mode", "magic"], ["nothere.json"]])
+def test_usage_errors(here, args):
+    assert run("preview", "--env", "white", "--size", "16", *args).exit_code == 2
+
+
+def test_bad_material_and_environment_exit_one(here, tmp_path):
+    (tmp_path / "bad.json").write_text('{"roughness": 3}')
+    result = run("preview", "bad.json", "--env", "white", "--size", "16")
+    assert result.exit_code == 1 and "pbrtool lint" in result.output
+    (tmp_path / "env.exr").write_text("not an image")
+    result = run("preview", "--env", "env.exr", "--size", "16")
+    assert result.exit_code == 1 and "preset" in result.output
+
+
+@pytest.mark.parametrize("preset", ["studio", "sky", "white"])
+def test_env_presets_are_latlong_environments(here, preset):
+    result = run("env", preset, "--width", "64")
+    assert result.exit_code == 0 and f"wrote {preset}.exr" in result.output
+    image, spec = read_image(here / f"{preset}.exr")
+    assert image.shape == (32, 64, 3) and np.all(np.isfinite(image)) and image.min() >= 0
+    assert spec.get_string_attribute("textureformat") == "LatLong Environment"
