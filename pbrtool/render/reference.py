@@ -158,7 +158,7 @@ def environment_fraction(environment: EnvironmentSampler) -> float:
 
 
 def render_reference(model: SurfaceModel, n: NDArray, v: NDArray, environment: EnvironmentSampler,
-                     spp: int, seed: int = 0, chunk: int = 1 << 14) -> ReferenceResult:
+                     spp: int, seed: int = 0, chunk: int = 1 << 16) -> ReferenceResult:
     """Outgoing radiance and its standard error [n, 3] at pixels, spp samples a pixel."""
     count = len(n)
     out = np.zeros((count, 3))
