@@ -147,7 +147,7 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
         environment = load_environment(env, env_scale)
     except InputProblem:
         raise
-    needs_cloth = any(i.shading_model == "cloth" for i in inputs)
+    needs_cloth = any(i.shading_model == "cloth" or max(i.sheen_color) > 0 for i in inputs)
     dfg = DfgTable(bake(64, cloth=needs_cloth, quality=DfgQuality("quadrature", 256)))
     sun_light = None
     if sun is not None:

@@ -46,6 +46,8 @@ def needed_levels(materials, levels: int = 5) -> set[int]:
         needed |= probe.levels_for(m.perceptual_roughness)
         if m.clear_coat > 0:
             needed |= probe.levels_for(m.clear_coat_perceptual_roughness)
+        if m.shading_model == "lit" and max(m.sheen_color) > 0:
+            needed |= probe.levels_for(m.sheen_perceptual_roughness)
     return needed
 
 

@@ -1,7 +1,8 @@
 """Filament's surface model for one material, evaluated for pixels (Filament.md "Standard model",
 "Clear coat model", "Anisotropic model", "Cloth model").
 
-    lit:   f = [(1 - E(NoV)) diffuseColor Fd + EC(NoV) D V F] (1 - Fc) + D_c V_Kelemen Fc
+    lit:   f = [(1 - E(NoV)) diffuseColor Fd + EC(NoV) D V F] S (1 - Fc) + D_c V_Kelemen Fc
+           + (sheen) D_Charlie V_Neubelt sheenColor (1 - Fc), S = 1 - max(sheenColor) DFG_cloth(NoV)
     cloth: f = diffuseColor / pi + D_Charlie V_Neubelt sheenColor
 with E(NoV) = x + f0 (y - x) and EC = 1 + f0 (1/y - 1) from the DFG table (multiscatter energy
 compensation; Kulla and Conty 2017), Fc = F_Schlick(0.04, 1, LoH) clearCoat. The (1 - E) on the
@@ -73,6 +74,8 @@ class SurfaceModel:
                     lobes.append("diffuse")
                 if s.clear_coat > 0:
                     lobes.append("clearcoat")
+                if max(s.sheen_color) > 0:
+                    lobes.append("sheen")
             self.lobes = tuple(lobes)
         self.f0 = np.asarray(s.f0)
         self.diffuse_color = np.asarray(s.diffuse_color)
@@ -106,6 +109,13 @@ class SurfaceModel:
 
     def cloth_albedo(self, n_dot_v: NDArray) -> NDArray:
         return self.dfg.lookup(n_dot_v, self.inputs.perceptual_roughness)[:, 2:3] * np.asarray(self.inputs.f0)
+
+    def sheen_terms(self, n_dot_v: NDArray) -> tuple[NDArray, NDArray]:
+        """Lit sheen (Filament.md "Sheen"): its albedo sheenColor DFG_cloth(NoV, sheenRoughness)
+        and the scaling 1 - max(sheenColor) DFG_cloth of the lobes under it."""
+        s = self.inputs
+        cloth = self.dfg.lookup(n_dot_v, s.sheen_perceptual_roughness)[:, 2:3]
+        return cloth * np.asarray(s.sheen_color), 1.0 - max(s.sheen_color) * cloth
 
     def evaluate(self, n: NDArray, v: NDArray, l: NDArray, albedo: tuple[NDArray, NDArray] | None = None) -> NDArray:
         """f(v, l) <n.l> [n, 3] for unit vectors [n, 3] (zero below the horizon); `albedo` = (E, EC)
@@ -146,6 +156,10 @@ class SurfaceModel:
             else:
                 fd = 1.0 / np.pi
             out += (1.0 - e) * self.diffuse_color * fd
+        if "sheen" in self.lobes:
+            _, scaling = self.sheen_terms(n_dot_v)
+            sheen = brdf.d_charlie(n_dot_h, s.sheen_alpha, cross) * brdf.v_neubelt(n_dot_v, n_dot_l)
+            out = out * scaling + sheen[:, None] * np.asarray(s.sheen_color)
         if "clearcoat" in self.lobes:
             fc = brdf.f_schlick(l_dot_h, CLEAR_COAT_F0, 1.0) * s.clear_coat
             coat = brdf.d_ggx(n_dot_h, s.clear_coat_alpha, cross) * brdf.v_kelemen(l_dot_h) * fc

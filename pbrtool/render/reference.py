@@ -104,6 +104,9 @@ class _BrdfSampler:
             if "clearcoat" in model.lobes:
                 lobes.append("clearcoat")
                 weights.append(0.25 * s.clear_coat)
+            if "sheen" in model.lobes:
+                lobes.append("cosine")
+                weights.append(0.5 * max(s.sheen_color))
         if not lobes:
             lobes, weights = ["cosine"], [1.0]
         self.lobes = lobes

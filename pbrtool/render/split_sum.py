@@ -5,6 +5,7 @@ computes it (Filament.md "Image based lights", "Processing light probes"; Karis 
                                           bent normal's reflection for anisotropy
     diffuse  = (1 - E) diffuseColor SH(n) (Lambert; SH irradiance E(n)/pi)
     clear coat: base x (1 - Fc(NoV)), + Fc(NoV) P(r, clearCoatRoughness)
+    sheen (lit): base x (1 - max(sheenColor) DFG_cloth), + sheenColor DFG_cloth P(r, sheenRoughness)
     cloth:   sheenColor DFG_cloth(NoV) P(r, lod) + diffuseColor SH(n)
 Float64 arithmetic over pixel arrays.
 """
@@ -90,6 +91,9 @@ def shade_split_sum(model: SurfaceModel, n: NDArray, v: NDArray, ibl: IblLightin
         base += e * ec * ibl.prefiltered(r, s.perceptual_roughness)
     if "diffuse" in model.lobes:
         base += (1.0 - e) * model.diffuse_color * ibl.irradiance(n)
+    if "sheen" in model.lobes:
+        albedo, scaling = model.sheen_terms(n_dot_v)
+        base = base * scaling + albedo * ibl.prefiltered(_reflect(v, n), s.sheen_perceptual_roughness)
     if "clearcoat" in model.lobes:
         fc = (brdf.f_schlick(n_dot_v, CLEAR_COAT_F0, 1.0) * s.clear_coat)[:, None]
         base = base * (1.0 - fc) + fc * ibl.prefiltered(_reflect(v, n), s.clear_coat_perceptual_roughness)

@@ -157,3 +157,18 @@ def test_orthographic_camera_follows_design():
     assert np.allclose(directions, [0, 0, -1])
     hits = intersect_unit_sphere(*primary_rays(5, 5))
     assert hits.mask[2, 2] and np.allclose(hits.normal[np.flatnonzero(hits.mask.ravel()) == 12], [0, 0, 1])
+
+
+def test_lit_sheen_lobe_in_both_integrators():
+    """A sheen layer on a lit material: modelled only when sheenColor is given, finite, and the
+    two integrators agree in a uniform environment (where split-sum is exact up to the tables)."""
+    plain = SurfaceModel(inputs(baseColor=[0.3, 0.3, 0.5], roughness=0.6), DFG)
+    sheen = SurfaceModel(inputs(baseColor=[0.3, 0.3, 0.5], roughness=0.6, sheenColor=[0.8, 0.8, 0.8],
+                                sheenRoughness=0.5), DFG)
+    assert "sheen" in sheen.lobes and "sheen" not in plain.lobes
+    hits = sphere(16)
+    fast = shade_split_sum(sheen, hits.normal, hits.view, lighting(WHITE))
+    reference = render_reference(sheen, hits.normal, hits.view, EnvironmentSampler(WHITE), spp=256)
+    assert np.all(np.isfinite(fast)) and np.all(np.isfinite(reference.radiance))
+    center = hits.normal[:, 2] > 0.5
+    assert np.allclose(fast[center].mean(axis=0), reference.radiance[center].mean(axis=0), rtol=0.02)
