@@ -47,13 +47,13 @@ def test_white_furnace_fast(roughness):
 
 @pytest.mark.parametrize("roughness", ROUGHNESS)
 def test_white_furnace_reference(roughness):
-    """Measured at 512 spp: mean error under 1.5e-4 at every roughness, the worst pixel 3.5e-3
-    (a stratum whose visible-normal sample reflects below the horizon); not 1e-3 per pixel."""
+    """Every pixel within 1e-3 at 2048 spp (measured worst: 8e-4 at r = 1). At 512 spp the mean
+    is within 1.5e-4 but single pixels reach 3.5e-3: one stratum in 512 whose visible-normal
+    sample reflects below the horizon contributes 0 with weight 1/512."""
     hits = sphere(16)
     model = SurfaceModel(inputs(metallic=1, baseColor=[1, 1, 1], roughness=roughness), DFG)
-    result = render_reference(model, hits.normal, hits.view, EnvironmentSampler(WHITE), spp=512)
-    assert abs(np.mean(result.radiance - 1)) < 2e-4
-    assert np.max(np.abs(result.radiance - 1)) < 5e-3
+    result = render_reference(model, hits.normal, hits.view, EnvironmentSampler(WHITE), spp=2048)
+    assert np.max(np.abs(result.radiance - 1)) < 1e-3
 
 
 @pytest.mark.parametrize("roughness", [0.25, 0.5, 1.0])
