@@ -17,6 +17,8 @@ COMMANDS = {
     "prefilter": "pbrtool.cli.prefilter:prefilter",
     "preview": "pbrtool.cli.preview:preview",
     "env": "pbrtool.cli.env:env",
+    "plan": "pbrtool.cli.scene:plan",
+    "bake": "pbrtool.cli.scene:bake",
 }
 
 

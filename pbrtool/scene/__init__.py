@@ -1,0 +1,1 @@
+"""Look-dev scenes: schema, planning only what a scene needs, baking with a manifest."""

@@ -1,0 +1,121 @@
+"""What a scene needs: the bakes and renders its materials require, each with its reason, and
+what is skipped and why. Sample counts come from quality presets or from an accuracy target
+through error curves measured by the benchmarks (benchmarks/dfg_accuracy.py,
+benchmarks/prefilter_accuracy.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from pbrtool.material.derived import ShadingInputs
+
+__all__ = ["Step", "Plan", "make_plan", "DFG_CURVE", "DFG_CLOTH_CURVE", "PREFILTER_CURVE", "LEVELS", "FACE"]
+
+LEVELS = 5
+FACE = 256
+DFG_SIZE = 128
+
+# measured max abs error of a 128^2 table by samples/texel (x, y worst), and of the cloth channel
+DFG_CURVE = {64: 2.9e-3, 144: 3.6e-4, 256: 6.5e-5, 400: 2.4e-5, 576: 1.3e-5, 1024: 4.9e-6, 2304: 1.2e-6}
+DFG_CLOTH_CURVE = {256: 7.1e-4, 400: 2.0e-4, 576: 6.9e-5, 1024: 1.3e-5, 2304: 4.8e-7}
+# measured worst-level median relative error on the sky-plus-sun map by nodes/texel at level 1
+PREFILTER_CURVE = {24: 6.2e-3, 48: 2.6e-3, 64: 2.4e-3, 128: 1.5e-3, 256: 9e-4}
+QUALITY = {"draft": (64, 24), "default": (256, 64), "high": (1024, 256)}
+
+
+@dataclass
+class Step:
+    kind: str  # dfg, prefilter, sh, preview
+    output: str  # file name in the output folder
+    parameters: dict
+    reason: str
+    expected_error: float | None = None
+
+
+@dataclass
+class Plan:
+    steps: list[Step]
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def step(self, kind: str) -> Step | None:
+        return next((s for s in self.steps if s.kind == kind), None)
+
+
+def _from_curve(curve: dict[int, float], target: float) -> tuple[int, float, bool]:
+    """Smallest samples whose measured error meets the target (else the largest, and False)."""
+    for samples, error in sorted(curve.items()):
+        if error <= target:
+            return samples, error, True
+    samples = max(curve)
+    return samples, curve[samples], False
+
+
+def _levels_for(roughness: float) -> set[int]:
+    last = LEVELS - 1
+    lod = min(max(last * roughness * (2.0 - roughness), 0.0), last)
+    return {int(lod), min(int(lod) + (lod > int(lod)), last)}
+
+
+def make_plan(names: list[str], materials: list[ShadingInputs], *, quality: str = "default",
+              accuracy: float | None = None, sun: bool = False) -> Plan:
+    """The steps for these materials (names for messages)."""
+    lit = [m for m in materials if m.shading_model != "unlit"]
+    steps, skipped, notes = [], [], []
+    cloth_users = [n for n, m in zip(names, materials) if m.shading_model == "cloth" or max(m.sheen_color) > 0]
+    dfg_samples, prefilter_samples = QUALITY[quality]
+    dfg_error = (DFG_CLOTH_CURVE if cloth_users else DFG_CURVE).get(dfg_samples)
+    prefilter_error = PREFILTER_CURVE.get(prefilter_samples)
+    if accuracy is not None:
+        dfg_samples, dfg_error, ok = _from_curve(DFG_CLOTH_CURVE if cloth_users else DFG_CURVE, accuracy)
+        if not ok:
+            notes.append(f"DFG: {accuracy:g} is below the best measured error; using {dfg_samples} samples ({dfg_error:.1e})")
+        prefilter_samples, prefilter_error, ok = _from_curve(PREFILTER_CURVE, accuracy)
+        if not ok:
+            notes.append(f"prefilter: {accuracy:g} is below the best measured median error; using "
+                         f"{prefilter_samples} nodes ({prefilter_error:.1e})")
+    if not lit:
+        skipped.append(("DFG table, prefiltered environment, SH", "every material is unlit"))
+    else:
+        reason = "specular image-based lighting (E = x + f0 (y - x), multiscatter 1 + f0 (1/y - 1))"
+        if cloth_users:
+            reason += f"; cloth channel for {', '.join(cloth_users)}"
+        else:
+            skipped.append(("DFG cloth channel", "no cloth or sheen material"))
+        steps.append(Step("dfg", "dfg.exr", {"size": DFG_SIZE, "samples": dfg_samples, "cloth": bool(cloth_users)},
+                          reason, dfg_error))
+        read, users = set(), {}
+        for name, m in zip(names, materials):
+            if m.shading_model == "unlit":
+                continue
+            for r, what in [(m.perceptual_roughness, "specular")] + \
+                    ([(m.clear_coat_perceptual_roughness, "clear coat")] if m.clear_coat > 0 else []) + \
+                    ([(m.sheen_perceptual_roughness, "sheen")] if m.shading_model == "lit" and max(m.sheen_color) > 0 else []):
+                for level in _levels_for(r):
+                    read.add(level)
+                    users.setdefault(level, []).append(f"{name} {what}")
+        low, high = max(min(read) - 1, 0), min(max(read) + 1, LEVELS - 1)
+        levels = list(range(low, high + 1))
+        unused = [k for k in range(LEVELS) if k not in levels]
+        steps.append(Step("prefilter", "environment_ibl.exr",
+                          {"face": FACE, "levels": LEVELS, "computed": levels, "samples": prefilter_samples},
+                          "levels read by " + "; ".join(f"{k}: {', '.join(sorted(set(users[k])))}" for k in sorted(users))
+                          + " (plus one level either side for interpolation)", prefilter_error))
+        if unused:
+            skipped.append((f"prefiltered levels {unused}", "no material's roughness reads them; the file holds "
+                            "resampled copies of the nearest computed level there"))
+        diffuse = [n for n, m in zip(names, materials)
+                   if m.shading_model == "cloth" or (m.shading_model == "lit" and max(m.diffuse_color) > 0)]
+        if diffuse:
+            steps.append(Step("sh", "environment_sh.json", {"bands": 3},
+                              f"diffuse irradiance for {', '.join(diffuse)}", None))
+        else:
+            skipped.append(("SH irradiance", "no material has a diffuse lobe (all metals)"))
+        coat = [n for n, m in zip(names, materials) if m.shading_model == "lit" and m.clear_coat > 0]
+        aniso = [n for n, m in zip(names, materials) if m.shading_model == "lit" and m.anisotropy != 0]
+        notes.append(f"clear-coat lobe: {', '.join(coat) if coat else 'no material (not computed)'}")
+        notes.append(f"anisotropic lobe: {', '.join(aniso) if aniso else 'no material (not computed)'}")
+    steps.append(Step("preview", "preview.exr", {"spheres": len(materials), "mode": "fast", "sun": sun},
+                      "preview spheres of every material with the scene's bakes (and preview.png)", None))
+    return Plan(steps, skipped, notes)

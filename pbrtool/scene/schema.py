@@ -1,0 +1,60 @@
+"""Pydantic schema of a look-dev scene file (JSON). Paths are relative to the scene file.
+
+    {
+      "name": "sky-lookdev",
+      "environment": {"path": "sky.exr", "rotation": 0},      # or a preset: "studio", "sky", "white"
+      "materials": ["../materials/gold.json", {"name": "red", "baseColor": [0.8, 0.1, 0.1]}],
+      "sun": {"direction": [0.3, 0.8, 0.5], "lux": 100000, "kelvin": 5800},
+      "camera": {"size": 256, "ev100": null, "fov": null},
+      "output": "out",
+      "quality": "default",                                    # draft | default | high
+      "accuracy": 1e-3,                                        # optional target (overrides quality)
+      "half": false
+    }
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from pbrtool.material.schema import Material
+
+__all__ = ["Scene", "EnvironmentRef", "SunSpec", "CameraSpec"]
+
+Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class EnvironmentRef(_Strict):
+    path: str = Field(min_length=1, description="File relative to the scene, or a preset name.")
+    rotation: Finite = 0.0
+
+
+class SunSpec(_Strict):
+    direction: Annotated[list[Finite], Field(min_length=3, max_length=3)]
+    lux: Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)] = 100000.0
+    kelvin: Annotated[float, Field(strict=True, ge=1000, le=40000, allow_inf_nan=False)] = 5800.0
+
+
+class CameraSpec(_Strict):
+    size: Annotated[int, Field(strict=True, ge=16, le=4096)] = 256
+    ev100: Finite | None = None
+    fov: Annotated[float, Field(strict=True, ge=1, le=120)] | None = None
+
+
+class Scene(_Strict):
+    name: str | None = None
+    description: str | None = None
+    environment: EnvironmentRef
+    materials: Annotated[list[Union[str, Material]], Field(min_length=1)]
+    sun: SunSpec | None = None
+    camera: CameraSpec = CameraSpec()
+    output: str = "out"
+    quality: Literal["draft", "default", "high"] = "default"
+    accuracy: Annotated[float, Field(strict=True, gt=0, lt=1, allow_inf_nan=False)] | None = None
+    half: bool = False
