@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import asdict, dataclass, field
 
 from pbrtool.lint import rules as _rules  # noqa: F401  (registers the rules)
 from pbrtool.lint.config import LintConfig
 from pbrtool.lint.registry import RULES, SEVERITIES, Context
 from pbrtool.lint.rules import SCHEMA_RULES
+from pbrtool.lint.scene_rules import SCENE_RULES, is_scene, scene_hits
+from pbrtool.material.jsonpos import JsonSyntaxError, parse_json
 from pbrtool.material.loading import MaterialError, load_material
 
 __all__ = ["Finding", "FileReport", "lint_bytes", "severity_at_least"]
@@ -42,9 +45,34 @@ class FileReport:
         return sum(1 for f in self.findings if f.severity == severity)
 
 
+def _lint_scene(path: str, document, config: LintConfig, report: FileReport) -> FileReport:
+    """A scene file: its own rules, and each inline material through the material rules."""
+    hits = scene_hits(path, document, lambda data: lint_bytes("material", data, config).findings)
+    for key, hit, _ in hits:
+        item = SCENE_RULES[key]
+        line, column = document.position(hit.pointer)
+        report.findings.append(Finding(item.id, item.name, item.severity, hit.pointer, line, column, hit.message, hit.fix))
+    schema_failed = any(key == "scene-schema" for key, _, _ in hits)
+    for index, entry in enumerate(document.value.get("materials", []) if not schema_failed else []):
+        if isinstance(entry, dict):
+            inline = lint_bytes("material", json.dumps(entry).encode(), config)
+            for f in inline.findings:
+                pointer = f"/materials/{index}{f.pointer}"
+                line, column = document.position(pointer)
+                report.findings.append(Finding(f.rule, f.name, f.severity, pointer, line, column, f.message, f.fix))
+    report.findings.sort(key=lambda f: (f.line, f.column, f.rule))
+    return report
+
+
 def lint_bytes(path: str, data: bytes, config: LintConfig) -> FileReport:
     """Lint one file's contents: schema errors if it cannot be loaded, else every enabled rule."""
     report = FileReport(path)
+    try:
+        document = parse_json(data)
+    except JsonSyntaxError:
+        document = None
+    if document is not None and is_scene(document.value):
+        return _lint_scene(path, document, config, report)
     try:
         loaded = load_material(data)
     except MaterialError as error:

@@ -141,6 +141,39 @@ def step_keys(loaded: LoadedScene, plan: Plan) -> dict[str, str]:
     return keys
 
 
+MEASURE_TEXELS = 1 << 20  # maps up to this size get a brute-force check of every computed level
+MEASURE_DIRECTIONS = 24
+
+
+def _measure_prefilter(env, result, computed, expected) -> dict:
+    """Median and 90th-percentile relative error of the computed levels against brute force at
+    random directions (bilinear lookups of the written cubes), for maps small enough; otherwise
+    the benchmark curve's figure."""
+    from pbrtool.ibl import envmap
+    from pbrtool.ibl.brute_force import prefiltered_reference
+
+    if env.texel_count > MEASURE_TEXELS:
+        return {"median_relative": expected, "measured": False,
+                "source": "benchmarks/prefilter_accuracy.py curve on the sky-plus-sun map"}
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(MEASURE_DIRECTIONS, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    errors = []
+    for k in sorted(computed):
+        if k == 0:
+            continue
+        alpha = float(result.roughness[k]) ** 2
+        reference = prefiltered_reference(d, env, alpha)
+        value = envmap.cube_lookup(result.levels[k], d)
+        errors.append(np.abs(value - reference).max(axis=1) / np.maximum(reference.max(axis=1), 1e-12))
+    if not errors:
+        return {"measured": True, "median_relative": 0.0, "p90_relative": 0.0}
+    errors = np.concatenate(errors)
+    return {"measured": True, "median_relative": float(np.median(errors)),
+            "p90_relative": float(np.percentile(errors, 90)), "directions": MEASURE_DIRECTIONS,
+            "note": "includes the texel grid's bilinear interpolation, as a renderer samples it"}
+
+
 def bake_scene(loaded: LoadedScene, *, force: bool = False, log=lambda message: None) -> dict:
     """Run the plan into the output folder; return the manifest (also written as manifest.json)."""
     from pbrtool.ibl import envmap
@@ -230,8 +263,7 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log=lambda message: 
                 "pbrtool:roughness": roughness + [1.0] * (chain - len(roughness)),
                 "pbrtool:computedLevels": sorted(computed), "pbrtool:samples": step.parameters["samples"],
                 "pbrtool:lights": result.lights})
-            error = {"median_relative": step.expected_error, "measured": False,
-                     "source": "benchmarks/prefilter_accuracy.py curve on the sky-plus-sun map"}
+            error = _measure_prefilter(env, result, computed, step.expected_error)
         elif step.kind == "sh":
             coefficients = sh_irradiance(env)
             state["sh"] = coefficients

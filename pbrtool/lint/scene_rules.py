@@ -1,0 +1,74 @@
+"""Lint for scene files: the schema, files that are missing, materials that are not usable or
+not plausible, and environments whose dynamic range overflows the half floats the scene asks for."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pbrtool.lint.registry import Hit, schema_rule
+
+__all__ = ["is_scene", "scene_hits", "SCENE_RULES"]
+
+SCENE_RULES = {
+    "scene-schema": schema_rule("PBR300", "scene-schema", "A scene value of the wrong type or out of range."),
+    "missing-file": schema_rule("PBR301", "missing-file", "A scene names a file that does not exist."),
+    "unusable-material": schema_rule("PBR302", "unusable-material", "A scene's material has schema errors."),
+    "half-overflow": schema_rule("PBR303", "half-overflow", "The environment exceeds 65504 and the scene asks for half floats."),
+}
+
+
+def is_scene(value) -> bool:
+    return isinstance(value, dict) and ("environment" in value or "materials" in value)
+
+
+def scene_hits(path: str, document, material_lint) -> list[tuple[str, Hit, str | None]]:
+    """(rule key, hit, severity override) for a scene document; `material_lint(bytes)` lints a
+    material file's contents and returns its findings."""
+    from pydantic import ValidationError
+
+    from pbrtool.ibl.procedural import PRESETS
+    from pbrtool.scene.schema import Scene
+
+    out = []
+    try:
+        scene = Scene.model_validate(document.value)
+    except ValidationError as error:
+        for item in error.errors():
+            pointer = "/" + "/".join(str(p) for p in item["loc"] if not str(p).startswith(("str", "Material")))
+            out.append(("scene-schema", Hit(pointer, f"{pointer}: {item['msg']}", "see the scene format in the README"), None))
+        return out
+    folder = Path(path).parent if path != "-" else Path.cwd()
+    env = scene.environment.path
+    env_file = folder / env
+    if not env_file.exists() and env not in PRESETS:
+        out.append(("missing-file", Hit("/environment/path", f"environment {env!r} not found (looked for {env_file})",
+                                        f"give a file relative to the scene, or a preset: {', '.join(PRESETS)}"), None))
+    elif env_file.exists() and scene.half:
+        from pbrtool.io.environments import EnvironmentFileError, read_environment
+
+        try:
+            peak = float(read_environment(env_file).image.max())
+        except EnvironmentFileError as problem:
+            out.append(("missing-file", Hit("/environment/path", str(problem), "fix or replace the environment"), None))
+            peak = 0.0
+        if peak > 65504:
+            out.append(("half-overflow", Hit("/half", f"the environment peaks at {peak:.4g}, above the half-float "
+                                             "maximum 65504; its mirror level would be clamped",
+                                             "set \"half\": false (float32 holds a sun)"), None))
+    for index, entry in enumerate(scene.materials):
+        if not isinstance(entry, str):
+            continue
+        file = folder / entry
+        if not file.exists():
+            out.append(("missing-file", Hit(f"/materials/{index}", f"material {entry!r} not found (looked for {file})",
+                                            "fix the path (relative to the scene file)"), None))
+            continue
+        findings = material_lint(file.read_bytes())
+        errors = [f for f in findings if f.severity == "error"]
+        if errors:
+            first = errors[0]
+            out.append(("unusable-material", Hit(f"/materials/{index}",
+                                                 f"material {entry!r} has {len(errors)} errors (first: {first.rule} "
+                                                 f"at {first.line}:{first.column}: {first.message})",
+                                                 f"run pbrtool lint {file}"), None))
+    return out

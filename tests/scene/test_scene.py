@@ -1,0 +1,138 @@
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from pbrtool.cli.main import main
+from pbrtool.lint.config import LintConfig
+from pbrtool.lint.engine import lint_bytes
+from pbrtool.material.derived import shading_inputs
+from pbrtool.material.schema import Material
+from pbrtool.io.images import write_exr
+from pbrtool.scene.bake import SceneError, bake_scene, load_scene
+from pbrtool.scene.plan import make_plan
+
+LIBRARY = Path(__file__).resolve().parents[2] / "materials"
+
+
+def inputs(**properties):
+    return shading_inputs(Material.model_validate(properties))
+
+
+def test_plan_computes_only_the_levels_the_materials_read():
+    plan = make_plan(["chrome"], [inputs(metallic=1, baseColor=[0.9] * 3, roughness=0.25)])
+    prefilter = plan.step("prefilter")
+    assert prefilter.parameters["computed"] == [0, 1, 2, 3]  # lod 1.75 reads 1, 2; one either side
+    skipped = dict(plan.skipped)
+    assert "prefiltered levels [4]" in skipped
+    assert "SH irradiance" in skipped and "DFG cloth channel" in skipped
+    assert plan.step("dfg").parameters["cloth"] is False
+
+
+def test_cloth_and_diffuse_bring_their_bakes():
+    plan = make_plan(["velvet", "plastic"], [inputs(shadingModel="cloth", baseColor=[0.5] * 3),
+                                             inputs(baseColor=[0.5] * 3, roughness=0.5)])
+    assert plan.step("dfg").parameters["cloth"] is True
+    assert "velvet" in plan.step("dfg").reason
+    assert "plastic" in plan.step("sh").reason
+
+
+def test_unlit_only_needs_no_bakes():
+    plan = make_plan(["sign"], [inputs(shadingModel="unlit")])
+    assert [s.kind for s in plan.steps] == ["preview"]
+
+
+def test_accuracy_target_picks_samples_from_the_measured_curves():
+    plan = make_plan(["a"], [inputs(baseColor=[0.5] * 3)], accuracy=1e-4)
+    assert plan.step("dfg").parameters["samples"] == 256 and plan.step("dfg").expected_error <= 1e-4
+    assert plan.step("prefilter").parameters["samples"] == 256  # 1e-4 is below every measured figure
+    assert any("below the best measured" in note for note in plan.notes)
+    coarse = make_plan(["a"], [inputs(baseColor=[0.5] * 3)], accuracy=5e-3)
+    assert coarse.step("dfg").parameters["samples"] == 64 and coarse.step("prefilter").parameters["samples"] == 48
+
+
+@pytest.fixture
+def scene(tmp_path):
+    shutil_copy = lambda name: (tmp_path / name).write_bytes((LIBRARY / name).read_bytes())
+    shutil_copy("gold.json")
+    shutil_copy("plastic.json")
+    write_exr(tmp_path / "sky.exr", np.full((32, 64, 3), 1.0, np.float32) * np.linspace(0.5, 2, 64)[None, :, None])
+    document = {"environment": {"path": "sky.exr"}, "materials": ["gold.json", "plastic.json",
+                {"name": "red", "baseColor": [0.8, 0.2, 0.2], "roughness": 0.6}], "camera": {"size": 16}}
+    path = tmp_path / "scene.json"
+    path.write_text(json.dumps(document))
+    return path
+
+
+def test_bake_writes_outputs_and_a_manifest_then_does_nothing(scene, monkeypatch):
+    import pbrtool.scene.plan as plan_module
+
+    monkeypatch.setattr(plan_module, "FACE", 16)
+    monkeypatch.setattr("pbrtool.scene.bake.FACE", 16)
+    loaded = load_scene(scene)
+    manifest = bake_scene(loaded)
+    out = scene.parent / "out"
+    files = {e["file"] for e in manifest["outputs"]}
+    assert files == {"dfg.exr", "environment_ibl.exr", "environment_sh.json", "preview.exr"}
+    assert (out / "preview.png").exists() and (out / "manifest.json").exists()
+    dfg_entry = next(e for e in manifest["outputs"] if e["file"] == "dfg.exr")
+    assert dfg_entry["error"]["measured"] and dfg_entry["error"]["max_abs"] < 1e-4
+    times = {f: (out / f).stat().st_mtime_ns for f in files}
+    messages = []
+    again = bake_scene(load_scene(scene), log=messages.append)
+    assert messages == ["up to date: nothing to do"] and again == manifest
+    assert {f: (out / f).stat().st_mtime_ns for f in files} == times
+    # change one material: its bakes and the preview are redone, the DFG table is not
+    gold = json.loads((scene.parent / "gold.json").read_text())
+    gold["roughness"] = 0.6
+    (scene.parent / "gold.json").write_text(json.dumps(gold))
+    messages.clear()
+    bake_scene(load_scene(scene), log=messages.append)
+    assert "up to date: dfg.exr" in messages
+    assert any(m.startswith("wrote") and "environment_ibl.exr" in m for m in messages)
+    assert any(m.startswith("wrote") and "preview.exr" in m for m in messages)
+
+
+def test_scene_errors_name_the_file(tmp_path):
+    path = tmp_path / "s.json"
+    path.write_text('{"environment": {"path": "sky"}, "materials": ["none.json"]}')
+    with pytest.raises(SceneError, match="none.json"):
+        load_scene(path)
+    path.write_text('{"environment": {"path": "sky"}, "materials": [], "output": "o"}')
+    with pytest.raises(SceneError, match="/materials"):
+        load_scene(path)
+
+
+def lint(path):
+    return lint_bytes(str(path), path.read_bytes(), LintConfig()).findings
+
+
+def test_scene_lint(tmp_path):
+    (tmp_path / "bad_material.json").write_text('{"roughness": 7}')
+    write_exr(tmp_path / "sun.exr", np.full((8, 16, 3), 1e5, np.float32))
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({"environment": {"path": "sun.exr"}, "half": True,
+                                "materials": ["missing.json", "bad_material.json", {"metallic": 0.5, "baseColor": [0.8] * 3}]}))
+    rules = sorted((f.rule, f.pointer) for f in lint(path))
+    assert rules == [("PBR203", "/materials/2/metallic"), ("PBR301", "/materials/0"),
+                     ("PBR302", "/materials/1"), ("PBR303", "/half")]
+    path.write_text(json.dumps({"environment": {"path": "nowhere.exr"}, "materials": [{"baseColor": [0.5] * 3}]}))
+    assert [f.rule for f in lint(path)] == ["PBR301"]
+    path.write_text(json.dumps({"environment": {"path": "studio"}, "materials": [{"baseColor": [0.5] * 3}]}))
+    assert lint(path) == []
+
+
+def test_plan_and_bake_commands(scene, monkeypatch):
+    monkeypatch.setattr("pbrtool.scene.plan.FACE", 16)
+    monkeypatch.setattr("pbrtool.scene.bake.FACE", 16)
+    result = CliRunner().invoke(main, ["plan", str(scene)])
+    assert result.exit_code == 0 and "compute dfg.exr" in result.output and "because" in result.output
+    data = json.loads(CliRunner().invoke(main, ["plan", "--format", "json", str(scene)]).output)
+    assert [s["kind"] for s in data["steps"]] == ["dfg", "prefilter", "sh", "preview"]
+    broken = scene.parent / "broken.json"
+    broken.write_text('{"environment": {"path": "sky"}, "materials": ["nope.json"]}')
+    result = CliRunner().invoke(main, ["bake", str(broken), str(scene), "-q"])
+    assert result.exit_code == 1 and "nope.json" in result.output
+    assert (scene.parent / "out" / "manifest.json").exists()  # the good scene still baked
