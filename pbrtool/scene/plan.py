@@ -65,6 +65,8 @@ def make_plan(names: list[str], materials: list[ShadingInputs], *, quality: str 
     steps, skipped, notes = [], [], []
     cloth_users = [n for n, m in zip(names, materials) if m.shading_model == "cloth" or max(m.sheen_color) > 0]
     dfg_samples, prefilter_samples = QUALITY[quality]
+    if quality == "default" and cloth_users:
+        dfg_samples = 576  # the cloth channel needs it for 1e-4 (DFG_CLOTH_CURVE)
     dfg_error = (DFG_CLOTH_CURVE if cloth_users else DFG_CURVE).get(dfg_samples)
     prefilter_error = PREFILTER_CURVE.get(prefilter_samples)
     if accuracy is not None:
