@@ -136,3 +136,27 @@ def test_plan_and_bake_commands(scene, monkeypatch):
     result = CliRunner().invoke(main, ["bake", str(broken), str(scene), "-q"])
     assert result.exit_code == 1 and "nope.json" in result.output
     assert (scene.parent / "out" / "manifest.json").exists()  # the good scene still baked
+
+
+@pytest.mark.slow
+def test_parallel_bake_through_dask_matches_serial(tmp_path, monkeypatch):
+    """A local Dask cluster on loopback bakes two scenes to the same bytes as a serial run, and a
+    broken scene is reported without stopping the others."""
+    pytest.importorskip("distributed")
+    for folder in ("serial", "parallel"):
+        base = tmp_path / folder
+        base.mkdir()
+        for name, preset in (("a", "white"), ("b", "sky")):
+            (base / f"{name}.json").write_text(json.dumps({
+                "environment": {"path": preset}, "quality": "draft", "camera": {"size": 16},
+                "output": f"out_{name}", "materials": [{"baseColor": [0.5, 0.5, 0.5], "roughness": 0.7}]}))
+        (base / "broken.json").write_text('{"environment": {"path": "sky"}, "materials": ["nope.json"]}')
+    serial = CliRunner().invoke(main, ["bake", str(tmp_path / "serial"), "-q"])
+    parallel = CliRunner().invoke(main, ["bake", str(tmp_path / "parallel"), "--workers", "2", "-q"])
+    assert serial.exit_code == parallel.exit_code == 1
+    assert "nope.json" in parallel.output
+    for name in ("a", "b"):
+        for file in ("dfg.exr", "environment_ibl.exr", "environment_sh.json", "preview.exr", "preview.png"):
+            one = (tmp_path / "serial" / f"out_{name}" / file).read_bytes()
+            two = (tmp_path / "parallel" / f"out_{name}" / file).read_bytes()
+            assert one == two, (name, file)
