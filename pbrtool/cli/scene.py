@@ -22,12 +22,16 @@ def _load(path: Path):
 @click.command("plan")
 @click.argument("scene", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--format", "output_format", type=click.Choice(["text", "json"]), default="text", show_default=True)
-def plan(scene, output_format):
+@click.option("--accuracy", type=click.FloatRange(0, 1, min_open=True, max_open=True), default=None,
+              help="Error target (overrides the scene's): sample counts come from the measured error curves.")
+def plan(scene, output_format, accuracy):
     """Print what `pbrtool bake` will compute for a scene, why, and what it skips.
 
     Example: pbrtool plan lookdev/sky.json
     """
     loaded = _load(scene)
+    if accuracy is not None:
+        loaded.scene = loaded.scene.model_copy(update={"accuracy": accuracy})
     result = loaded.plan()
     if output_format == "json":
         click.echo(json.dumps({
@@ -46,11 +50,14 @@ def plan(scene, output_format):
         click.echo(f"  note    {note}")
 
 
-def _bake_one(path: str, force: bool) -> dict:
+def _bake_one(path: str, force: bool, accuracy: float | None = None, log=lambda message: None) -> dict:
     """One scene's bake (a task for Dask workers too): the manifest, or SceneError."""
     from pbrtool.scene.bake import bake_scene, load_scene
 
-    return bake_scene(load_scene(Path(path)), force=force)
+    loaded = load_scene(Path(path))
+    if accuracy is not None:
+        loaded.scene = loaded.scene.model_copy(update={"accuracy": accuracy})
+    return bake_scene(loaded, force=force, log=log)
 
 
 def _scenes(paths) -> list[Path]:
@@ -67,8 +74,10 @@ def _scenes(paths) -> list[Path]:
               help="Bake scenes in parallel in this many local Dask worker processes (needs pbrtool[dask]).")
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Use an existing Dask cluster (e.g. tcp://10.0.0.5:8786) instead of local workers.")
+@click.option("--accuracy", type=click.FloatRange(0, 1, min_open=True, max_open=True), default=None,
+              help="Error target for every scene (overrides the scenes' own).")
 @click.option("-q", "--quiet", is_flag=True)
-def bake(scenes, force, workers, scheduler, quiet):
+def bake(scenes, force, workers, scheduler, accuracy, quiet):
     """Bake what each scene needs (DFG, prefiltered levels, SH) and render its previews, into the
     scene's output folder with a manifest.json; unchanged inputs are not recomputed. Folders bake
     every *.json scene in them; with --workers or --scheduler the scenes bake in parallel through
@@ -79,7 +88,7 @@ def bake(scenes, force, workers, scheduler, quiet):
       pbrtool bake lookdev/sky.json
       pbrtool bake lookdev/ --workers 2
     """
-    from pbrtool.scene.bake import SceneError, bake_scene, load_scene
+    from pbrtool.scene.bake import SceneError
 
     log = (lambda message: None) if quiet else click.echo
     paths = _scenes(scenes)
@@ -87,7 +96,7 @@ def bake(scenes, force, workers, scheduler, quiet):
     if workers == 1 and scheduler is None:
         for path in paths:
             try:
-                manifest = bake_scene(load_scene(path), force=force, log=log)
+                manifest = _bake_one(str(path), force, accuracy, log)
             except SceneError as problem:
                 click.echo(f"error: {path}: {problem}", err=True)
                 failed.append(path)
@@ -95,12 +104,12 @@ def bake(scenes, force, workers, scheduler, quiet):
             if not quiet:
                 click.echo(f"{path}: {len(manifest['outputs'])} outputs, manifest in its output folder")
     else:
-        failed = _bake_distributed(paths, force, workers, scheduler, quiet)
+        failed = _bake_distributed(paths, force, accuracy, workers, scheduler, quiet)
     if failed:
         raise InputProblem(f"{len(failed)} of {len(paths)} scenes failed: {', '.join(map(str, failed))}")
 
 
-def _bake_distributed(paths, force, workers, scheduler, quiet) -> list[Path]:
+def _bake_distributed(paths, force, accuracy, workers, scheduler, quiet) -> list[Path]:
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
@@ -126,7 +135,7 @@ def _bake_distributed(paths, force, workers, scheduler, quiet) -> list[Path]:
         raise InputProblem(f"cannot reach the Dask scheduler {scheduler}: {problem}") from None
     failed = []
     try:
-        futures = {client.submit(_bake_one, str(path), force, pure=False): path for path in paths}
+        futures = {client.submit(_bake_one, str(path), force, accuracy, pure=False): path for path in paths}
         with progress_bar(len(futures), "scenes", quiet) as advance:
             for future in as_completed(futures):
                 path = futures[future]

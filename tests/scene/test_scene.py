@@ -160,3 +160,11 @@ def test_parallel_bake_through_dask_matches_serial(tmp_path, monkeypatch):
             one = (tmp_path / "serial" / f"out_{name}" / file).read_bytes()
             two = (tmp_path / "parallel" / f"out_{name}" / file).read_bytes()
             assert one == two, (name, file)
+
+
+def test_accuracy_flag_changes_the_plan(scene):
+    coarse = json.loads(CliRunner().invoke(main, ["plan", "--format", "json", "--accuracy", "5e-3", str(scene)]).output)
+    fine = json.loads(CliRunner().invoke(main, ["plan", "--format", "json", "--accuracy", "1e-4", str(scene)]).output)
+    samples = lambda plan: [s["parameters"]["samples"] for s in plan["steps"] if s["kind"] == "dfg"][0]
+    assert samples(coarse) < samples(fine)
+    assert CliRunner().invoke(main, ["plan", "--accuracy", "0", str(scene)]).exit_code == 2
