@@ -50,8 +50,11 @@ def _lint_scene(path: str, document, config: LintConfig, report: FileReport) -> 
     hits = scene_hits(path, document, lambda data: lint_bytes("material", data, config).findings)
     for key, hit, _ in hits:
         item = SCENE_RULES[key]
+        if not config.enabled(item):
+            continue
         line, column = document.position(hit.pointer)
-        report.findings.append(Finding(item.id, item.name, item.severity, hit.pointer, line, column, hit.message, hit.fix))
+        report.findings.append(Finding(item.id, item.name, config.severity_of(item), hit.pointer, line, column,
+                                       hit.message, hit.fix))
     schema_failed = any(key == "scene-schema" for key, _, _ in hits)
     for index, entry in enumerate(document.value.get("materials", []) if not schema_failed else []):
         if isinstance(entry, dict):

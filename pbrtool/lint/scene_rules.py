@@ -5,14 +5,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pbrtool.lint.registry import Hit, schema_rule
+from pbrtool.lint.registry import Hit, rule, schema_rule
 
 __all__ = ["is_scene", "scene_hits", "SCENE_RULES"]
+
+@rule("PBR304", "below-baked-range", "warning", "A material reads prefiltered levels the scene's last bake did not compute.")
+def _below_baked_range(material, context):
+    return ()  # a scene rule: checked in scene_hits, never on a material alone
+
 
 SCENE_RULES = {
     "scene-schema": schema_rule("PBR300", "scene-schema", "A scene value of the wrong type or out of range."),
     "missing-file": schema_rule("PBR301", "missing-file", "A scene names a file that does not exist."),
     "unusable-material": schema_rule("PBR302", "unusable-material", "A scene's material has schema errors."),
+    "below-baked-range": None,  # filled below (a lint rule, not a schema rule)
     "half-overflow": schema_rule("PBR303", "half-overflow", "The environment exceeds 65504 and the scene asks for half floats."),
 }
 
@@ -55,6 +61,7 @@ def scene_hits(path: str, document, material_lint) -> list[tuple[str, Hit, str |
             out.append(("half-overflow", Hit("/half", f"the environment peaks at {peak:.4g}, above the half-float "
                                              "maximum 65504; its mirror level would be clamped",
                                              "set \"half\": false (float32 holds a sun)"), None))
+    out.extend(_baked_range_hits(folder, scene))
     for index, entry in enumerate(scene.materials):
         if not isinstance(entry, str):
             continue
@@ -72,3 +79,43 @@ def scene_hits(path: str, document, material_lint) -> list[tuple[str, Hit, str |
                                                  f"at {first.line}:{first.column}: {first.message})",
                                                  f"run pbrtool lint {file}"), None))
     return out
+
+
+from pbrtool.lint.registry import RULES as _RULES  # noqa: E402
+
+SCENE_RULES["below-baked-range"] = _RULES["PBR304"]
+
+
+def _baked_range_hits(folder: Path, scene) -> list:
+    """Materials whose roughness reads prefiltered levels outside those the output folder's last
+    bake computed (its manifest): the bake is stale for them."""
+    import json
+
+    from pbrtool.material.derived import shading_inputs
+    from pbrtool.material.loading import MaterialError, load_material
+    from pbrtool.scene.plan import _levels_for
+
+    manifest = folder / scene.output / "manifest.json"
+    try:
+        outputs = json.loads(manifest.read_text())["outputs"]
+        computed = set(next(o for o in outputs if o["kind"] == "prefilter")["parameters"]["computed"])
+    except (OSError, ValueError, KeyError, StopIteration, TypeError):
+        return []
+    hits = []
+    for index, entry in enumerate(scene.materials):
+        try:
+            material = load_material((folder / entry).read_bytes()).material if isinstance(entry, str) else entry
+        except (OSError, MaterialError):
+            continue
+        inputs = shading_inputs(material)
+        if inputs.shading_model == "unlit":
+            continue
+        needed = _levels_for(inputs.perceptual_roughness)
+        missing = sorted(needed - computed)
+        if missing:
+            hits.append(("below-baked-range", Hit(
+                f"/materials/{index}",
+                f"roughness {inputs.perceptual_roughness:g} reads prefiltered levels {missing}, which the last bake "
+                f"({manifest}) did not compute (it has {sorted(computed)})",
+                "run pbrtool bake on the scene again"), None))
+    return hits

@@ -124,6 +124,20 @@ def test_scene_lint(tmp_path):
     assert lint(path) == []
 
 
+def test_scene_lint_finds_a_stale_bake(scene, monkeypatch):
+    monkeypatch.setattr("pbrtool.scene.plan.FACE", 16)
+    monkeypatch.setattr("pbrtool.scene.bake.FACE", 16)
+    document = json.loads(scene.read_text())
+    document["materials"] = [{"metallic": 1, "baseColor": [0.9] * 3, "roughness": 0.1}]
+    scene.write_text(json.dumps(document))
+    bake_scene(load_scene(scene))  # computes levels 0-2 only
+    assert lint(scene) == []
+    document["materials"][0]["roughness"] = 0.9
+    scene.write_text(json.dumps(document))
+    (finding,) = lint(scene)
+    assert finding.rule == "PBR304" and finding.pointer == "/materials/0" and "pbrtool bake" in finding.fix
+
+
 def test_plan_and_bake_commands(scene, monkeypatch):
     monkeypatch.setattr("pbrtool.scene.plan.FACE", 16)
     monkeypatch.setattr("pbrtool.scene.bake.FACE", 16)
