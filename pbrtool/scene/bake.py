@@ -287,7 +287,12 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log=lambda message: 
                 direction = np.asarray(scene.sun.direction, np.float64)
                 sun = Sun(direction / np.linalg.norm(direction), scene.sun.lux, sun_color(scene.sun.kelvin))
             settings = PreviewSettings(cell=scene.camera.size, columns=len(inputs), fov_deg=scene.camera.fov, sun=sun)
-            picture = render_preview(inputs, settings, image, table, lighting)
+            shown = image
+            if scene.environment.rotation:  # the background turned like the lighting
+                height, width = image.shape[:2]
+                d = envmap.latlong_directions(width, height).reshape(-1, 3)
+                shown = env.lookup(d).reshape(height, width, 3).astype(np.float32)
+            picture = render_preview(inputs, settings, shown, table, lighting)
             ev100 = scene.camera.ev100
             if ev100 is None:
                 ev100 = auto_ev100(picture.radiance[picture.sphere_mask] @ np.array([0.2126, 0.7152, 0.0722]))
