@@ -30,7 +30,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pbrtool.shading.brdf import ALPHA_MIN, d_charlie, d_ggx, v_neubelt, v_smith_ggx_correlated
+from pbrtool.shading.brdf import ALPHA_MIN, d_charlie, v_neubelt, v_smith_ggx_correlated
 from pbrtool.shading.sampling import hammersley
 
 __all__ = [

@@ -22,7 +22,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
-from pbrtool.material.derived import CLEAR_COAT_F0
 from pbrtool.render.model import SurfaceModel, tangent_frame
 from pbrtool.shading import brdf, sampling
 

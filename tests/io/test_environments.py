@@ -4,7 +4,7 @@ import pytest
 
 from pbrtool.io.environments import (EnvironmentFileError, full_chain, read_environment,
                                      write_environment_levels)
-from pbrtool.io.images import ImageWriteError, read_attributes, read_image, write_exr
+from pbrtool.io.images import ImageWriteError, read_image, write_exr
 
 
 def latlong(tmp_path, image, name="env.exr", **attributes):
