@@ -127,18 +127,15 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
         if not sweeps:
             sweeps = list(DEFAULT_CHART)
     spheres = []
-    for name, material in sources:
+    for _, material in sources:
         if not sweeps:
             spheres.append(material)
             continue
         for values in itertools.product(*[v for _, v in sweeps[::-1]]):
             changes = dict(zip([n for n, _ in sweeps[::-1]], values))
             try:
-                spheres.append(Material.model_validate({**material.model_dump(exclude_unset=True, exclude={"baseColor", "sheenColor"}),
-                                                        "baseColor": material.baseColor.to_json(),
-                                                        **({"sheenColor": material.sheenColor.to_json()} if material.sheenColor else {}),
-                                                        **changes}))
-            except Exception as problem:  # a sweep value outside the parameter's domain
+                spheres.append(material.with_changes(**changes))
+            except ValueError as problem:  # a sweep value outside the parameter's domain
                 raise click.BadParameter(f"{changes}: {problem}", param_hint="--grid") from None
     columns = len(sweeps[0][1]) if sweeps else len(spheres)
     inputs = [shading_inputs(m) for m in spheres]

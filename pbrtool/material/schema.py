@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_serializer, field_validator
 
 from pbrtool.material.color import Color
 
@@ -114,6 +114,14 @@ class Material(BaseModel):
     @classmethod
     def _colors(cls, value: Any) -> Color | None:
         return _to_color(value)
+
+    @field_serializer("baseColor", "sheenColor")
+    def _dump_colors(self, value: Color | None):
+        return None if value is None else value.to_json()
+
+    def with_changes(self, **changes) -> "Material":
+        """A copy with some properties changed, validated like a file (ValidationError if not)."""
+        return Material.model_validate({**self.model_dump(exclude_unset=True), **changes})
 
     def is_set(self, name: str) -> bool:
         """Whether the file gave this property (as opposed to taking the default)."""

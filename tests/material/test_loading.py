@@ -84,3 +84,12 @@ def test_issue_positions_point_into_the_file():
 def test_all_problems_are_reported_at_once():
     issues = issues_of('{"roughness": 2, "metallic": "x", "colour": 1}')
     assert sorted(i.pointer for i in issues) == ["/colour", "/metallic", "/roughness"]
+
+
+def test_with_changes_keeps_what_was_set_and_validates():
+    material = load_material('{"baseColor": {"linear": [0.2, 0.3, 0.4]}, "roughness": 0.3}').material
+    changed = material.with_changes(metallic=1.0)
+    assert changed.baseColor == material.baseColor and changed.roughness == 0.3 and changed.metallic == 1.0
+    assert changed.is_set("metallic") and not changed.is_set("reflectance")
+    with pytest.raises(ValueError):
+        material.with_changes(roughness=2.0)
