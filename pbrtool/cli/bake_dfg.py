@@ -28,8 +28,9 @@ MAX_SIZE = 4096
 @click.option("--half", is_flag=True, help="Store half floats instead of float32.")
 @click.option("--png", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write an 8-bit picture of the table (values x 255, clipped to [0, 1]).")
-@click.option("--format", "output_format", type=click.Choice(["exr", "header"]), default="exr", show_default=True,
-              help="exr: OpenEXR image; header: a C/C++ header with the table as an array, to embed in an engine.")
+@click.option("--format", "output_format", type=click.Choice(["exr", "header", "glsl"]), default="exr",
+              show_default=True, help="exr: OpenEXR image; header: a C/C++ header with the table as an array; "
+              "glsl: a GLSL const array, to embed in an engine or shader.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar, no summary.")
 def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_format, quiet):
     """Bake the split-sum DFG table (with the multiscatter term) for image-based lighting.
@@ -43,14 +44,15 @@ def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_for
       pbrtool bake-dfg
       pbrtool bake-dfg -o dfg.exr --size 128 --cloth --png dfg.png
       pbrtool bake-dfg --format header -o dfg.h --half
+      pbrtool bake-dfg --format glsl -o dfg.glsl --size 32
     """
     from pbrtool import __version__
     from pbrtool.ibl.dfg import DfgQuality, bake, default_samples, estimate_error, to_layout
-    from pbrtool.io.dfg_files import write_dfg_header, write_dfg_png
+    from pbrtool.io.dfg_files import write_dfg_glsl, write_dfg_header, write_dfg_png
     from pbrtool.io.images import ImageWriteError, write_exr
 
     if output is None:
-        output = Path("dfg.h" if output_format == "header" else "dfg.exr")
+        output = Path({"header": "dfg.h", "glsl": "dfg.glsl"}.get(output_format, "dfg.exr"))
     if samples is None:
         samples = default_samples(method, cloth)
     quality = DfgQuality(method, samples)
@@ -77,6 +79,8 @@ def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_for
     try:
         if output_format == "header":
             write_dfg_header(output, image, attributes, half=half)
+        elif output_format == "glsl":
+            write_dfg_glsl(output, image, attributes)
         else:
             write_exr(output, image, channels=channels, attributes=attributes, half=half)
         if png is not None:

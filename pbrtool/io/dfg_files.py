@@ -10,7 +10,7 @@ import numpy as np
 from pbrtool.io.files import write_text_atomic
 from pbrtool.io.images import write_png
 
-__all__ = ["write_dfg_header", "write_dfg_png"]
+__all__ = ["write_dfg_header", "write_dfg_glsl", "write_dfg_png"]
 
 
 def write_dfg_header(path: Path, image: np.ndarray, attributes: Mapping[str, object], *, half: bool) -> None:
@@ -34,6 +34,20 @@ def write_dfg_header(path: Path, image: np.ndarray, attributes: Mapping[str, obj
         lines.append(f"const float PBRTOOL_DFG_LUT[{flat.size}] = {{")
     lines += ["    " + row + "," for row in body]
     lines.append("};")
+    write_text_atomic(path, "\n".join(lines) + "\n")
+
+
+def write_dfg_glsl(path: Path, image: np.ndarray, attributes: Mapping[str, object]) -> None:
+    """A GLSL (ES 3.0 / 3.30+) include: the table as a const float array constructor, row by row
+    from the top scanline, channels interleaved, with the texel layout in the comments."""
+    size, _, count = image.shape
+    flat = image.astype(np.float32).ravel()
+    lines = [f"// {key}: {value}" for key, value in attributes.items()]
+    lines += [f"const int PBRTOOL_DFG_SIZE = {size};", f"const int PBRTOOL_DFG_CHANNELS = {count};",
+              f"const float PBRTOOL_DFG_LUT[{flat.size}] = float[{flat.size}]("]
+    rows = [", ".join(f"{float(v):.9e}" for v in flat[i : i + 8]) for i in range(0, flat.size, 8)]
+    lines += ["    " + row + ("," if k < len(rows) - 1 else "") for k, row in enumerate(rows)]
+    lines.append(");")
     write_text_atomic(path, "\n".join(lines) + "\n")
 
 

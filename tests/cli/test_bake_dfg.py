@@ -74,3 +74,13 @@ def test_unwritable_output_is_a_clear_error(tmp_path):
     result = run("-o", str(tmp_path / "missing" / "dfg.exr"), "--size", "4")
     assert result.exit_code == 1
     assert "missing" in result.output and "Traceback" not in result.output
+
+
+def test_glsl_format(tmp_path):
+    out = tmp_path / "dfg.glsl"
+    assert run("--format", "glsl", "-o", str(out), "--size", "4").exit_code == 0
+    text = out.read_text()
+    assert "const float PBRTOOL_DFG_LUT[32] = float[32](" in text and text.rstrip().endswith(");")
+    body = text.split("float[32](", 1)[1].rsplit(");", 1)[0]
+    values = np.array([float(v) for v in body.replace("\n", " ").split(",")])
+    assert np.allclose(values, dfg.bake(4).astype(np.float32).ravel(), atol=1e-7)
