@@ -97,8 +97,9 @@ def bake(scenes, force, workers, scheduler, accuracy, quiet):
         for path in paths:
             try:
                 manifest = _bake_one(str(path), force, accuracy, log)
-            except SceneError as problem:
-                click.echo(f"error: {path}: {problem}", err=True)
+            except (SceneError, click.ClickException) as problem:
+                message = problem.message if isinstance(problem, click.ClickException) else str(problem)
+                click.echo(f"error: {path}: {message}", err=True)
                 failed.append(path)
                 continue
             if not quiet:
