@@ -1,0 +1,56 @@
+"""Property tests: the position-keeping parser agrees with the standard library on any JSON, and
+linting any bytes yields findings, never an exception."""
+
+import json
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pbrtool.lint.config import LintConfig
+from pbrtool.lint.engine import lint_bytes
+from pbrtool.material.jsonpos import JsonSyntaxError, parse_json
+
+scalars = st.none() | st.booleans() | st.integers(-10**20, 10**20) | \
+    st.floats(allow_nan=False, allow_infinity=False) | st.text(max_size=20)
+documents = st.recursive(scalars, lambda children: st.lists(children, max_size=5) |
+                         st.dictionaries(st.text(max_size=10), children, max_size=5), max_leaves=30)
+
+
+@settings(max_examples=300, deadline=None)
+@given(documents, st.sampled_from([None, 2]), st.booleans())
+def test_values_match_the_standard_library(value, indent, ascii_only):
+    text = json.dumps(value, indent=indent, ensure_ascii=ascii_only)
+    assert parse_json(text).value == json.loads(text)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.binary(max_size=200))
+def test_any_bytes_lint_without_an_exception(data):
+    report = lint_bytes("fuzz.json", data, LintConfig())
+    for finding in report.findings:
+        assert finding.line >= 1 and finding.column >= 1 and finding.rule.startswith("PBR")
+
+
+@settings(max_examples=200, deadline=None)
+@given(documents)
+def test_any_json_document_lints_without_an_exception(value):
+    report = lint_bytes("doc.json", json.dumps(value).encode(), LintConfig())
+    assert all(f.rule.startswith("PBR") for f in report.findings)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.text(max_size=60))
+def test_text_either_parses_like_json_or_raises_a_positioned_error(text):
+    try:
+        expected = json.loads(text)
+    except (ValueError, RecursionError):
+        expected = "error"
+    try:
+        got = parse_json(text).value
+    except JsonSyntaxError as error:
+        assert error.line >= 1 and error.column >= 1
+        got = "error"
+    if expected == "error":
+        assert got == "error"  # never more lenient than the standard
+    elif got != "error":
+        assert got == expected or (got != got and expected != expected)  # NaN compares unequal
