@@ -214,6 +214,7 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log=lambda message: 
         return json.loads(manifest_path.read_text())
     image = _environment(loaded)
     env = Environment("latlong", image, rotation=scene.environment.rotation)
+    command = f"pbrtool bake {loaded.path.name}"
     entries, state = [], {}
     for step in plan.steps:
         key = keys[step.output]
@@ -238,7 +239,7 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log=lambda message: 
             measured = estimate_error(step.parameters["size"], table, cloth=step.parameters["cloth"], quality=quality)
             error = {"max_abs": float(measured.max()), "measured": True}
             write_exr(target, table, channels=["R", "G", "B"][: table.shape[-1]],
-                      attributes={"pbrtool:version": __version__, "pbrtool:table": "dfg", "pbrtool:layout": "filament",
+                      attributes={"pbrtool:version": __version__, "pbrtool:command": command, "pbrtool:table": "dfg", "pbrtool:layout": "filament",
                                   "pbrtool:samples": step.parameters["samples"], "pbrtool:size": step.parameters["size"],
                                   "pbrtool:estimatedMaxError": [float(e) for e in measured]})
             state["dfg"] = table
@@ -259,7 +260,7 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log=lambda message: 
             chain = max(files[0].shape[:2]).bit_length()
             roughness = [float(r) for r in result.roughness]
             write_environment_levels(target, files, "cube", half=scene.half, clamp=scene.half, attributes={
-                "pbrtool:version": __version__, "pbrtool:levels": step.parameters["levels"], "pbrtool:layout": "cube",
+                "pbrtool:version": __version__, "pbrtool:command": command, "pbrtool:levels": step.parameters["levels"], "pbrtool:layout": "cube",
                 "pbrtool:roughness": roughness + [1.0] * (chain - len(roughness)),
                 "pbrtool:computedLevels": sorted(computed), "pbrtool:samples": step.parameters["samples"],
                 "pbrtool:lights": result.lights})
@@ -297,7 +298,8 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log=lambda message: 
             if ev100 is None:
                 ev100 = auto_ev100(picture.radiance[picture.sphere_mask] @ np.array([0.2126, 0.7152, 0.0722]))
             write_exr(target, picture.radiance, channels=["R", "G", "B"],
-                      attributes={"pbrtool:version": __version__, "pbrtool:ev100": float(ev100)})
+                      attributes={"pbrtool:version": __version__, "pbrtool:command": command,
+                                  "pbrtool:ev100": float(ev100)})
             write_png(target.with_suffix(".png"), to_srgb8(picture.radiance, exposure_from_ev100(ev100)))
         seconds = time.perf_counter() - start
         entries.append({"file": step.output, "kind": step.kind, "parameters": step.parameters, "reason": step.reason,
