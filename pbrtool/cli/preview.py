@@ -94,7 +94,9 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
     import numpy as np
 
     from pbrtool.cli.scene_inputs import load_environment, load_ibl, sun_color
+    from pbrtool.colour_science import rec709_luminance_weights
     from pbrtool.ibl.dfg import DfgQuality, bake
+    from pbrtool.io.files import read_input
     from pbrtool.io.images import ImageWriteError, write_exr, write_png
     from pbrtool.material.derived import shading_inputs
     from pbrtool.material.loading import MaterialError, load_material
@@ -115,8 +117,6 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
     sources = []
     for path in materials:
         try:
-            from pbrtool.io.files import read_input
-
             sources.append((Path(path).stem if path != "-" else "stdin", load_material(read_input(path)).material))
         except MaterialError as problem:
             details = "; ".join(f"{i.line}:{i.column} {i.message}" for i in problem.issues)
@@ -140,10 +140,7 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
     columns = len(sweeps[0][1]) if sweeps else len(spheres)
     inputs = [shading_inputs(m) for m in spheres]
 
-    try:
-        environment = load_environment(env, env_scale)
-    except InputProblem:
-        raise
+    environment = load_environment(env, env_scale)
     needs_cloth = any(i.shading_model == "cloth" or max(i.sheen_color) > 0 for i in inputs)
     dfg = DfgTable(bake(64, cloth=needs_cloth, quality=DfgQuality("quadrature", 256)))
     sun_light = None
@@ -168,7 +165,7 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
         if aperture is not None:
             ev100 = ev100_from_camera(aperture, shutter, iso)
         else:
-            luminance = main_image.radiance[spheres_mask] @ np.array([0.2126, 0.7152, 0.0722])
+            luminance = main_image.radiance[spheres_mask] @ rec709_luminance_weights()
             ev100 = auto_ev100(luminance)
     exposure = exposure_from_ev100(ev100)
     command = f"pbrtool preview --mode {mode} --size {size} --spp {spp} --seed {seed}"

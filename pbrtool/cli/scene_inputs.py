@@ -36,18 +36,17 @@ def load_environment(env: str, scale: float = 1.0) -> np.ndarray:
 
 def needed_levels(materials, levels: int = 5) -> set[int]:
     """Prefiltered levels the materials' specular, clear-coat and sheen lookups read."""
-    from pbrtool.render.split_sum import IblLighting
+    from pbrtool.ibl.prefilter import levels_read
 
-    probe = IblLighting([None] * levels, np.zeros(levels), np.zeros((9, 3)))
     needed = set()
     for m in materials:
         if m.shading_model == "unlit":
             continue
-        needed |= probe.levels_for(m.perceptual_roughness)
+        needed |= levels_read(m.perceptual_roughness, levels)
         if m.clear_coat > 0:
-            needed |= probe.levels_for(m.clear_coat_perceptual_roughness)
+            needed |= levels_read(m.clear_coat_perceptual_roughness, levels)
         if m.shading_model == "lit" and max(m.sheen_color) > 0:
-            needed |= probe.levels_for(m.sheen_perceptual_roughness)
+            needed |= levels_read(m.sheen_perceptual_roughness, levels)
     return needed
 
 

@@ -93,7 +93,8 @@ def _baked_range_hits(folder: Path, scene) -> list:
 
     from pbrtool.material.derived import shading_inputs
     from pbrtool.material.loading import MaterialError, load_material
-    from pbrtool.scene.plan import _levels_for
+    from pbrtool.ibl.prefilter import levels_read
+    from pbrtool.scene.plan import LEVELS
 
     manifest = folder / scene.output / "manifest.json"
     try:
@@ -110,7 +111,7 @@ def _baked_range_hits(folder: Path, scene) -> list:
         inputs = shading_inputs(material)
         if inputs.shading_model == "unlit":
             continue
-        needed = _levels_for(inputs.perceptual_roughness)
+        needed = levels_read(inputs.perceptual_roughness, LEVELS)
         missing = sorted(needed - computed)
         if missing:
             hits.append(("below-baked-range", Hit(

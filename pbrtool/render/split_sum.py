@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
+from pbrtool.ibl.prefilter import lod_for
 from pbrtool.material.derived import CLEAR_COAT_F0
 from pbrtool.render.model import SurfaceModel, tangent_frame
 from pbrtool.shading import brdf, sh
@@ -33,22 +34,13 @@ class IblLighting:
     roughness: NDArray
     sh_coefficients: NDArray
 
-    def levels_for(self, perceptual_roughness: float) -> set[int]:
-        """The (at most two) levels a lookup at this roughness reads."""
-        lod = self.lod(perceptual_roughness)
-        return {int(np.floor(lod)), min(int(np.ceil(lod)), len(self.roughness) - 1)}
-
-    def lod(self, perceptual_roughness: float) -> float:
-        last = len(self.roughness) - 1
-        return float(np.clip(last * perceptual_roughness * (2.0 - perceptual_roughness), 0.0, last))
-
     def prefiltered(self, directions: NDArray, perceptual_roughness: float) -> NDArray:
         """Trilinear lookup at lod = (L-1) r (2 - r) (Filament's mapping; level k holds r_k)."""
         last = len(self.levels) - 1
-        lod = self.lod(perceptual_roughness)
+        lod = lod_for(perceptual_roughness, len(self.levels))
         low = int(np.floor(lod))
         value = envmap.cube_lookup(self.levels[low], directions).astype(np.float64)
-        if lod > low and low < last:  # both levels exist: levels_for() asked for them
+        if lod > low and low < last:  # both levels exist: levels_read() asked for them
             value += (lod - low) * (envmap.cube_lookup(self.levels[low + 1], directions) - value)
         return value
 

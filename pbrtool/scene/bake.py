@@ -296,7 +296,9 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log=lambda message: 
             picture = render_preview(inputs, settings, shown, table, lighting)
             ev100 = scene.camera.ev100
             if ev100 is None:
-                ev100 = auto_ev100(picture.radiance[picture.sphere_mask] @ np.array([0.2126, 0.7152, 0.0722]))
+                from pbrtool.colour_science import rec709_luminance_weights
+
+                ev100 = auto_ev100(picture.radiance[picture.sphere_mask] @ rec709_luminance_weights())
             write_exr(target, picture.radiance, channels=["R", "G", "B"],
                       attributes={"pbrtool:version": __version__, "pbrtool:command": command,
                                   "pbrtool:ev100": float(ev100)})

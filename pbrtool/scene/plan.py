@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from pbrtool.ibl.prefilter import levels_read
 from pbrtool.material.derived import ShadingInputs
 
 __all__ = ["Step", "Plan", "make_plan", "DFG_CURVE", "DFG_CLOTH_CURVE", "PREFILTER_CURVE", "LEVELS", "FACE"]
@@ -52,12 +53,6 @@ def _from_curve(curve: dict[int, float], target: float) -> tuple[int, float, boo
     return samples, curve[samples], False
 
 
-def _levels_for(roughness: float) -> set[int]:
-    last = LEVELS - 1
-    lod = min(max(last * roughness * (2.0 - roughness), 0.0), last)
-    return {int(lod), min(int(lod) + (lod > int(lod)), last)}
-
-
 def make_plan(names: list[str], materials: list[ShadingInputs], *, quality: str = "default",
               accuracy: float | None = None, sun: bool = False) -> Plan:
     """The steps for these materials (names for messages)."""
@@ -94,7 +89,7 @@ def make_plan(names: list[str], materials: list[ShadingInputs], *, quality: str 
             for r, what in [(m.perceptual_roughness, "specular")] + \
                     ([(m.clear_coat_perceptual_roughness, "clear coat")] if m.clear_coat > 0 else []) + \
                     ([(m.sheen_perceptual_roughness, "sheen")] if m.shading_model == "lit" and max(m.sheen_color) > 0 else []):
-                for level in _levels_for(r):
+                for level in levels_read(r, LEVELS):
                     read.add(level)
                     users.setdefault(level, []).append(f"{name} {what}")
         low, high = max(min(read) - 1, 0), min(max(read) + 1, LEVELS - 1)

@@ -53,6 +53,13 @@ def _float(*values: ArrayLike) -> list[NDArray]:
     return [np.asarray(v, dtype=dtype) for v in values]
 
 
+def _sin2_theta(n_dot_h: NDArray, given: ArrayLike | None) -> NDArray:
+    """|n x h|^2: the caller's value when it has one, else 1 - NoH^2 (clamped at 0)."""
+    if given is None:
+        return np.maximum(1.0 - n_dot_h * n_dot_h, 0.0)
+    return np.asarray(given, dtype=n_dot_h.dtype)
+
+
 def d_ggx(n_dot_h: ArrayLike, alpha: ArrayLike, one_minus_n_dot_h_sq: ArrayLike | None = None) -> NDArray:
     """GGX normal distribution D(h) (Filament.md eq. 'D_GGX'; Walter et al. 2007).
 
@@ -63,10 +70,7 @@ def d_ggx(n_dot_h: ArrayLike, alpha: ArrayLike, one_minus_n_dot_h_sq: ArrayLike 
     """
     n_dot_h, alpha = _float(n_dot_h, alpha)
     alpha = np.maximum(alpha, ALPHA_MIN)
-    if one_minus_n_dot_h_sq is None:
-        one_minus = np.maximum(1.0 - n_dot_h * n_dot_h, 0.0)
-    else:
-        one_minus = np.asarray(one_minus_n_dot_h_sq, dtype=n_dot_h.dtype)
+    one_minus = _sin2_theta(n_dot_h, one_minus_n_dot_h_sq)
     a = n_dot_h * alpha
     k = alpha / (one_minus + a * a)
     return k * k * (1.0 / np.pi)
@@ -169,10 +173,7 @@ def d_charlie(n_dot_h: ArrayLike, alpha: ArrayLike, one_minus_n_dot_h_sq: ArrayL
     """
     n_dot_h, alpha = _float(n_dot_h, alpha)
     alpha = np.maximum(alpha, ALPHA_MIN)
-    if one_minus_n_dot_h_sq is None:
-        sin2h = np.maximum(1.0 - n_dot_h * n_dot_h, 0.0)
-    else:
-        sin2h = np.asarray(one_minus_n_dot_h_sq, dtype=n_dot_h.dtype)
+    sin2h = _sin2_theta(n_dot_h, one_minus_n_dot_h_sq)
     inv_alpha = 1.0 / alpha
     return (2.0 + inv_alpha) * sin2h ** (0.5 * inv_alpha) * (1.0 / (2.0 * np.pi))
 
