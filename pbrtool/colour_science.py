@@ -1,22 +1,44 @@
-"""colour-science, imported on first use and without its optional-plotting warning.
+"""colour-science, imported on first use, without its optional-dependency warnings, and
+optionally in the background.
 
-colour-science takes most of a second to import, so commands that never convert a color
-(`pbrtool lint` on sRGB files) never import it.
+colour-science takes 0.4 s to import (1 s where SciPy is installed, which it then imports), so
+commands that never convert a color (`pbrtool lint` on sRGB files) never import it, and
+commands that will (`pbrtool preview`) start the import on a thread while they read files and
+build rays: `start_import()`. The import system's module lock makes `colour()` wait for that
+thread's import rather than start a second one.
 """
 
 from __future__ import annotations
 
+import threading
 import warnings
 
-__all__ = ["colour", "rec709_luminance_weights"]
+__all__ = ["colour", "start_import", "rec709_luminance_weights"]
+
+# colour-science warns at import that the features of its optional dependencies (Matplotlib,
+# SciPy, NetworkX, ...) are missing; pbrtool uses none of them, so the warning only confuses.
+_OPTIONAL_FEATURES = r'"\w+" related API features are not available'
 
 
 def colour():
     """The colour-science package."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message='"Matplotlib" related API')
-        import colour as module
+    warnings.filterwarnings("ignore", message=_OPTIONAL_FEATURES)
+    import colour as module
+
     return module
+
+
+def _import_quietly() -> None:
+    try:
+        colour()
+    except Exception:  # noqa: BLE001 - the caller's own colour() raises it where it is needed
+        pass
+
+
+def start_import() -> None:
+    """Begin importing colour-science on a daemon thread (returns at once)."""
+    warnings.filterwarnings("ignore", message=_OPTIONAL_FEATURES)
+    threading.Thread(target=_import_quietly, name="import colour-science", daemon=True).start()
 
 
 _LUMINANCE_WEIGHTS = None

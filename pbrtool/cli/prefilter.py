@@ -110,6 +110,9 @@ def prefilter(environment, output, size, levels, quality, samples, layout, rotat
         "pbrtool:lights": result.lights,
         "pbrtool:layout": layout,
         "pbrtool:roughness": roughness + [1.0] * (chain_length - levels),
+        # the diffuse light that goes with the specular levels, as Filament's KTX files carry it:
+        # 9 x RGB SH irradiance coefficients (the --sh convention) of level 0, row-major
+        "pbrtool:sh": sh_irradiance(Environment(layout, result.levels[0])).ravel(),
     }
     try:
         write_environment_levels(output, files, layout, attributes=attributes, half=half, clamp=clamp)

@@ -46,8 +46,9 @@ def _direction(ctx, param, value):
 
 @click.command("preview")
 @click.argument("materials", nargs=-1, type=click.Path(exists=True, dir_okay=False, allow_dash=True))
-@click.option("--env", "env", default="studio", show_default=True,
-              help="Environment: an EXR/HDR file, or a preset (studio, sky, white).")
+@click.option("--env", "env", default=None,
+              help="Environment: an EXR/HDR file, or a preset (studio, sky, white) [default: studio; "
+                   "with --ibl, the --ibl file's own level 0].")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=Path("preview.exr"),
               show_default=True, help="Linear EXR output.")
 @click.option("--png", type=click.Path(dir_okay=False, path_type=Path), default=None,
@@ -65,7 +66,8 @@ def _direction(ctx, param, value):
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--compare", is_flag=True, help="Render both modes; write the error image and print RMSE, max, PSNR.")
 @click.option("--ibl", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
-              help="A prefiltered environment from pbrtool prefilter (fast mode).")
+              help="A prefiltered cube from pbrtool prefilter: the fast mode's specular and diffuse (SH of "
+                   "its level 0) light; without --env also the background and the reference's light.")
 @click.option("--sun", callback=_direction, default=None, metavar="X,Y,Z", help="Add a directional sun from X,Y,Z.")
 @click.option("--sun-lux", type=click.FloatRange(0, None), default=100000.0, show_default=True)
 @click.option("--sun-kelvin", type=click.FloatRange(1000, 40000), default=5800.0, show_default=True)
@@ -93,12 +95,13 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
     """
     import numpy as np
 
-    from pbrtool.cli.scene_inputs import load_environment, load_ibl, sun_color
-    from pbrtool.colour_science import rec709_luminance_weights
-    from pbrtool.ibl.dfg import DfgQuality, bake
+    from pbrtool.cli.scene_inputs import load_environment, prefilter_ibl, read_ibl, sun_color
+    from pbrtool.ibl.environment import Environment
+    from pbrtool.colour_science import rec709_luminance_weights, start_import
+    from pbrtool.ibl.dfg import DfgQuality
     from pbrtool.io.files import read_input
     from pbrtool.io.images import ImageWriteError, write_exr, write_png
-    from pbrtool.material.derived import shading_inputs
+    from pbrtool.material.derived import environment_lobes, shading_inputs
     from pbrtool.material.loading import MaterialError, load_material
     from pbrtool.material.schema import Material
     from pbrtool.render.model import DfgTable
@@ -138,11 +141,22 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
             except ValueError as problem:  # a sweep value outside the parameter's domain
                 raise click.BadParameter(f"{changes}: {problem}", param_hint="--grid") from None
     columns = len(sweeps[0][1]) if sweeps else len(spheres)
+    # colour-science (material colors, PNG) imports on a thread meanwhile: this first part
+    # (files, prefiltering, DFG rows) converts no color
+    start_import()
+    prebaked = read_ibl(ibl, spheres, env_scale) if ibl is not None else None
+    if env is None and prebaked is not None:
+        environment = Environment("cube", prebaked.levels[0])
+    else:
+        environment = Environment("latlong", load_environment(env or "studio", env_scale))
+    modes = ["fast", "reference"] if compare else [mode]
+    lighting = None
+    if "fast" in modes:
+        lighting = prebaked if prebaked is not None else prefilter_ibl(environment, size, spheres)
+    needs_cloth = any(m.shadingModel == "cloth" or any(lobe == "sheen" for lobe, _ in environment_lobes(m))
+                      for m in spheres)
+    dfg = DfgTable.on_demand(64, cloth=needs_cloth, quality=DfgQuality("quadrature", 256))
     inputs = [shading_inputs(m) for m in spheres]
-
-    environment = load_environment(env, env_scale)
-    needs_cloth = any(i.shading_model == "cloth" or max(i.sheen_color) > 0 for i in inputs)
-    dfg = DfgTable(bake(64, cloth=needs_cloth, quality=DfgQuality("quadrature", 256)))
     sun_light = None
     if sun is not None:
         direction = np.asarray(sun, np.float64)
@@ -151,13 +165,12 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
     settings = PreviewSettings(cell=size, columns=columns, fov_deg=fov, mode=mode, spp=spp, seed=seed,
                                energy_compensation=not no_energy_compensation, diffuse_model=diffuse,
                                sun=sun_light, alpha=alpha)
-    modes = ["fast", "reference"] if compare else [mode]
     images = {}
     for current in modes:
-        lighting = load_ibl(ibl, environment, size, inputs) if current == "fast" else None
         settings.mode = current
         with progress_bar(len(inputs), current, quiet) as advance:
-            images[current] = render_preview(inputs, settings, environment, dfg, lighting, progress=advance)
+            images[current] = render_preview(inputs, settings, environment, dfg,
+                                             lighting if current == "fast" else None, progress=advance)
     main_image = images[mode]
 
     spheres_mask = main_image.sphere_mask

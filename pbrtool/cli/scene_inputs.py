@@ -27,71 +27,67 @@ def load_environment(env: str, scale: float = 1.0) -> np.ndarray:
             raise InputProblem(f"{problem} (or name a preset: {', '.join(procedural.PRESETS)})") from None
         image = source.image
         if source.layout == "cube":
-            size = source.image.shape[1]
-            cube = envmap.image_to_cube(source.image)
-            d = envmap.latlong_directions(4 * size, 2 * size).reshape(-1, 3)
-            image = envmap.cube_lookup(cube, d).reshape(2 * size, 4 * size, 3).astype(np.float32)
+            image = envmap.cube_to_latlong(envmap.image_to_cube(source.image))
     return (image * np.float32(scale)).astype(np.float32)
 
 
 def needed_levels(materials, levels: int = 5) -> set[int]:
-    """Prefiltered levels the materials' specular, clear-coat and sheen lookups read."""
+    """Prefiltered levels the Materials' specular, clear-coat and sheen lookups read."""
     from pbrtool.ibl.prefilter import levels_read
+    from pbrtool.material.derived import environment_lobes
 
-    needed = set()
-    for m in materials:
-        if m.shading_model == "unlit":
-            continue
-        needed |= levels_read(m.perceptual_roughness, levels)
-        if m.clear_coat > 0:
-            needed |= levels_read(m.clear_coat_perceptual_roughness, levels)
-        if m.shading_model == "lit" and max(m.sheen_color) > 0:
-            needed |= levels_read(m.sheen_perceptual_roughness, levels)
-    return needed
+    return {k for m in materials for _, r in environment_lobes(m) for k in levels_read(r, levels)}
 
 
-def load_ibl(path: Path | None, environment: np.ndarray, face: int, materials=()):
-    """IblLighting from a `pbrtool prefilter` file, or prefiltered now from the environment
-    (only the levels the materials read)."""
+def prefilter_ibl(environment, face: int, materials=()):
+    """IblLighting prefiltered now from an Environment (only the levels the materials read), for
+    spheres of `face` pixels."""
+    from pbrtool.ibl.irradiance import sh_irradiance
+    from pbrtool.ibl.prefilter import PrefilterQuality, prefilter_levels
+    from pbrtool.render.split_sum import IblLighting
+
+    # a face of about half the sphere's pixel size keeps reflections sharp; the pyramid's base
+    # is the face itself (pbrtool prefilter goes up to twice as fine, for its accuracy figures)
+    size = int(np.clip(1 << max(face - 1, 1).bit_length() - 1, 16, PREVIEW_IBL_FACE))
+    result = prefilter_levels(environment, size, 5, quality=PrefilterQuality(samples=48), source_face=size,
+                              needed=needed_levels(materials) if materials else None)
+    return IblLighting(result.levels, result.roughness, sh_irradiance(environment))
+
+
+def read_ibl(path: Path, materials=(), scale: float = 1.0):
+    """IblLighting from a `pbrtool prefilter` cube file, times `scale`: level 0 (the environment
+    itself, which also gives the SH irradiance and the background) and the levels the
+    materials read (all with no materials); the others stay None, unread. The SH is the file's
+    pbrtool:sh (from level 0)."""
     from pbrtool.ibl import envmap
     from pbrtool.ibl.environment import Environment
     from pbrtool.ibl.irradiance import sh_irradiance
-    from pbrtool.ibl.prefilter import PrefilterQuality, prefilter_levels
+    from pbrtool.io.environments import EnvironmentFileError, read_environment_levels
     from pbrtool.io.images import read_attributes
     from pbrtool.render.split_sum import IblLighting
 
-    env = Environment("latlong", environment)
-    sh = sh_irradiance(env)
-    if path is None:
-        # a face of about half the sphere's pixel size keeps reflections sharp; the pyramid's base
-        # is the face itself (pbrtool prefilter goes up to twice as fine, for its accuracy figures)
-        size = int(np.clip(1 << max(face - 1, 1).bit_length() - 1, 16, PREVIEW_IBL_FACE))
-        result = prefilter_levels(env, size, 5, quality=PrefilterQuality(samples=48), source_face=size,
-                                  needed=needed_levels(materials) if materials else None)
-        return IblLighting(result.levels, result.roughness, sh)
-    import OpenImageIO as oiio
-
-    attributes = read_attributes(path)
+    try:
+        attributes = read_attributes(path)
+    except OSError as problem:
+        raise InputProblem(str(problem)) from None
     roughness = attributes.get("pbrtool:roughness")
     count = attributes.get("pbrtool:levels")
     if roughness is None or count is None or attributes.get("pbrtool:layout", "cube") != "cube":
         raise InputProblem(f"{path}: not a cube written by pbrtool prefilter (no pbrtool:roughness); "
                            "make one with pbrtool prefilter ENV -o FILE")
-    image_input = oiio.ImageInput.open(str(path))
-    levels = []
+    count = int(count)
+    wanted = {0} | (needed_levels(materials, count) if materials else set(range(count)))
     try:
-        for level in range(int(count)):
-            if not image_input.seek_subimage(0, level):
-                raise InputProblem(f"{path}: has fewer mip levels than its pbrtool:levels says")
-            spec = image_input.spec()
-            pixels = image_input.read_image(0, level, 0, 3, oiio.FLOAT)
-            if pixels is None:
-                raise InputProblem(f"{path}: cannot read mip level {level} ({image_input.geterror()})")
-            pixels = np.asarray(pixels).reshape(spec.height, spec.width, 3)
-            levels.append(envmap.image_to_cube(pixels))
-    finally:
-        image_input.close()
-    return IblLighting(levels, np.asarray(roughness[: int(count)]), sh)
+        files = read_environment_levels(path, wanted, count)
+    except EnvironmentFileError as problem:
+        raise InputProblem(str(problem)) from None
+    levels = [None if f is None else envmap.image_to_cube(f * np.float32(scale)) for f in files]
+    stored = attributes.get("pbrtool:sh")
+    if stored is not None and np.size(stored) == 27:
+        sh = np.asarray(stored, np.float64).reshape(9, 3) * scale
+    else:  # a file from before pbrtool:sh: the same projection of level 0
+        sh = sh_irradiance(Environment("cube", levels[0]))
+    return IblLighting(levels, np.asarray(roughness[:count]), sh)
 
 
 def sun_color(kelvin: float) -> np.ndarray:

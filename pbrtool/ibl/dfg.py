@@ -46,6 +46,7 @@ __all__ = [
     "dfg_monte_carlo",
     "evaluate",
     "bake",
+    "bake_rows",
     "estimate_error",
     "to_layout",
 ]
@@ -314,16 +315,22 @@ def bake(size: int, *, cloth: bool = False, quality: DfgQuality = DfgQuality(),
     j (from the top) roughness (j + 0.5)/size; channels x, y[, cloth] (DESIGN.md "DFG LUT").
 
     `progress(rows)` is called as rows are finished."""
-    centers = texel_centers(size)
     table = np.empty((size, size, 3 if cloth else 2))
     rows_at_once = max(1, (1 << 14) // size)
     for start in range(0, size, rows_at_once):
-        rows = slice(start, min(start + rows_at_once, size))
-        n_dot_v, roughness = np.meshgrid(centers, centers[rows])  # [row j, column i]
-        table[rows] = evaluate(n_dot_v, roughness, cloth=cloth, quality=quality)
+        rows = np.arange(start, min(start + rows_at_once, size))
+        table[rows] = bake_rows(size, rows, cloth=cloth, quality=quality)
         if progress is not None:
-            progress(rows.stop - rows.start)
+            progress(len(rows))
     return table
+
+
+def bake_rows(size: int, rows: ArrayLike, *, cloth: bool = False, quality: DfgQuality = DfgQuality()) -> NDArray:
+    """Scanlines `rows` [k] of bake(size): [k, size, 2|3] (a renderer that reads a few
+    roughness values needs only the rows about them)."""
+    centers = texel_centers(size)
+    n_dot_v, roughness = np.meshgrid(centers, centers[np.asarray(rows, np.int64)])  # [row j, column i]
+    return evaluate(n_dot_v, roughness, cloth=cloth, quality=quality)
 
 
 def estimate_error(size: int, table: NDArray, *, cloth: bool, quality: DfgQuality,

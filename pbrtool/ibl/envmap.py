@@ -30,6 +30,7 @@ __all__ = [
     "cube_solid_angles",
     "cube_position",
     "cube_lookup",
+    "cube_to_latlong",
     "cube_to_image",
     "image_to_cube",
     "rotate_y",
@@ -95,10 +96,10 @@ def bilinear(image: NDArray, x: NDArray, y: NDArray, offset: NDArray | int = 0) 
     index = offset + y0 * width + x0
     step_x = 1 if width > 1 else 0
     step_y = width if height > 1 else 0
-    top = flat[index]
-    top += fx * (flat[index + step_x] - top)
-    bottom = flat[index + step_y]
-    bottom += fx * (flat[index + step_y + step_x] - bottom)
+    top = np.take(flat, index, axis=0)  # (np.take gathers rows twice as fast as flat[index])
+    top += fx * (np.take(flat, index + step_x, axis=0) - top)
+    bottom = np.take(flat, index + step_y, axis=0)
+    bottom += fx * (np.take(flat, index + step_y + step_x, axis=0) - bottom)
     top += fy * (bottom - top)
     return top
 
@@ -205,6 +206,13 @@ def image_to_cube(image: NDArray) -> NDArray:
         column, row = _TO_IMAGE[face](i, j, size - 1)
         cube[face, j, i] = image[face * size + row, column]
     return cube
+
+
+def cube_to_latlong(cube: NDArray) -> NDArray:
+    """A lat-long image [2 S, 4 S, C] float32 of an internal cube [6, S, S, C], bilinear."""
+    size = cube.shape[1]
+    d = latlong_directions(4 * size, 2 * size).reshape(-1, 3)
+    return cube_lookup(cube, d).reshape(2 * size, 4 * size, -1).astype(np.float32)
 
 
 def rotate_y(directions: NDArray, degrees: float) -> NDArray:

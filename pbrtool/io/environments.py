@@ -24,6 +24,7 @@ __all__ = [
     "EnvironmentFile",
     "read_environment",
     "write_environment_levels",
+    "read_environment_levels",
     "DEFAULT_MEMORY_LIMIT",
 ]
 
@@ -105,6 +106,30 @@ def read_environment(path: Path, *, sanitize: bool = False, memory_limit: int = 
         replaced = int(bad.sum() + negative.sum())
         image[bad | negative] = 0.0
     return EnvironmentFile(layout, image, replaced)
+
+
+def read_environment_levels(path: Path, wanted: set[int], count: int) -> list[np.ndarray | None]:
+    """Mip levels 0 .. count-1 of a mip-mapped environment file as float32 RGB file-layout
+    images; levels not in `wanted` are not read (None)."""
+    image_input = oiio.ImageInput.open(str(path))
+    if image_input is None:
+        raise EnvironmentFileError(f"{path}: not a readable image ({oiio.geterror().strip()})")
+    levels = []
+    try:
+        for level in range(count):
+            if level not in wanted:
+                levels.append(None)
+                continue
+            if not image_input.seek_subimage(0, level):
+                raise EnvironmentFileError(f"{path}: has no mip level {level}, though its header lists {count}")
+            spec = image_input.spec()
+            pixels = image_input.read_image(0, level, 0, 3, oiio.FLOAT)
+            if pixels is None:
+                raise EnvironmentFileError(f"{path}: cannot read mip level {level} ({image_input.geterror()})")
+            levels.append(np.asarray(pixels).reshape(spec.height, spec.width, 3))
+    finally:
+        image_input.close()
+    return levels
 
 
 def _box_down(image: np.ndarray) -> np.ndarray:

@@ -109,6 +109,11 @@ def read_image(path: Path) -> tuple[np.ndarray, "oiio.ImageSpec"]:
 
 
 def read_attributes(path: Path) -> dict:
-    """An image file's header attributes by name."""
-    _, spec = read_image(path)
-    return {attribute.name: attribute.value for attribute in spec.extra_attribs}
+    """An image file's header attributes by name (the header only: no pixels are read)."""
+    image_input = oiio.ImageInput.open(str(path))
+    if image_input is None:
+        raise OSError(f"{path}: cannot read it as an image: {oiio.geterror()}")
+    try:
+        return {attribute.name: attribute.value for attribute in image_input.spec().extra_attribs}
+    finally:
+        image_input.close()

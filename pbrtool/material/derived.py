@@ -13,6 +13,7 @@ from pbrtool.material.schema import Material
 __all__ = [
     "ShadingInputs",
     "shading_inputs",
+    "environment_lobes",
     "reflectance_to_f0",
     "ior_to_f0",
     "f0_to_ior",
@@ -115,3 +116,18 @@ def shading_inputs(material: Material, roughness_clamp: float = ROUGHNESS_CLAMP[
         emissive=tuple(material.emissive),
         ambient_occlusion=material.ambientOcclusion,
     )
+
+
+def environment_lobes(material: Material, roughness_clamp: float = ROUGHNESS_CLAMP["desktop"]) -> list[tuple[str, float]]:
+    """(lobe, perceptual roughness) of each lobe that reads the prefiltered environment, with
+    shading_inputs' clamps: specular (cloth: its sheen), clear coat, lit sheen. No color is
+    converted, so this runs before colour-science is loaded."""
+    if material.shadingModel == "unlit":
+        return []
+    lobes = [("specular", max(material.roughness, roughness_clamp))]
+    if material.clearCoat > 0:
+        lobes.append(("clear coat", max(material.clearCoatRoughness, roughness_clamp)))
+    sheen = material.sheenColor
+    if material.shadingModel == "lit" and sheen is not None and max(sheen.values) > 0:
+        lobes.append(("sheen", max(material.sheenRoughness, roughness_clamp)))
+    return lobes

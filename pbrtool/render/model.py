@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
+from pbrtool.ibl.dfg import DfgQuality, bake_rows
 from pbrtool.ibl.dfg import evaluate as dfg_terms
 from pbrtool.material.derived import CLEAR_COAT_F0, ShadingInputs
 from pbrtool.shading import brdf
@@ -28,14 +29,31 @@ __all__ = ["SurfaceModel", "DfgTable", "tangent_frame"]
 
 @dataclass
 class DfgTable:
-    """A baked DFG table [N, N, 2|3] (Filament layout) with bilinear lookups at texel centers."""
+    """A baked DFG table [N, N, 2|3] (Filament layout) with bilinear lookups at texel centers.
+
+    `DfgTable.on_demand(...)` bakes each scanline when a lookup first reads it: a material
+    reads the two rows about its roughness, so a preview of a few materials bakes a few rows
+    (the values are those of the whole table's rows)."""
 
     table: NDArray
+    baked: NDArray | None = None  # [N] bool: rows filled so far (None: all)
+    quality: DfgQuality | None = None
+
+    @classmethod
+    def on_demand(cls, size: int, *, cloth: bool, quality: DfgQuality) -> "DfgTable":
+        return cls(np.zeros((size, size, 3 if cloth else 2)), np.zeros(size, bool), quality)
 
     def lookup(self, n_dot_v: NDArray, roughness: float) -> NDArray:
         size = self.table.shape[0]
         x = np.asarray(n_dot_v, np.float64) * size - 0.5
         y = np.full_like(x, roughness * size - 0.5)
+        if self.baked is not None:
+            # the two rows envmap.bilinear reads for this roughness
+            low = min(int(np.clip(roughness * size - 0.5, 0.0, size - 1)), max(size - 2, 0))
+            rows = np.array([r for r in (low, min(low + 1, size - 1)) if not self.baked[r]], np.int64)
+            if rows.size:
+                self.table[rows] = bake_rows(size, rows, cloth=self.table.shape[-1] == 3, quality=self.quality)
+                self.baked[rows] = True
         return envmap.bilinear(self.table, x, y)
 
 

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
+from pbrtool.ibl.environment import Environment
 from pbrtool.material.derived import ShadingInputs
 from pbrtool.render.camera import intersect_unit_sphere, primary_rays
 from pbrtool.render.model import DfgTable, SurfaceModel
@@ -55,10 +56,14 @@ def _sun_light(model: SurfaceModel, n: NDArray, v: NDArray, sun: Sun) -> NDArray
     return model.evaluate(n, v, l) * (sun.illuminance * sun.color)
 
 
-def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, environment: NDArray,
+def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, environment: NDArray | Environment,
                    dfg: DfgTable, ibl: IblLighting | None = None,
                    progress: Callable[[int], None] | None = None) -> PreviewImage:
-    """Render spheres in a grid (row-major, `settings.columns` wide) under a lat-long environment."""
+    """Render spheres in a grid (row-major, `settings.columns` wide) under an environment (a
+    lat-long image, or an Environment of either layout): the background, and in reference mode
+    the light (a cube is resampled to lat-long for the sampler)."""
+    if isinstance(environment, np.ndarray):
+        environment = Environment("latlong", environment)
     cell = settings.cell
     columns = max(1, min(settings.columns, len(materials)))
     rows = int(np.ceil(len(materials) / columns))
@@ -67,8 +72,15 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
     error = np.zeros_like(radiance) if settings.mode == "reference" else None
     origins, directions = primary_rays(cell, cell, settings.fov_deg)
     hits = intersect_unit_sphere(origins, directions)
-    background = envmap.latlong_lookup(environment, hits.background.reshape(-1, 3)).reshape(cell, cell, 3)
-    sampler = EnvironmentSampler(environment) if settings.mode == "reference" else None
+    background = np.zeros((cell, cell, 3), np.float32)
+    if not settings.alpha:  # only where no sphere covers it
+        background[~hits.mask] = environment.lookup(hits.background[~hits.mask])
+    sampler = None
+    if settings.mode == "reference":
+        if environment.rotation:
+            raise ValueError("reference mode takes an unrotated environment")
+        image = environment.image
+        sampler = EnvironmentSampler(image if environment.layout == "latlong" else envmap.cube_to_latlong(image))
     for index, inputs in enumerate(materials):
         model = SurfaceModel(inputs, dfg, settings.energy_compensation, settings.diffuse_model)
         if settings.mode == "fast":
@@ -80,7 +92,7 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
             shaded, spread = result.radiance, result.standard_error
         if settings.sun is not None and inputs.shading_model != "unlit":
             shaded = shaded + _sun_light(model, hits.normal, hits.view, settings.sun)
-        tile = np.zeros((cell, cell, 3)) if settings.alpha else background.copy()
+        tile = background.copy()
         tile[hits.mask] = shaded
         r, c = divmod(index, columns)
         block = (slice(r * cell, (r + 1) * cell), slice(c * cell, (c + 1) * cell))

@@ -227,9 +227,9 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log=lambda message: 
             elif step.kind == "sh":
                 state["sh"] = np.asarray(json.loads(target.read_text())["coefficients"])
             elif step.kind == "prefilter":
-                from pbrtool.cli.scene_inputs import load_ibl
+                from pbrtool.cli.scene_inputs import read_ibl
 
-                state["ibl"] = load_ibl(target, image, FACE).levels
+                state["ibl"] = read_ibl(target).levels
             continue
         start = time.perf_counter()
         error = None
