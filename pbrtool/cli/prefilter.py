@@ -99,6 +99,7 @@ def prefilter(environment, output, size, levels, quality, samples, layout, rotat
                f"--layout {layout} --rotate {rotate:g}" + (" --sanitize" if sanitize else "")
                + (" --half" if half else "") + (" --clamp" if clamp else ""))
     roughness = [float(r) for r in result.roughness]
+    coefficients = sh_irradiance(env)  # every source texel (lat-long: 0.6 s for an 8K map)
     chain_length = max(files[0].shape[:2]).bit_length()
     attributes = {
         "pbrtool:version": __version__,
@@ -111,13 +112,12 @@ def prefilter(environment, output, size, levels, quality, samples, layout, rotat
         "pbrtool:layout": layout,
         "pbrtool:roughness": roughness + [1.0] * (chain_length - levels),
         # the diffuse light that goes with the specular levels, as Filament's KTX files carry it:
-        # 9 x RGB SH irradiance coefficients (the --sh convention) of level 0, row-major
-        "pbrtool:sh": sh_irradiance(Environment(layout, result.levels[0])).ravel(),
+        # the 9 x RGB SH irradiance coefficients of --sh, row-major
+        "pbrtool:sh": coefficients.ravel(),
     }
     try:
         write_environment_levels(output, files, layout, attributes=attributes, half=half, clamp=clamp)
         if sh_path is not None:
-            coefficients = sh_irradiance(env)
             document = {
                 "pbrtool": {"version": __version__, "command": command},
                 "convention": "diffuse = diffuseColor * sum_i c_i Y_i(n); c_i = (A_l/pi) L_i with "

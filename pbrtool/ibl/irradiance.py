@@ -17,10 +17,42 @@ __all__ = ["sh_irradiance", "irradiance_cube", "irradiance_at"]
 
 def sh_irradiance(environment: Environment) -> NDArray:
     """[9, 3] coefficients c_i with E(n)/pi = sum c_i Y_i(n), projected from every source texel."""
+    if environment.layout == "latlong":
+        return sh.irradiance_coefficients(sh.project_moments(_latlong_moments(environment)))
     total = np.zeros((9, 3))
     for directions, omega, radiance in environment.texels():
         total += sh.project(directions, omega, radiance)
     return sh.irradiance_coefficients(total)
+
+
+def _latlong_moments(environment: Environment, chunk_rows: int = 256) -> NDArray:
+    """sum over every texel of L m(w) dw for the monomials m of sh.MONOMIALS [10, C], by rows.
+
+    The same sum as texel by texel, factored: a lat-long texel's direction is (cos(lat) sin(lon),
+    sin(lat), cos(lat) cos(lon)) and its solid angle band(row) column(col), so each monomial is
+    a function of the row times one of 1, sin, cos, sin^2, cos^2, sin cos of the longitude; one
+    matrix product per chunk of rows gives those column sums (8K maps in well under a second)."""
+    height, width, channels = environment.image.shape
+    latitude, longitude = envmap.latlong_angles(width, height)
+    longitude = longitude + np.radians(environment.rotation)  # rotate_y turns longitude by +angle
+    omega = envmap.latlong_solid_angles(width, height)
+    band, column = omega[:, 0], omega[0] / omega[0, 0]  # omega is their outer product
+    sin, cos = np.sin(longitude), np.cos(longitude)
+    by_longitude = np.stack([np.ones_like(sin), sin, cos, sin * sin, cos * cos, sin * cos], axis=1) * column[:, None]
+    sl, cl = np.sin(latitude), np.cos(latitude)
+    moments = np.zeros((10, channels))
+    for start in range(0, height, chunk_rows):
+        rows = slice(start, min(start + chunk_rows, height))
+        # [rows, 6, C]: per row, the radiance summed against each longitude function
+        g = np.tensordot(environment.image[rows].astype(np.float64), by_longitude, axes=([1], [0]))
+        g = g.transpose(0, 2, 1)
+        w = band[rows, None]
+        s, c = sl[rows, None], cl[rows, None]
+        one, g_sin, g_cos, g_sin2, g_cos2, g_sincos = (g[:, k] for k in range(6))
+        terms = (one, c * g_sin, s * one, c * g_cos, c * s * g_sin, s * c * g_cos, c * c * g_cos2,
+                 c * c * g_sincos, c * c * g_sin2, s * s * one)
+        moments += np.stack([np.sum(w * t, axis=0) for t in terms])
+    return moments
 
 
 def irradiance_at(directions: NDArray, source_cube: NDArray, lights: LightList | None = None) -> NDArray:

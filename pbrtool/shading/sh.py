@@ -19,7 +19,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BASIS", "sh_basis", "project", "irradiance_coefficients", "evaluate", "COSINE_LOBE_BANDS"]
+__all__ = ["BASIS", "sh_basis", "project", "project_moments", "MONOMIALS", "irradiance_coefficients", "evaluate",
+           "COSINE_LOBE_BANDS"]
 
 BASIS = (
     (0, 0, "0.282095"),
@@ -49,6 +50,30 @@ def sh_basis(directions: NDArray) -> NDArray:
         np.full_like(x, c0), c1 * y, c1 * z, c1 * x,
         c2 * x * y, c2 * y * z, c3 * (3.0 * z * z - 1.0), c2 * x * z, c4 * (x * x - y * y),
     ], axis=-1)
+
+
+# The basis as a linear map of the monomials of degree <= 2 (the formulas of BASIS, term by term):
+# Y(d) = BASIS_FROM_MONOMIALS @ m(d), m = (1, x, y, z, xy, yz, zz, xz, xx, yy).
+MONOMIALS = ("1", "x", "y", "z", "xy", "yz", "zz", "xz", "xx", "yy")
+_C0, _C1 = 0.5 * np.sqrt(1.0 / np.pi), np.sqrt(3.0 / (4.0 * np.pi))
+_C2, _C3, _C4 = 0.5 * np.sqrt(15.0 / np.pi), 0.25 * np.sqrt(5.0 / np.pi), 0.25 * np.sqrt(15.0 / np.pi)
+BASIS_FROM_MONOMIALS = np.array([
+    # 1     x    y    z    xy   yz   zz       xz   xx   yy
+    [_C0, 0, 0, 0, 0, 0, 0, 0, 0, 0],
+    [0, 0, _C1, 0, 0, 0, 0, 0, 0, 0],
+    [0, 0, 0, _C1, 0, 0, 0, 0, 0, 0],
+    [0, _C1, 0, 0, 0, 0, 0, 0, 0, 0],
+    [0, 0, 0, 0, _C2, 0, 0, 0, 0, 0],
+    [0, 0, 0, 0, 0, _C2, 0, 0, 0, 0],
+    [-_C3, 0, 0, 0, 0, 0, 3 * _C3, 0, 0, 0],
+    [0, 0, 0, 0, 0, 0, 0, _C2, 0, 0],
+    [0, 0, 0, 0, 0, 0, 0, 0, _C4, -_C4],
+])
+
+
+def project_moments(moments: NDArray) -> NDArray:
+    """L_i from the radiance moments sum_j L_j m(w_j) dw_j [10, C] (monomials in MONOMIALS order)."""
+    return BASIS_FROM_MONOMIALS @ moments
 
 
 def project(directions: NDArray, solid_angles: NDArray, radiance: NDArray) -> NDArray:

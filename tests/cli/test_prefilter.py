@@ -51,6 +51,21 @@ def test_writes_a_mip_mapped_cube_with_roughness(sky, tmp_path):
     assert len(document["coefficients"]) == 9 and len(document["basis"]) == 9
     irradiance, _ = read_image(tmp_path / "irr.exr")
     assert irradiance.shape == (192, 32, 3) and np.all(irradiance > 0)
+    # the file carries the SH that goes with its levels: --sh's coefficients (float32)
+    embedded = np.asarray(attributes["pbrtool:sh"]).reshape(9, 3)
+    assert np.allclose(embedded, document["coefficients"], rtol=1e-6, atol=1e-7)
+
+
+def test_embedded_sh_of_a_smooth_map_is_the_closed_form(tmp_path):
+    # L(d) = 1.5 + d_c per channel c: E(n)/pi = 1.5 + (2/3) n_c (Ramamoorthi and Hanrahan's A_1 = 2pi/3)
+    path, _ = smooth_map(tmp_path)
+    assert run(str(path), "-o", str(tmp_path / "ibl.exr"), "--size", "32", "-q").exit_code == 0
+    c = np.asarray(read_attributes(tmp_path / "ibl.exr")["pbrtool:sh"]).reshape(9, 3)
+    y00, y1 = 0.5 * np.sqrt(1 / np.pi), np.sqrt(3 / (4 * np.pi))
+    assert np.allclose(c[0] * y00, 1.5, atol=2e-3)
+    # basis order (Y00, Y1-1 ~ y, Y10 ~ z, Y11 ~ x): channel R follows x, G y, B z
+    assert np.allclose([c[3, 0] * y1, c[1, 1] * y1, c[2, 2] * y1], 2 / 3, atol=2e-3)
+    assert np.abs(c[4:]).max() < 2e-3
 
 
 @pytest.mark.skipif(shutil.which("exrheader") is None, reason="needs exrheader (Debian package openexr)")

@@ -74,6 +74,42 @@ def test_prebaked_ibl(here):
     assert result.exit_code == 0, result.output
 
 
+@pytest.fixture
+def white_ibl(here):
+    assert run("env", "white", "--width", "64", "-o", "white.exr").exit_code == 0
+    assert run("prefilter", "white.exr", "-o", "white_ibl.exr", "--size", "16", "-q").exit_code == 0
+    return "white_ibl.exr"
+
+
+@pytest.mark.parametrize("scale", [1.0, 2.5])
+def test_the_ibl_file_alone_is_the_whole_light(here, white_ibl, tmp_path, scale):
+    """Without --env, the --ibl file gives the specular levels, the SH diffuse and the background
+    (not the default studio): a white furnace through the file alone, times --env-scale."""
+    (tmp_path / "chrome.json").write_text(json.dumps({"baseColor": [1, 1, 1], "metallic": 1, "roughness": 0.6}))
+    # a white dielectric with single scattering: E + (1 - E) SH = 1 exactly when SH is 1
+    (tmp_path / "white.json").write_text(json.dumps({"baseColor": {"linear": [1, 1, 1]}, "roughness": 0.4}))
+    for name, extra in (("chrome", []), ("white", ["--no-energy-compensation"])):
+        result = run("preview", f"{name}.json", "--ibl", white_ibl, "--size", "24", "--env-scale", str(scale),
+                     "-o", f"{name}.exr", "-q", *extra)
+        assert result.exit_code == 0, result.output
+        image, _ = read_image(here / f"{name}.exr")
+        assert np.allclose(image, scale, atol=2e-3 * scale), (name, image.min(), image.max())
+
+
+def test_reference_and_compare_use_the_ibl_files_environment(here, white_ibl, tmp_path):
+    (tmp_path / "chrome.json").write_text(json.dumps({"baseColor": [1, 1, 1], "metallic": 1, "roughness": 0.3}))
+    result = run("preview", "chrome.json", "--ibl", white_ibl, "--size", "16", "--compare", "--spp", "256")
+    assert result.exit_code == 0, result.output
+    reference = read_image(here / "preview.exr")[0]
+    assert np.allclose(reference, 1.0, atol=5e-3)
+
+
+def test_an_ibl_file_that_is_not_a_prefiltered_cube_exits_one(here):
+    assert run("env", "white", "--width", "64", "-o", "white.exr").exit_code == 0
+    result = run("preview", "--ibl", "white.exr", "--size", "16")
+    assert result.exit_code == 1 and "pbrtool prefilter" in result.output
+
+
 @pytest.mark.parametrize("args", [["--grid", "shininess=1,2"], ["--grid", "roughness=a"],
                                   ["--grid", "roughness=2"], ["--sun", "1,2"], ["--aperture", "2"],
                                   ["--mode", "magic"], ["nothere.json"]])
@@ -97,3 +133,14 @@ def test_env_presets_are_latlong_environments(here, preset):
     image, spec = read_image(here / f"{preset}.exr")
     assert image.shape == (32, 64, 3) and np.all(np.isfinite(image)) and image.min() >= 0
     assert spec.get_string_attribute("textureformat") == "LatLong Environment"
+
+
+def test_read_ibl_reads_level_zero_and_the_levels_the_materials_need(here, white_ibl):
+    from pbrtool.cli.scene_inputs import read_ibl
+    from pbrtool.material.schema import Material
+
+    smooth = read_ibl(here / white_ibl, [Material(roughness=0.0)])  # lod 0.35: levels 0 and 1
+    assert [level is not None for level in smooth.levels] == [True, True, False, False, False]
+    coated = read_ibl(here / white_ibl, [Material(roughness=1.0, clearCoat=1, clearCoatRoughness=0.5)])
+    assert [level is not None for level in coated.levels] == [True, False, False, True, True]
+    assert all(level is not None for level in read_ibl(here / white_ibl).levels)

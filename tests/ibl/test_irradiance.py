@@ -1,3 +1,4 @@
+import pytest
 import numpy as np
 
 from pbrtool.ibl import envmap, procedural
@@ -41,3 +42,14 @@ def test_sh_is_a_band_limited_approximation_on_a_sun_map():
     relative = np.abs(sh.evaluate(sh_irradiance(env), d) - reference).max(axis=1) / reference.max(axis=1)
     assert 0.05 < np.median(relative) < 0.3
     assert relative.max() > 1.0  # it really is this far off: report it, do not hide it
+
+
+@pytest.mark.parametrize("width, rotation", [(64, 0.0), (256, 37.0), (128, -90.0), (7, 0.0), (2, 0.0)])
+def test_latlong_sh_is_the_texel_by_texel_sum(width, rotation):
+    """The factored lat-long projection against the plain sum of L Y(w) dw over every texel."""
+    image = np.random.default_rng(width).random((max(width // 2, 1), width, 3)).astype(np.float32)
+    env = Environment("latlong", image, rotation=rotation)
+    d = envmap.rotate_y(envmap.latlong_directions(width, image.shape[0]), rotation).reshape(-1, 3)
+    omega = envmap.latlong_solid_angles(width, image.shape[0]).reshape(-1)
+    total = (sh.sh_basis(d) * omega[:, None]).T @ image.reshape(-1, 3).astype(np.float64)
+    assert np.allclose(sh_irradiance(env), sh.irradiance_coefficients(total), rtol=1e-12, atol=1e-12)

@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from pbrtool.material.derived import f0_to_ior, ior_to_f0, reflectance_to_f0, shading_inputs
+from pbrtool.material.derived import environment_lobes, f0_to_ior, ior_to_f0, reflectance_to_f0, shading_inputs
 from pbrtool.material.loading import load_material
 
 
@@ -52,3 +52,21 @@ def test_roughness_is_clamped_for_shading():
 def test_linear_colors_pass_through():
     s = inputs('{"baseColor": {"linear": [0.2, 0.3, 0.4]}}')
     assert s.diffuse_color == (0.2, 0.3, 0.4)
+
+
+@pytest.mark.parametrize("text", [
+    '{"roughness": 0.01, "clearCoat": 0.5, "clearCoatRoughness": 0.3}',
+    '{"roughness": 0.6, "sheenColor": "#202020", "sheenRoughness": 0.02}',
+    '{"roughness": 0.6, "sheenColor": [0, 0, 0]}',
+    '{"shadingModel": "cloth", "roughness": 0.8, "sheenColor": [0.5, 0.5, 0.5]}',
+    '{"shadingModel": "unlit"}',
+])
+def test_environment_lobes_are_the_shading_inputs_lobes(text):
+    material = load_material(text).material
+    s = shading_inputs(material)
+    expected = [] if s.shading_model == "unlit" else [("specular", s.perceptual_roughness)]
+    if s.clear_coat > 0:
+        expected.append(("clear coat", s.clear_coat_perceptual_roughness))
+    if s.shading_model == "lit" and max(s.sheen_color) > 0:
+        expected.append(("sheen", s.sheen_perceptual_roughness))
+    assert environment_lobes(material) == expected

@@ -54,3 +54,11 @@ def test_cosine_lobe_closed_form():
     assert np.allclose(c[[1, 3, 4, 5, 7, 8]], 0, atol=1e-10)
     irradiance = sh.evaluate(sh.irradiance_coefficients(c[:, None]), np.array([[0, 0, 1.0]]))[0, 0]
     assert irradiance == pytest.approx(2 / 3, abs=0.03)  # 3 bands miss about 1 % here
+
+
+def test_basis_from_monomials_is_the_basis():
+    d = np.random.default_rng(3).normal(size=(500, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    x, y, z = d.T
+    monomials = np.stack([np.ones_like(x), x, y, z, x * y, y * z, z * z, x * z, x * x, y * y])
+    assert np.allclose(sh.BASIS_FROM_MONOMIALS @ monomials, sh.sh_basis(d).T, atol=1e-15)
