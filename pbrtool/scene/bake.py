@@ -263,7 +263,7 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log=lambda message: 
                 "pbrtool:version": __version__, "pbrtool:command": command, "pbrtool:levels": step.parameters["levels"], "pbrtool:layout": "cube",
                 "pbrtool:roughness": roughness + [1.0] * (chain - len(roughness)),
                 "pbrtool:computedLevels": sorted(computed), "pbrtool:samples": step.parameters["samples"],
-                "pbrtool:lights": result.lights})
+                "pbrtool:lights": result.lights, "pbrtool:sh": sh_irradiance(env).ravel()})
             error = _measure_prefilter(env, result, computed, step.expected_error)
         elif step.kind == "sh":
             coefficients = sh_irradiance(env)
