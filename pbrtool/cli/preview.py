@@ -63,7 +63,8 @@ def _direction(ctx, param, value):
               help="fast: split-sum IBL as a real-time renderer; reference: Monte Carlo ground truth.")
 @click.option("--spp", type=click.IntRange(2, 1 << 16), default=64, show_default=True,
               help="Reference mode: samples per pixel.")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(0, None), default=0, show_default=True,
+              help="Reference mode: the same seed gives the same image.")
 @click.option("--compare", is_flag=True, help="Render both modes; write the error image and print RMSE, max, PSNR.")
 @click.option("--ibl", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
               help="A prefiltered cube from pbrtool prefilter: the fast mode's specular and diffuse (SH of "
@@ -168,7 +169,7 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
     images = {}
     for current in modes:
         settings.mode = current
-        with progress_bar(len(inputs), current, quiet) as advance:
+        with progress_bar(size, current, quiet) as advance:  # rows of the cells
             images[current] = render_preview(inputs, settings, environment, dfg,
                                              lighting if current == "fast" else None, progress=advance)
     main_image = images[mode]

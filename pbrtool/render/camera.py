@@ -18,10 +18,11 @@ __all__ = ["SphereHits", "primary_rays", "intersect_unit_sphere", "HALF_EXTENT"]
 HALF_EXTENT = 1.05
 
 
-def primary_rays(width: int, height: int, fov_deg: float | None = None) -> tuple[NDArray, NDArray]:
-    """Ray origins and unit directions [H, W, 3] for one cell."""
+def primary_rays(width: int, height: int, fov_deg: float | None = None,
+                 rows: slice = slice(None)) -> tuple[NDArray, NDArray]:
+    """Ray origins and unit directions [H, W, 3] for one cell (or its `rows`)."""
     i = (np.arange(width) + 0.5) / width
-    j = (np.arange(height) + 0.5) / height
+    j = (np.arange(height)[rows] + 0.5) / height
     x = -HALF_EXTENT + 2 * HALF_EXTENT * i[None, :]
     y = HALF_EXTENT - 2 * HALF_EXTENT * j[:, None]
     x, y = np.broadcast_arrays(x, y)

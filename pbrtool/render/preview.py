@@ -19,7 +19,9 @@ from pbrtool.render.model import DfgTable, SurfaceModel
 from pbrtool.render.reference import EnvironmentSampler, render_reference
 from pbrtool.render.split_sum import IblLighting, shade_split_sum
 
-__all__ = ["Sun", "PreviewSettings", "PreviewImage", "render_preview", "error_metrics"]
+__all__ = ["Sun", "PreviewSettings", "PreviewImage", "render_preview", "error_metrics", "BLOCK_PIXELS"]
+
+BLOCK_PIXELS = 1 << 17  # pixels shaded at once: a few tens of MB of float64 temporaries
 
 
 @dataclass(frozen=True)
@@ -61,7 +63,8 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
                    progress: Callable[[int], None] | None = None) -> PreviewImage:
     """Render spheres in a grid (row-major, `settings.columns` wide) under an environment (a
     lat-long image, or an Environment of either layout): the background, and in reference mode
-    the light (a cube is resampled to lat-long for the sampler)."""
+    the light (a cube is resampled to lat-long for the sampler). Cells are shaded in blocks of
+    rows of about BLOCK_PIXELS pixels, which bounds memory at any size."""
     if isinstance(environment, np.ndarray):
         environment = Environment("latlong", environment)
     cell = settings.cell
@@ -70,44 +73,43 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
     radiance = np.zeros((rows * cell, columns * cell, 3), np.float32)
     alpha = np.zeros((rows * cell, columns * cell), np.float32)
     error = np.zeros_like(radiance) if settings.mode == "reference" else None
-    origins, directions = primary_rays(cell, cell, settings.fov_deg)
-    hits = intersect_unit_sphere(origins, directions)
-    background = np.zeros((cell, cell, 3), np.float32)
-    if not settings.alpha:  # only where no sphere covers it
-        background[~hits.mask] = environment.lookup(hits.background[~hits.mask])
     sampler = None
     if settings.mode == "reference":
         if environment.rotation:
             raise ValueError("reference mode takes an unrotated environment")
         image = environment.image
         sampler = EnvironmentSampler(image if environment.layout == "latlong" else envmap.cube_to_latlong(image))
-    for index, inputs in enumerate(materials):
-        model = SurfaceModel(inputs, dfg, settings.energy_compensation, settings.diffuse_model)
-        if settings.mode == "fast":
-            shaded = shade_split_sum(model, hits.normal, hits.view, ibl)
-            spread = None
-        else:
-            result = render_reference(model, hits.normal, hits.view, sampler, settings.spp,
-                                      seed=settings.seed + index)
-            shaded, spread = result.radiance, result.standard_error
-        if settings.sun is not None and inputs.shading_model != "unlit":
-            shaded = shaded + _sun_light(model, hits.normal, hits.view, settings.sun)
-        tile = background.copy()
-        tile[hits.mask] = shaded
-        r, c = divmod(index, columns)
-        block = (slice(r * cell, (r + 1) * cell), slice(c * cell, (c + 1) * cell))
-        radiance[block] = tile
-        alpha[block] = hits.mask
-        if error is not None:
-            tile_error = np.zeros((cell, cell, 3))
-            tile_error[hits.mask] = spread
-            error[block] = tile_error
+    models = [SurfaceModel(inputs, dfg, settings.energy_compensation, settings.diffuse_model) for inputs in materials]
+    step = max(1, BLOCK_PIXELS // cell)
+    for block, top in enumerate(range(0, cell, step)):
+        band = slice(top, min(top + step, cell))
+        hits = intersect_unit_sphere(*primary_rays(cell, cell, settings.fov_deg, band))
+        background = np.zeros(hits.mask.shape + (3,), np.float32)
+        if not settings.alpha:  # only where no sphere covers it
+            background[~hits.mask] = environment.lookup(hits.background[~hits.mask])
+        for index, model in enumerate(models):
+            tile = background.copy()
+            tile_error = np.zeros_like(tile) if error is not None else None
+            if hits.mask.any():
+                if settings.mode == "fast":
+                    shaded = shade_split_sum(model, hits.normal, hits.view, ibl)
+                else:  # a seed per sphere and block: no two blocks share their sample shifts
+                    result = render_reference(model, hits.normal, hits.view, sampler, settings.spp,
+                                              seed=(settings.seed, index, block))
+                    shaded = result.radiance
+                    tile_error[hits.mask] = result.standard_error
+                if settings.sun is not None and model.inputs.shading_model != "unlit":
+                    shaded = shaded + _sun_light(model, hits.normal, hits.view, settings.sun)
+                tile[hits.mask] = shaded
+            r, c = divmod(index, columns)
+            place = (slice(r * cell + band.start, r * cell + band.stop), slice(c * cell, (c + 1) * cell))
+            radiance[place] = tile
+            alpha[place] = hits.mask
+            if error is not None:
+                error[place] = tile_error
         if progress is not None:
-            progress(1)
-    if not settings.alpha:
-        covered = np.ones_like(alpha)
-    else:
-        covered = alpha
+            progress(band.stop - band.start)  # rows of the cells done
+    covered = alpha if settings.alpha else np.ones_like(alpha)
     return PreviewImage(radiance, covered, error, alpha > 0)
 
 

@@ -160,8 +160,9 @@ def environment_fraction(environment: EnvironmentSampler) -> float:
 
 
 def render_reference(model: SurfaceModel, n: NDArray, v: NDArray, environment: EnvironmentSampler,
-                     spp: int, seed: int = 0, chunk: int = 1 << 16) -> ReferenceResult:
-    """Outgoing radiance and its standard error [n, 3] at pixels, spp samples a pixel."""
+                     spp: int, seed: int | tuple[int, ...] = 0, chunk: int = 1 << 16) -> ReferenceResult:
+    """Outgoing radiance and its standard error [n, 3] at pixels, spp samples a pixel (`seed`:
+    an int or a tuple of ints for NumPy's seed sequence)."""
     count = len(n)
     out = np.zeros((count, 3))
     error = np.zeros((count, 3))

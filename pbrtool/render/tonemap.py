@@ -42,11 +42,17 @@ def aces_filmic(x: NDArray) -> NDArray:
     return np.clip(x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0)
 
 
-def to_srgb8(linear: NDArray, exposure: float, alpha: NDArray | None = None) -> NDArray:
-    """Exposed, tone-mapped, sRGB-encoded 8-bit RGB (or RGBA with `alpha`)."""
-    mapped = aces_filmic(np.asarray(linear, np.float32) * np.float32(exposure))
-    encoded = colour().models.eotf_inverse_sRGB(mapped)
-    rgb = np.round(np.clip(encoded, 0.0, 1.0) * 255.0).astype(np.uint8)
-    if alpha is None:
-        return rgb
-    return np.concatenate([rgb, np.round(np.clip(alpha, 0, 1) * 255).astype(np.uint8)[..., None]], axis=-1)
+def to_srgb8(linear: NDArray, exposure: float, alpha: NDArray | None = None, block_pixels: int = 1 << 18) -> NDArray:
+    """Exposed, tone-mapped, sRGB-encoded 8-bit RGB [H, W, 3] (or RGBA with `alpha`), by blocks of
+    rows (colour-science computes in float64)."""
+    height, width = linear.shape[:2]
+    out = np.empty((height, width, 3 if alpha is None else 4), np.uint8)
+    step = max(1, block_pixels // max(width, 1))
+    for top in range(0, height, step):
+        rows = slice(top, min(top + step, height))
+        mapped = aces_filmic(np.asarray(linear[rows], np.float32) * np.float32(exposure))
+        encoded = colour().models.eotf_inverse_sRGB(mapped)
+        out[rows, :, :3] = np.round(np.clip(encoded, 0.0, 1.0) * 255.0)
+        if alpha is not None:
+            out[rows, :, 3] = np.round(np.clip(alpha[rows], 0, 1) * 255)
+    return out
