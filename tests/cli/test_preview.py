@@ -112,7 +112,7 @@ def test_an_ibl_file_that_is_not_a_prefiltered_cube_exits_one(here):
 
 @pytest.mark.parametrize("args", [["--grid", "shininess=1,2"], ["--grid", "roughness=a"],
                                   ["--grid", "roughness=2"], ["--sun", "1,2"], ["--aperture", "2"],
-                                  ["--mode", "magic"], ["nothere.json"]])
+                                  ["--mode", "magic"], ["nothere.json"], ["--seed", "-1"]])
 def test_usage_errors(here, args):
     assert run("preview", "--env", "white", "--size", "16", *args).exit_code == 2
 

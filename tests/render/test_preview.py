@@ -172,3 +172,17 @@ def test_lit_sheen_lobe_in_both_integrators():
     assert np.all(np.isfinite(fast)) and np.all(np.isfinite(reference.radiance))
     center = hits.normal[:, 2] > 0.5
     assert np.allclose(fast[center].mean(axis=0), reference.radiance[center].mean(axis=0), rtol=0.02)
+
+
+def test_blocks_of_rows_change_nothing_in_fast_mode(monkeypatch):
+    import pbrtool.render.preview as preview
+
+    env = procedural.sky_with_sun(64)
+    materials = [inputs(roughness=0.3, metallic=1, baseColor=[0.9, 0.6, 0.3]), inputs(clearCoat=1, anisotropy=0.5)]
+    settings = PreviewSettings(cell=20, columns=2)
+    whole = render_preview(materials, settings, env, DFG, lighting(env)).radiance
+    monkeypatch.setattr(preview, "BLOCK_PIXELS", 3 * 20)  # blocks of 3 rows, the last one of 2
+    rows = []
+    image = render_preview(materials, settings, env, DFG, lighting(env), progress=rows.append)
+    assert np.array_equal(image.radiance, whole)
+    assert rows == [3] * 6 + [2]
