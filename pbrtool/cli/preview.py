@@ -67,8 +67,8 @@ def _direction(ctx, param, value):
               help="Reference mode: the same seed gives the same image.")
 @click.option("--compare", is_flag=True, help="Render both modes; write the error image and print RMSE, max, PSNR.")
 @click.option("--ibl", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
-              help="A prefiltered cube from pbrtool prefilter: the fast mode's specular and diffuse (SH of "
-                   "its level 0) light; without --env also the background and the reference's light.")
+              help="A prefiltered cube from pbrtool prefilter: the fast mode's specular (its levels) and "
+                   "diffuse (its SH) light; without --env also the background (its level 0).")
 @click.option("--sun", callback=_direction, default=None, metavar="X,Y,Z", help="Add a directional sun from X,Y,Z.")
 @click.option("--sun-lux", type=click.FloatRange(0, None), default=100000.0, show_default=True)
 @click.option("--sun-kelvin", type=click.FloatRange(1000, 40000), default=5800.0, show_default=True)
@@ -91,6 +91,7 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
     Examples:
       pbrtool preview --env studio.exr
       pbrtool preview materials/gold.json --env studio.exr -o gold.exr --png gold.png
+      pbrtool preview materials/gold.json --ibl studio_ibl.exr   (from pbrtool prefilter)
       pbrtool preview materials/plastic.json --grid roughness=0,0.25,0.5,0.75,1 --env sky
       pbrtool preview materials/copper.json --mode reference --spp 256 --compare
     """

@@ -56,9 +56,8 @@ def prefilter_ibl(environment, face: int, materials=()):
 
 def read_ibl(path: Path, materials=(), scale: float = 1.0):
     """IblLighting from a `pbrtool prefilter` cube file, times `scale`: level 0 (the environment
-    itself, which also gives the SH irradiance and the background) and the levels the
-    materials read (all with no materials); the others stay None, unread. The SH is the file's
-    pbrtool:sh (from level 0)."""
+    itself, for the background) and the levels the materials read (all with no materials; the
+    others stay None, unread), and the SH irradiance the file carries in pbrtool:sh."""
     from pbrtool.ibl import envmap
     from pbrtool.ibl.environment import Environment
     from pbrtool.ibl.irradiance import sh_irradiance
@@ -85,7 +84,7 @@ def read_ibl(path: Path, materials=(), scale: float = 1.0):
     stored = attributes.get("pbrtool:sh")
     if stored is not None and np.size(stored) == 27:
         sh = np.asarray(stored, np.float64).reshape(9, 3) * scale
-    else:  # a file from before pbrtool:sh: the same projection of level 0
+    else:  # a file from before pbrtool:sh: project level 0 (the environment at the file's resolution)
         sh = sh_irradiance(Environment("cube", levels[0]))
     return IblLighting(levels, np.asarray(roughness[:count]), sh)
 

@@ -144,3 +144,19 @@ def test_read_ibl_reads_level_zero_and_the_levels_the_materials_need(here, white
     coated = read_ibl(here / white_ibl, [Material(roughness=1.0, clearCoat=1, clearCoatRoughness=0.5)])
     assert [level is not None for level in coated.levels] == [True, False, False, True, True]
     assert all(level is not None for level in read_ibl(here / white_ibl).levels)
+
+
+def test_read_ibl_without_pbrtool_sh_projects_level_zero(here):
+    from pbrtool.cli.scene_inputs import read_ibl
+    from pbrtool.ibl import envmap
+    from pbrtool.io.environments import write_environment_levels
+    from pbrtool.shading import sh
+
+    levels = [envmap.cube_to_image(np.full((6, 16 >> k, 16 >> k, 3), 0.75, np.float32)) for k in range(5)]
+    write_environment_levels(here / "old.exr", levels, "cube", attributes={
+        "pbrtool:levels": 5, "pbrtool:roughness": [0.0, 0.13, 0.29, 0.5, 1.0]})
+    lighting = read_ibl(here / "old.exr", scale=2.0)
+    d = np.random.default_rng(0).normal(size=(50, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    assert np.allclose(sh.evaluate(lighting.sh_coefficients, d), 1.5, rtol=2e-3)
+    assert np.allclose(lighting.levels[4], 1.5)
