@@ -71,9 +71,12 @@ def read_ibl(path: Path, materials=(), scale: float = 1.0):
         raise InputProblem(str(problem)) from None
     roughness = attributes.get("pbrtool:roughness")
     count = attributes.get("pbrtool:levels")
-    if roughness is None or count is None or attributes.get("pbrtool:layout", "cube") != "cube":
-        raise InputProblem(f"{path}: not a cube written by pbrtool prefilter (no pbrtool:roughness); "
+    if roughness is None or count is None:
+        raise InputProblem(f"{path}: not written by pbrtool prefilter (no pbrtool:roughness); "
                            "make one with pbrtool prefilter ENV -o FILE")
+    if attributes.get("pbrtool:layout", "cube") != "cube":
+        raise InputProblem(f"{path}: has lat-long levels; the preview reads cube files: "
+                           "pbrtool prefilter ENV --layout cube -o FILE")
     count = int(count)
     wanted = {0} | (needed_levels(materials, count) if materials else set(range(count)))
     try:

@@ -108,6 +108,12 @@ def test_an_ibl_file_that_is_not_a_prefiltered_cube_exits_one(here):
     assert run("env", "white", "--width", "64", "-o", "white.exr").exit_code == 0
     result = run("preview", "--ibl", "white.exr", "--size", "16")
     assert result.exit_code == 1 and "pbrtool prefilter" in result.output
+    assert run("prefilter", "white.exr", "--layout", "latlong", "--size", "16", "-o", "ll.exr", "-q").exit_code == 0
+    result = run("preview", "--ibl", "ll.exr", "--size", "16")
+    assert result.exit_code == 1 and "--layout cube" in result.output
+    (here / "broken.exr").write_bytes(b"not an image at all")
+    result = run("preview", "--ibl", "broken.exr", "--size", "16")
+    assert result.exit_code == 1 and "broken.exr" in result.output and "Traceback" not in result.output
 
 
 @pytest.mark.parametrize("args", [["--grid", "shininess=1,2"], ["--grid", "roughness=a"],
