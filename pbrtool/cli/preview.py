@@ -103,7 +103,7 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
     from pbrtool.ibl.dfg import DfgQuality
     from pbrtool.io.files import read_input
     from pbrtool.io.images import ImageWriteError, write_exr, write_png
-    from pbrtool.material.derived import environment_lobes, shading_inputs
+    from pbrtool.material.derived import shading_inputs, uses_cloth_dfg
     from pbrtool.material.loading import MaterialError, load_material
     from pbrtool.material.schema import Material
     from pbrtool.render.model import DfgTable
@@ -155,9 +155,7 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
     lighting = None
     if "fast" in modes:
         lighting = prebaked if prebaked is not None else prefilter_ibl(environment, size, spheres)
-    needs_cloth = any(m.shadingModel == "cloth" or any(lobe == "sheen" for lobe, _ in environment_lobes(m))
-                      for m in spheres)
-    dfg = DfgTable.on_demand(64, cloth=needs_cloth, quality=DfgQuality("quadrature", 256))
+    dfg = DfgTable.on_demand(64, cloth=any(uses_cloth_dfg(m) for m in spheres), quality=DfgQuality("quadrature", 256))
     inputs = [shading_inputs(m) for m in spheres]
     sun_light = None
     if sun is not None:

@@ -91,7 +91,7 @@ def _baked_range_hits(folder: Path, scene) -> list:
     bake computed (its manifest): the bake is stale for them."""
     import json
 
-    from pbrtool.material.derived import shading_inputs
+    from pbrtool.material.derived import environment_lobes
     from pbrtool.material.loading import MaterialError, load_material
     from pbrtool.ibl.prefilter import levels_read
     from pbrtool.scene.plan import LEVELS
@@ -108,15 +108,12 @@ def _baked_range_hits(folder: Path, scene) -> list:
             material = load_material((folder / entry).read_bytes()).material if isinstance(entry, str) else entry
         except (OSError, MaterialError):
             continue
-        inputs = shading_inputs(material)
-        if inputs.shading_model == "unlit":
-            continue
-        needed = levels_read(inputs.perceptual_roughness, LEVELS)
-        missing = sorted(needed - computed)
-        if missing:
-            hits.append(("below-baked-range", Hit(
-                f"/materials/{index}",
-                f"roughness {inputs.perceptual_roughness:g} reads prefiltered levels {missing}, which the last bake "
-                f"({manifest}) did not compute (it has {sorted(computed)})",
-                "run pbrtool bake on the scene again"), None))
+        for lobe, roughness in environment_lobes(material):
+            missing = sorted(levels_read(roughness, LEVELS) - computed)
+            if missing:
+                hits.append(("below-baked-range", Hit(
+                    f"/materials/{index}",
+                    f"{lobe} roughness {roughness:g} reads prefiltered levels {missing}, which the last bake "
+                    f"({manifest}) did not compute (it has {sorted(computed)})",
+                    "run pbrtool bake on the scene again"), None))
     return hits

@@ -14,6 +14,7 @@ __all__ = [
     "ShadingInputs",
     "shading_inputs",
     "environment_lobes",
+    "uses_cloth_dfg",
     "reflectance_to_f0",
     "ior_to_f0",
     "f0_to_ior",
@@ -131,3 +132,9 @@ def environment_lobes(material: Material, roughness_clamp: float = ROUGHNESS_CLA
     if material.shadingModel == "lit" and sheen is not None and max(sheen.values) > 0:
         lobes.append(("sheen", max(material.sheenRoughness, roughness_clamp)))
     return lobes
+
+
+def uses_cloth_dfg(material: Material) -> bool:
+    """Whether the material reads the DFG table's cloth channel: cloth, or lit with a sheen
+    (Filament.md "Cloth model", "Sheen"). No color is converted."""
+    return material.shadingModel == "cloth" or any(lobe == "sheen" for lobe, _ in environment_lobes(material))

@@ -14,6 +14,7 @@ Float64.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -104,23 +105,21 @@ class SurfaceModel:
 
     def albedo_terms(self, n_dot_v: NDArray) -> tuple[NDArray, NDArray]:
         """E(NoV) [n, 3] and the energy compensation EC(NoV) [n, 3]."""
-        dfg = self.dfg.lookup(n_dot_v, self.inputs.perceptual_roughness)
-        x, y = dfg[:, :1], dfg[:, 1:2]
-        if "specular" not in self.lobes:  # no specular lobe: nothing to conserve against
-            zeros = np.zeros((len(x), 3))
-            return zeros, zeros + 1.0
-        e = x + self.f0 * (y - x)
-        ec = 1.0 + self.f0 * (1.0 / y - 1.0) if self.energy_compensation else np.ones_like(e)
-        return e, ec
+        return self._albedo_from(n_dot_v, self.dfg.lookup)
 
     def exact_albedo_terms(self, n_dot_v: NDArray) -> tuple[NDArray, NDArray]:
         """E and EC from the DFG integrals at each NoV by quadrature (not the table): for the
         reference integrator, whose ground truth should not inherit the table's interpolation."""
-        if "specular" not in self.lobes:
+        return self._albedo_from(n_dot_v, dfg_terms)
+
+    def _albedo_from(self, n_dot_v: NDArray, dfg: Callable[[NDArray, float], NDArray]) -> tuple[NDArray, NDArray]:
+        """E = x + f0 (y - x) and EC = 1 + f0 (1/y - 1) (Filament.md "Energy loss in specular
+        reflectance") from the DFG terms dfg(NoV, roughness)."""
+        if "specular" not in self.lobes:  # no specular lobe: nothing to conserve against
             zeros = np.zeros((len(n_dot_v), 3))
             return zeros, zeros + 1.0
-        dfg = dfg_terms(n_dot_v, self.inputs.perceptual_roughness)
-        x, y = dfg[:, :1], dfg[:, 1:2]
+        terms = dfg(n_dot_v, self.inputs.perceptual_roughness)
+        x, y = terms[:, :1], terms[:, 1:2]
         e = x + self.f0 * (y - x)
         ec = 1.0 + self.f0 * (1.0 / y - 1.0) if self.energy_compensation else np.ones_like(e)
         return e, ec

@@ -3,6 +3,7 @@ inputs have not changed (content hashes of every input and parameter)."""
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import time
@@ -56,7 +57,7 @@ class LoadedScene:
         return None
 
     def plan(self) -> Plan:
-        return make_plan(self.names, self.inputs(), quality=self.scene.quality, accuracy=self.scene.accuracy,
+        return make_plan(self.names, self.materials, quality=self.scene.quality, accuracy=self.scene.accuracy,
                          sun=self.scene.sun is not None)
 
 
@@ -216,6 +217,11 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log=lambda message: 
     env = Environment("latlong", image, rotation=scene.environment.rotation)
     command = f"pbrtool bake {loaded.path.name}"
     entries, state = [], {}
+
+    @functools.cache
+    def environment_sh():  # projected once, for the prefiltered file's header and the sh step
+        return sh_irradiance(env)
+
     for step in plan.steps:
         key = keys[step.output]
         target = out / step.output
@@ -263,10 +269,10 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log=lambda message: 
                 "pbrtool:version": __version__, "pbrtool:command": command, "pbrtool:levels": step.parameters["levels"], "pbrtool:layout": "cube",
                 "pbrtool:roughness": roughness + [1.0] * (chain - len(roughness)),
                 "pbrtool:computedLevels": sorted(computed), "pbrtool:samples": step.parameters["samples"],
-                "pbrtool:lights": result.lights, "pbrtool:sh": sh_irradiance(env).ravel()})
+                "pbrtool:lights": result.lights, "pbrtool:sh": environment_sh().ravel()})
             error = _measure_prefilter(env, result, computed, step.expected_error)
         elif step.kind == "sh":
-            coefficients = sh_irradiance(env)
+            coefficients = environment_sh()
             state["sh"] = coefficients
             write_text_atomic(target, json.dumps({
                 "pbrtool": {"version": __version__},

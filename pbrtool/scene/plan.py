@@ -9,7 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from pbrtool.ibl.prefilter import levels_read
-from pbrtool.material.derived import ShadingInputs
+from pbrtool.material.derived import environment_lobes, shading_inputs, uses_cloth_dfg
+from pbrtool.material.schema import Material
 
 __all__ = ["Step", "Plan", "make_plan", "DFG_CURVE", "DFG_CLOTH_CURVE", "PREFILTER_CURVE", "LEVELS", "FACE"]
 
@@ -53,12 +54,13 @@ def _from_curve(curve: dict[int, float], target: float) -> tuple[int, float, boo
     return samples, curve[samples], False
 
 
-def make_plan(names: list[str], materials: list[ShadingInputs], *, quality: str = "default",
+def make_plan(names: list[str], materials: list[Material], *, quality: str = "default",
               accuracy: float | None = None, sun: bool = False) -> Plan:
     """The steps for these materials (names for messages)."""
-    lit = [m for m in materials if m.shading_model != "unlit"]
+    inputs = [shading_inputs(m) for m in materials]
+    lit = [m for m in inputs if m.shading_model != "unlit"]
     steps, skipped, notes = [], [], []
-    cloth_users = [n for n, m in zip(names, materials) if m.shading_model == "cloth" or max(m.sheen_color) > 0]
+    cloth_users = [n for n, m in zip(names, materials) if uses_cloth_dfg(m)]
     dfg_samples, prefilter_samples = QUALITY[quality]
     if quality == "default" and cloth_users:
         dfg_samples = 576  # the cloth channel needs it for 1e-4 (DFG_CLOTH_CURVE)
@@ -84,11 +86,7 @@ def make_plan(names: list[str], materials: list[ShadingInputs], *, quality: str 
                           reason, dfg_error))
         read, users = set(), {}
         for name, m in zip(names, materials):
-            if m.shading_model == "unlit":
-                continue
-            for r, what in [(m.perceptual_roughness, "specular")] + \
-                    ([(m.clear_coat_perceptual_roughness, "clear coat")] if m.clear_coat > 0 else []) + \
-                    ([(m.sheen_perceptual_roughness, "sheen")] if m.shading_model == "lit" and max(m.sheen_color) > 0 else []):
+            for what, r in environment_lobes(m):
                 for level in levels_read(r, LEVELS):
                     read.add(level)
                     users.setdefault(level, []).append(f"{name} {what}")
@@ -102,15 +100,15 @@ def make_plan(names: list[str], materials: list[ShadingInputs], *, quality: str 
         if unused:
             skipped.append((f"prefiltered levels {unused}", "no material's roughness reads them; the file holds "
                             "resampled copies of the nearest computed level there"))
-        diffuse = [n for n, m in zip(names, materials)
+        diffuse = [n for n, m in zip(names, inputs)
                    if m.shading_model == "cloth" or (m.shading_model == "lit" and max(m.diffuse_color) > 0)]
         if diffuse:
             steps.append(Step("sh", "environment_sh.json", {"bands": 3},
                               f"diffuse irradiance for {', '.join(diffuse)}", None))
         else:
             skipped.append(("SH irradiance", "no material has a diffuse lobe (all metals)"))
-        coat = [n for n, m in zip(names, materials) if m.shading_model == "lit" and m.clear_coat > 0]
-        aniso = [n for n, m in zip(names, materials) if m.shading_model == "lit" and m.anisotropy != 0]
+        coat = [n for n, m in zip(names, inputs) if m.shading_model == "lit" and m.clear_coat > 0]
+        aniso = [n for n, m in zip(names, inputs) if m.shading_model == "lit" and m.anisotropy != 0]
         notes.append(f"clear-coat lobe: {', '.join(coat) if coat else 'no material (not computed)'}")
         notes.append(f"anisotropic lobe: {', '.join(aniso) if aniso else 'no material (not computed)'}")
     steps.append(Step("preview", "preview.exr", {"spheres": len(materials), "mode": "fast", "sun": sun},

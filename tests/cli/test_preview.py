@@ -70,8 +70,12 @@ def test_sun_and_exposure(here):
 def test_prebaked_ibl(here):
     assert run("env", "sky", "--width", "128", "-o", "sky.exr").exit_code == 0
     assert run("prefilter", "sky.exr", "-o", "sky_ibl.exr", "--size", "16", "-q").exit_code == 0
-    result = run("preview", "--env", "sky.exr", "--ibl", "sky_ibl.exr", "--size", "16", "-q")
+    result = run("preview", "--env", "sky.exr", "--ibl", "sky_ibl.exr", "--size", "16", "-o", "both.exr", "-q")
     assert result.exit_code == 0, result.output
+    assert run("preview", "--env", "sky.exr", "--size", "16", "-o", "env.exr", "-q").exit_code == 0
+    both, alone = read_image(here / "both.exr")[0], read_image(here / "env.exr")[0]
+    # --env names the background: the corners (no sphere) are the environment's own pixels
+    assert np.array_equal(both[0, 0], alone[0, 0]) and np.array_equal(both[-1, -1], alone[-1, -1])
 
 
 @pytest.fixture

@@ -8,7 +8,6 @@ from click.testing import CliRunner
 from pbrtool.cli.main import main
 from pbrtool.lint.config import LintConfig
 from pbrtool.lint.engine import lint_bytes
-from pbrtool.material.derived import shading_inputs
 from pbrtool.material.schema import Material
 from pbrtool.io.images import write_exr
 from pbrtool.scene.bake import SceneError, bake_scene, load_scene
@@ -17,12 +16,12 @@ from pbrtool.scene.plan import make_plan
 LIBRARY = Path(__file__).resolve().parents[2] / "materials"
 
 
-def inputs(**properties):
-    return shading_inputs(Material.model_validate(properties))
+def material(**properties):
+    return Material.model_validate(properties)
 
 
 def test_plan_computes_only_the_levels_the_materials_read():
-    plan = make_plan(["chrome"], [inputs(metallic=1, baseColor=[0.9] * 3, roughness=0.25)])
+    plan = make_plan(["chrome"], [material(metallic=1, baseColor=[0.9] * 3, roughness=0.25)])
     prefilter = plan.step("prefilter")
     assert prefilter.parameters["computed"] == [0, 1, 2, 3]  # lod 1.75 reads 1, 2; one either side
     skipped = dict(plan.skipped)
@@ -32,24 +31,24 @@ def test_plan_computes_only_the_levels_the_materials_read():
 
 
 def test_cloth_and_diffuse_bring_their_bakes():
-    plan = make_plan(["velvet", "plastic"], [inputs(shadingModel="cloth", baseColor=[0.5] * 3),
-                                             inputs(baseColor=[0.5] * 3, roughness=0.5)])
+    plan = make_plan(["velvet", "plastic"], [material(shadingModel="cloth", baseColor=[0.5] * 3),
+                                             material(baseColor=[0.5] * 3, roughness=0.5)])
     assert plan.step("dfg").parameters["cloth"] is True
     assert "velvet" in plan.step("dfg").reason
     assert "plastic" in plan.step("sh").reason
 
 
 def test_unlit_only_needs_no_bakes():
-    plan = make_plan(["sign"], [inputs(shadingModel="unlit")])
+    plan = make_plan(["sign"], [material(shadingModel="unlit")])
     assert [s.kind for s in plan.steps] == ["preview"]
 
 
 def test_accuracy_target_picks_samples_from_the_measured_curves():
-    plan = make_plan(["a"], [inputs(baseColor=[0.5] * 3)], accuracy=1e-4)
+    plan = make_plan(["a"], [material(baseColor=[0.5] * 3)], accuracy=1e-4)
     assert plan.step("dfg").parameters["samples"] == 256 and plan.step("dfg").expected_error <= 1e-4
     assert plan.step("prefilter").parameters["samples"] == 256  # 1e-4 is below every measured figure
     assert any("below the best measured" in note for note in plan.notes)
-    coarse = make_plan(["a"], [inputs(baseColor=[0.5] * 3)], accuracy=5e-3)
+    coarse = make_plan(["a"], [material(baseColor=[0.5] * 3)], accuracy=5e-3)
     assert coarse.step("dfg").parameters["samples"] == 64 and coarse.step("prefilter").parameters["samples"] == 48
 
 
@@ -136,6 +135,11 @@ def test_scene_lint_finds_a_stale_bake(scene, monkeypatch):
     scene.write_text(json.dumps(document))
     (finding,) = lint(scene)
     assert finding.rule == "PBR304" and finding.pointer == "/materials/0" and "pbrtool bake" in finding.fix
+    # a clear coat rougher than the bake's range is stale too, though the base lobe is not
+    document["materials"][0].update(roughness=0.1, clearCoat=1, clearCoatRoughness=0.9)
+    scene.write_text(json.dumps(document))
+    (finding,) = lint(scene)
+    assert finding.rule == "PBR304" and "clear coat roughness 0.9" in finding.message
 
 
 def test_plan_and_bake_commands(scene, monkeypatch):
