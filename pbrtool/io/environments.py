@@ -16,6 +16,7 @@ from typing import Mapping, Sequence
 import numpy as np
 import OpenImageIO as oiio
 
+from pbrtool.errors import InputError
 from pbrtool.io.files import atomic_path
 from pbrtool.io.images import HALF_MAX, ImageWriteError, _set_attribute
 
@@ -32,7 +33,7 @@ DEFAULT_MEMORY_LIMIT = 3 << 30  # bytes of float32 RGB pixels an input may take 
 TEXTUREFORMAT = {"latlong": "LatLong Environment", "cube": "CubeFace Environment"}
 
 
-class EnvironmentFileError(ValueError):
+class EnvironmentFileError(InputError):
     """An environment file that cannot be used; the message says why and what to do."""
 
 

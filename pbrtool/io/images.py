@@ -13,6 +13,7 @@ from typing import Mapping, Sequence
 import numpy as np
 import OpenImageIO as oiio
 
+from pbrtool.errors import OutputError
 from pbrtool.io.files import atomic_path
 
 __all__ = ["ImageWriteError", "write_exr", "write_png", "read_image", "read_attributes", "HALF_MAX"]
@@ -20,7 +21,7 @@ __all__ = ["ImageWriteError", "write_exr", "write_png", "read_image", "read_attr
 HALF_MAX = 65504.0
 
 
-class ImageWriteError(OSError):
+class ImageWriteError(OutputError):
     """An image could not be written (the message says which file and why)."""
 
 

@@ -18,6 +18,9 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from pbrtool.errors import UsageError
+from pbrtool.lint import rules as _rules  # noqa: F401  (registers the material rules)
+from pbrtool.lint import scene_rules as _scene_rules  # noqa: F401  (and the scene rules)
 from pbrtool.lint.registry import RULES, SEVERITIES, Rule, find_rule
 
 __all__ = ["LintConfig", "ConfigError", "find_project_config", "parse_rule_tokens", "FAIL_ON"]
@@ -28,7 +31,7 @@ TARGETS = ("desktop", "mobile")
 _KEYS = {"profile", "target", "select", "ignore", "fail-on", "severity"}
 
 
-class ConfigError(ValueError):
+class ConfigError(UsageError):
     """A setting that does not make sense (unknown rule, severity, profile)."""
 
 

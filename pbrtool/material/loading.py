@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 from pydantic import ValidationError
 
+from pbrtool.errors import InputError
+
 from pbrtool.material.jsonpos import JsonSyntaxError, ParsedJson, parse_json, pointer_escape
 from pbrtool.material.schema import COLOR_TAGS, PROPERTY_NAMES, Material
 
@@ -39,7 +41,7 @@ class SchemaIssue:
     fix: str
 
 
-class MaterialError(ValueError):
+class MaterialError(InputError):
     """A material file that could not be loaded; `issues` says every reason."""
 
     def __init__(self, issues: list[SchemaIssue]):
