@@ -6,8 +6,8 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import InputProblem
-from pbrtool.cli.progress import progress_bar
+from pbrtool.cli.options import progress_factory, quiet_option
+from pbrtool.jobs.dfg import DFG_FORMATS, DfgSettings, bake_dfg as bake_dfg_job, default_output
 
 MAX_SIZE = 4096
 
@@ -28,10 +28,10 @@ MAX_SIZE = 4096
 @click.option("--half", is_flag=True, help="Store half floats instead of float32.")
 @click.option("--png", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write an 8-bit picture of the table (values x 255, clipped to [0, 1]).")
-@click.option("--format", "output_format", type=click.Choice(["exr", "header", "glsl"]), default="exr",
+@click.option("--format", "output_format", type=click.Choice(DFG_FORMATS), default="exr",
               show_default=True, help="exr: OpenEXR image; header: a C/C++ header with the table as an array; "
               "glsl: a GLSL const array, to embed in an engine or shader.")
-@click.option("-q", "--quiet", is_flag=True, help="No progress bar, no summary.")
+@quiet_option
 def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_format, quiet):
     """Bake the split-sum DFG table (with the multiscatter term) for image-based lighting.
 
@@ -46,53 +46,13 @@ def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_for
       pbrtool bake-dfg --format header -o dfg.h --half
       pbrtool bake-dfg --format glsl -o dfg.glsl --size 32
     """
-    from pbrtool import __version__
-    from pbrtool.ibl.dfg import DfgQuality, bake, default_samples, estimate_error, to_layout
-    from pbrtool.io.dfg_files import write_dfg_glsl, write_dfg_header, write_dfg_png
-    from pbrtool.io.images import ImageWriteError, write_exr
-
-    if output is None:
-        output = Path({"header": "dfg.h", "glsl": "dfg.glsl"}.get(output_format, "dfg.exr"))
-    if samples is None:
-        samples = default_samples(method, cloth)
-    quality = DfgQuality(method, samples)
-    with progress_bar(size, "DFG", quiet) as advance:
-        table = bake(size, cloth=cloth, quality=quality, progress=advance)
-    error = estimate_error(size, table, cloth=cloth, quality=quality)
-    image = to_layout(table, layout)
-    channels = {"filament": ["R", "G"], "split-sum": ["R", "G"]}[layout] + (["B"] if cloth else [])
-    command = (f"pbrtool bake-dfg --size {size} --layout {layout} --method {method} --samples {samples}"
-               + (" --cloth" if cloth else "") + (" --half" if half else ""))
-    meaning = {"filament": "R=x G=y", "split-sum": "R=y-x G=x"}[layout] + (" B=cloth" if cloth else "")
-    attributes = {
-        "pbrtool:version": __version__,
-        "pbrtool:command": command,
-        "pbrtool:table": "dfg",
-        "pbrtool:size": size,
-        "pbrtool:layout": layout,
-        "pbrtool:channels": meaning,
-        "pbrtool:method": method,
-        "pbrtool:samples": samples,
-        "pbrtool:texels": "column i: NoV=(i+0.5)/size; scanline j from top: perceptual roughness=(j+0.5)/size",
-        "pbrtool:estimatedMaxError": [float(e) for e in error],
-    }
-    try:
-        if output_format == "header":
-            write_dfg_header(output, image, attributes, half=half)
-        elif output_format == "glsl":
-            write_dfg_glsl(output, image, attributes)
-        else:
-            write_exr(output, image, channels=channels, attributes=attributes, half=half)
-        if png is not None:
-            write_dfg_png(png, image)
-    except ImageWriteError as problem:
-        raise InputProblem(str(problem)) from None
-    except OSError as problem:
-        raise InputProblem(f"{output}: cannot write: {problem.strerror or problem}") from None
-    if not quiet:
-        names = ["x", "y", "cloth"] if layout == "filament" else ["scale", "bias", "cloth"]
-        figures = ", ".join(f"{n} {e:.1e}" for n, e in zip(names, error))
-        click.echo(f"wrote {output} ({size}x{size}, {layout}, {method}, {samples} samples/texel)")
-        if png is not None:
-            click.echo(f"wrote {png}")
-        click.echo(f"estimated max abs error: {figures} (measured against a 16x finer quadrature)")
+    settings = DfgSettings(size=size, cloth=cloth, layout=layout, method=method, samples=samples, half=half,
+                           output=output or default_output(output_format), output_format=output_format, png=png)
+    result = bake_dfg_job(settings, progress=progress_factory(quiet))
+    if quiet:
+        return
+    figures = ", ".join(f"{n} {e:.1e}" for n, e in zip(result.channel_names, result.estimated_error))
+    click.echo(f"wrote {settings.output} ({size}x{size}, {layout}, {method}, {settings.sample_count} samples/texel)")
+    if png is not None:
+        click.echo(f"wrote {png}")
+    click.echo(f"estimated max abs error: {figures} (measured against a 16x finer quadrature)")

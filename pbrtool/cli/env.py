@@ -6,9 +6,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import InputProblem
-
-PRESET_NAMES = ("studio", "sky", "white")
+from pbrtool.jobs.env import PRESET_NAMES, write_preset
 
 
 @click.command("env")
@@ -28,19 +26,6 @@ def env(preset, output, width):
 
     Example: pbrtool env studio -o studio.exr
     """
-    from pbrtool import __version__
-    from pbrtool.ibl import procedural
-    from pbrtool.io.images import ImageWriteError, write_exr
-
-    if width % 2:
-        raise click.BadParameter("the width must be even (lat-long maps are 2:1)", param_hint="--width")
     output = output or Path(f"{preset}.exr")
-    image = procedural.PRESETS[preset](width)
-    attributes = {"textureformat": "LatLong Environment", "pbrtool:version": __version__,
-                  "pbrtool:command": f"pbrtool env {preset} --width {width}",
-                  "pbrtool:units": "radiance, cd/m^2 (nits), linear Rec.709"}
-    try:
-        write_exr(output, image, channels=["R", "G", "B"], attributes=attributes)
-    except ImageWriteError as problem:
-        raise InputProblem(str(problem)) from None
+    write_preset(preset, output, width)
     click.echo(f"wrote {output} ({width}x{width // 2} lat-long, preset {preset!r})")

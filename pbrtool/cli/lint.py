@@ -7,40 +7,30 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import UsageProblem
+from pbrtool.errors import UsageError
+from pbrtool.jobs.lint import (FORMATS, LintSettings, format_report, lint as lint_job, parse_rules, parse_severities,
+                               save_report)
 
 
 def _rule_tokens(ctx, param, values):
-    from pbrtool.lint.config import ConfigError, parse_rule_tokens
-
     if not values:
         return None
     try:
-        return parse_rule_tokens([t for v in values for t in v.split(",") if t], "--" + param.name)
-    except ConfigError as error:
-        raise click.BadParameter(str(error).split(": ", 1)[1]) from None
+        return parse_rules(values, "--" + param.name)
+    except UsageError as error:
+        raise click.BadParameter(str(error)) from None
 
 
 def _severity_overrides(ctx, param, values):
-    from pbrtool.lint.config import ConfigError, parse_rule_tokens
-    from pbrtool.lint.registry import SEVERITIES
-
-    overrides = {}
-    for value in values:
-        token, sep, level = value.partition("=")
-        if not sep or level not in SEVERITIES:
-            raise click.BadParameter(f"{value!r}: write RULE=LEVEL with LEVEL one of {', '.join(SEVERITIES)}")
-        try:
-            for rule_id in parse_rule_tokens([token], "--severity"):
-                overrides[rule_id] = level
-        except ConfigError as error:
-            raise click.BadParameter(str(error).split(": ", 1)[1]) from None
-    return overrides or None
+    try:
+        return parse_severities(values) or None
+    except UsageError as error:
+        raise click.BadParameter(str(error)) from None
 
 
 @click.command("lint")
 @click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, allow_dash=True))
-@click.option("--format", "output_format", type=click.Choice(["text", "json", "sarif"]), default="text",
+@click.option("--format", "output_format", type=click.Choice(FORMATS), default="text",
               show_default=True, help="Report format.")
 @click.option("--profile", type=click.Choice(["strict", "tolerant"]), default=None,
               help="Plausibility profile (default strict, or the project's setting).")
@@ -68,39 +58,14 @@ def lint(paths, output_format, profile, target, select, ignore, severity, fail_o
     Exit status: 0 no finding at or above --fail-on, 1 findings at or above it (a file that
     cannot be parsed is an error finding), 2 usage error.
     """
-    from pbrtool.io.files import collect_json_files, read_input, write_text_atomic
-    from pbrtool.lint.config import ConfigError, LintConfig, find_project_config
-    from pbrtool.lint.engine import lint_bytes, severity_at_least
-    from pbrtool.lint.report import format_json, format_sarif, format_text
-
-    overrides = dict(profile=profile, target=target, select=select, ignore=ignore, severity=severity,
-                     fail_on=fail_on)
-    reports, failed, cache = [], False, {}
-    for path in collect_json_files(list(paths)):
-        try:
-            base = LintConfig() if no_config else find_project_config(
-                Path.cwd() if path == "-" else Path(path), cache
-            )
-        except ConfigError as error:
-            raise UsageProblem(str(error)) from None
-        config = base.merged(**overrides)
-        try:
-            data = read_input(path)
-        except OSError as error:
-            raise click.ClickException(f"{path}: cannot read it: {error.strerror}") from None
-        report = lint_bytes(path, data, config)
-        failed |= any(severity_at_least(f.severity, config.fail_on) for f in report.findings)
-        reports.append(report)
-
-    if output_format == "json":
-        text = format_json(reports)
-    elif output_format == "sarif":
-        text = format_sarif(reports)
-    else:
-        to_terminal = output is None and sys.stdout.isatty()
-        text = format_text(reports, style=click.style if to_terminal else (lambda t, **_: t))
+    settings = LintSettings(profile=profile, target=target, select=select, ignore=ignore, severity=severity,
+                            fail_on=fail_on, use_config=not no_config)
+    result = lint_job(paths, settings)
+    to_terminal = output is None and sys.stdout.isatty()
+    text = format_report(result, output_format, style=click.style if to_terminal else None)
     if output is None:
         click.echo(text)
     else:
-        write_text_atomic(output, text + "\n")
-    click.get_current_context().exit(1 if failed else 0)
+        save_report(text, output)
+    click.get_current_context().exit(1 if result.failed else 0)
+

@@ -1,5 +1,6 @@
-"""The `pbrtool` command group. Subcommands are imported lazily so that `pbrtool lint` starts
-without loading NumPy, OpenImageIO or colour-science."""
+"""The `pbrtool` command group. Subcommands are imported when they are run (the command line's
+one lazy import, by name through importlib), so that `pbrtool lint` starts without loading
+NumPy, OpenImageIO or colour-science. pbrtool's own errors become exit codes here, once."""
 
 from __future__ import annotations
 
@@ -8,6 +9,8 @@ import importlib
 import click
 
 from pbrtool import __version__
+from pbrtool.cli.options import as_click_error
+from pbrtool.errors import PbrtoolError
 
 # command name -> module:function
 COMMANDS = {
@@ -32,6 +35,12 @@ class LazyGroup(click.Group):
             return None
         module, attribute = target.split(":")
         return getattr(importlib.import_module(module), attribute)
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except PbrtoolError as error:
+            raise as_click_error(error) from None
 
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})

@@ -1,19 +1,46 @@
-"""Options and error types shared by commands."""
+"""What commands share: turning pbrtool's errors into exit codes, progress bars, option parsers."""
 
 from __future__ import annotations
 
+import sys
+from contextlib import contextmanager
+
 import click
 
-__all__ = ["UsageProblem", "InputProblem"]
+from pbrtool.errors import PbrtoolError, UsageError
+
+__all__ = ["CommandError", "as_click_error", "progress_factory", "quiet_option"]
 
 
-class UsageProblem(click.ClickException):
-    """A usage error found after parsing (a bad setting in a config file): exit 2."""
+class CommandError(click.ClickException):
+    """A library error shown as `Error: message`, with its exit code (1, or 2 for usage)."""
 
-    exit_code = 2
+    def __init__(self, message: str, exit_code: int = 1):
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
-class InputProblem(click.ClickException):
-    """An input file that cannot be used: exit 1, a message, no traceback."""
+def as_click_error(error: PbrtoolError) -> click.ClickException:
+    """The click exception that shows `error` and exits with its code."""
+    if isinstance(error, UsageError) and error.option:
+        return click.BadParameter(str(error), param_hint=error.option)
+    return CommandError(str(error), error.exit_code)
 
-    exit_code = 1
+
+@contextmanager
+def _bar(label: str, total: int):
+    with click.progressbar(length=total, label=label, file=sys.stderr) as bar:
+        yield bar.update
+
+
+@contextmanager
+def _silent(label: str, total: int):
+    yield lambda n: None
+
+
+def progress_factory(quiet: bool):
+    """A job's progress reporter: a bar on stderr when it is a terminal and not --quiet."""
+    return _silent if quiet or not sys.stderr.isatty() else _bar
+
+
+quiet_option = click.option("-q", "--quiet", is_flag=True, help="No progress bar, no summary.")

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
+from pbrtool.ibl.levels import levels_read, lod_for  # noqa: F401  (re-exported)
 from pbrtool.ibl.environment import Environment, LightList, downsample_cube, resample_to_cube, split_bright
 from pbrtool.shading.brdf import d_ggx
 
@@ -58,18 +59,6 @@ def level_roughness(levels: int) -> NDArray:
         return np.zeros(max(levels, 1))
     k = np.arange(levels, dtype=np.float64)
     return 1.0 - np.sqrt(np.maximum(1.0 - k / (levels - 1), 0.0))
-
-
-def lod_for(perceptual_roughness: float, levels: int) -> float:
-    """Filament's continuous mip level lod = (L-1) r (2 - r), in [0, L-1] (the inverse of level_roughness)."""
-    last = levels - 1
-    return float(np.clip(last * perceptual_roughness * (2.0 - perceptual_roughness), 0.0, last))
-
-
-def levels_read(perceptual_roughness: float, levels: int) -> set[int]:
-    """The (at most two) levels a trilinear lookup at this roughness reads."""
-    lod = lod_for(perceptual_roughness, levels)
-    return {int(np.floor(lod)), min(int(np.ceil(lod)), levels - 1)}
 
 
 def ggx_lobe(cos_gamma: NDArray, alpha: float) -> NDArray:

@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
+from pbrtool.ibl.presets import PRESET_NAMES
 
 __all__ = ["sky_with_sun", "uniform", "studio", "direction_from_angles", "PRESETS"]
 
@@ -100,3 +101,4 @@ PRESETS = {
     "sky": lambda width: sky_with_sun(width),
     "white": lambda width: uniform(width, width // 2),
 }
+assert tuple(PRESETS) == PRESET_NAMES, "pbrtool.ibl.presets names every preset"

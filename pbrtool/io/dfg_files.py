@@ -7,10 +7,27 @@ from typing import Mapping
 
 import numpy as np
 
+from pbrtool.errors import InputError
 from pbrtool.io.files import write_text_atomic
-from pbrtool.io.images import write_png
+from pbrtool.io.images import read_image, write_exr, write_png
 
-__all__ = ["write_dfg_header", "write_dfg_glsl", "write_dfg_png"]
+__all__ = ["write_dfg_exr", "read_dfg_exr", "write_dfg_header", "write_dfg_glsl", "write_dfg_png"]
+
+
+def write_dfg_exr(path: Path, image: np.ndarray, attributes: Mapping[str, object], *, half: bool = False) -> None:
+    """The table as OpenEXR: R, G (and B for the cloth channel), float32 or half, atomically."""
+    write_exr(path, image, channels=["R", "G", "B"][: image.shape[-1]], attributes=attributes, half=half)
+
+
+def read_dfg_exr(path: Path) -> np.ndarray:
+    """A table written by write_dfg_exr, as float64 [N, N, C]; InputError otherwise."""
+    try:
+        image, spec = read_image(Path(path))
+    except OSError as problem:
+        raise InputError(str(problem)) from None
+    if spec.get_string_attribute("pbrtool:table") != "dfg" or image.shape[0] != image.shape[1]:
+        raise InputError(f"{path}: not a DFG table written by pbrtool bake-dfg")
+    return image.astype(np.float64)
 
 
 def write_dfg_header(path: Path, image: np.ndarray, attributes: Mapping[str, object], *, half: bool) -> None:

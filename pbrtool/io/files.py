@@ -8,7 +8,9 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["read_input", "collect_json_files", "atomic_path", "write_text_atomic"]
+from pbrtool.errors import OutputError
+
+__all__ = ["read_input", "collect_json_files", "atomic_path", "write_text_atomic", "output_errors"]
 
 
 def read_input(path: str) -> bytes:
@@ -61,3 +63,15 @@ def _umask() -> int:
 def write_text_atomic(target: Path, text: str) -> None:
     with atomic_path(target) as temporary:
         temporary.write_text(text, encoding="utf-8")
+
+
+@contextmanager
+def output_errors():
+    """Turn an OSError while writing outputs into an OutputError that names the file."""
+    try:
+        yield
+    except OutputError:
+        raise
+    except OSError as error:
+        where = f"{error.filename}: " if error.filename else ""
+        raise OutputError(f"{where}cannot write: {error.strerror or error}") from None

@@ -5,9 +5,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pbrtool.lint.registry import Hit, rule, schema_rule
+from pydantic import ValidationError
+
+from pbrtool.errors import InputError
+from pbrtool.ibl.levels import levels_read
+from pbrtool.ibl.presets import PRESET_NAMES
+from pbrtool.io.manifest import read_manifest
+from pbrtool.lazy import environment_reader
+from pbrtool.lint.registry import RULES, Hit, rule, schema_rule
+from pbrtool.material.derived import environment_lobes
+from pbrtool.material.loading import MaterialError, load_material
+from pbrtool.scene.plan import LEVELS
+from pbrtool.scene.schema import Scene
 
 __all__ = ["is_scene", "scene_hits", "SCENE_RULES"]
+
+HALF_MAX = 65504.0
+
 
 @rule("PBR304", "below-baked-range", "warning", "A material reads prefiltered levels the scene's last bake did not compute.")
 def _below_baked_range(material, context):
@@ -18,7 +32,7 @@ SCENE_RULES = {
     "scene-schema": schema_rule("PBR300", "scene-schema", "A scene value of the wrong type or out of range."),
     "missing-file": schema_rule("PBR301", "missing-file", "A scene names a file that does not exist."),
     "unusable-material": schema_rule("PBR302", "unusable-material", "A scene's material has schema errors."),
-    "below-baked-range": None,  # filled below (a lint rule, not a schema rule)
+    "below-baked-range": RULES["PBR304"],
     "half-overflow": schema_rule("PBR303", "half-overflow", "The environment exceeds 65504 and the scene asks for half floats."),
 }
 
@@ -27,41 +41,37 @@ def is_scene(value) -> bool:
     return isinstance(value, dict) and ("environment" in value or "materials" in value)
 
 
-def scene_hits(path: str, document, material_lint) -> list[tuple[str, Hit, str | None]]:
-    """(rule key, hit, severity override) for a scene document; `material_lint(bytes)` lints a
-    material file's contents and returns its findings."""
-    from pydantic import ValidationError
-
-    from pbrtool.ibl.procedural import PRESETS
-    from pbrtool.scene.schema import Scene
-
+def _schema_hits(error: ValidationError) -> list:
     out = []
-    try:
-        scene = Scene.model_validate(document.value)
-    except ValidationError as error:
-        for item in error.errors():
-            pointer = "/" + "/".join(str(p) for p in item["loc"] if not str(p).startswith(("str", "Material")))
-            out.append(("scene-schema", Hit(pointer, f"{pointer}: {item['msg']}", "see the scene format in the README"), None))
-        return out
-    folder = Path(path).parent if path != "-" else Path.cwd()
+    for item in error.errors():
+        pointer = "/" + "/".join(str(p) for p in item["loc"] if not str(p).startswith(("str", "Material")))
+        out.append(("scene-schema", Hit(pointer, f"{pointer}: {item['msg']}", "see the scene format in the README"),
+                    None))
+    return out
+
+
+def _environment_hits(folder: Path, scene: Scene) -> list:
     env = scene.environment.path
     env_file = folder / env
-    if not env_file.exists() and env not in PRESETS:
-        out.append(("missing-file", Hit("/environment/path", f"environment {env!r} not found (looked for {env_file})",
-                                        f"give a file relative to the scene, or a preset: {', '.join(PRESETS)}"), None))
-    elif env_file.exists() and scene.half:
-        from pbrtool.io.environments import EnvironmentFileError, read_environment
+    if not env_file.exists() and env not in PRESET_NAMES:
+        return [("missing-file", Hit("/environment/path", f"environment {env!r} not found (looked for {env_file})",
+                                     f"give a file relative to the scene, or a preset: {', '.join(PRESET_NAMES)}"),
+                 None)]
+    if not (env_file.exists() and scene.half):
+        return []
+    try:
+        peak = float(environment_reader()(env_file).image.max())
+    except InputError as problem:
+        return [("missing-file", Hit("/environment/path", str(problem), "fix or replace the environment"), None)]
+    if peak <= HALF_MAX:
+        return []
+    return [("half-overflow", Hit("/half", f"the environment peaks at {peak:.4g}, above the half-float "
+                                  "maximum 65504; its mirror level would be clamped",
+                                  "set \"half\": false (float32 holds a sun)"), None)]
 
-        try:
-            peak = float(read_environment(env_file).image.max())
-        except EnvironmentFileError as problem:
-            out.append(("missing-file", Hit("/environment/path", str(problem), "fix or replace the environment"), None))
-            peak = 0.0
-        if peak > 65504:
-            out.append(("half-overflow", Hit("/half", f"the environment peaks at {peak:.4g}, above the half-float "
-                                             "maximum 65504; its mirror level would be clamped",
-                                             "set \"half\": false (float32 holds a sun)"), None))
-    out.extend(_baked_range_hits(folder, scene))
+
+def _material_file_hits(folder: Path, scene: Scene, material_lint) -> list:
+    out = []
     for index, entry in enumerate(scene.materials):
         if not isinstance(entry, str):
             continue
@@ -70,8 +80,7 @@ def scene_hits(path: str, document, material_lint) -> list[tuple[str, Hit, str |
             out.append(("missing-file", Hit(f"/materials/{index}", f"material {entry!r} not found (looked for {file})",
                                             "fix the path (relative to the scene file)"), None))
             continue
-        findings = material_lint(file.read_bytes())
-        errors = [f for f in findings if f.severity == "error"]
+        errors = [f for f in material_lint(file.read_bytes()) if f.severity == "error"]
         if errors:
             first = errors[0]
             out.append(("unusable-material", Hit(f"/materials/{index}",
@@ -81,27 +90,33 @@ def scene_hits(path: str, document, material_lint) -> list[tuple[str, Hit, str |
     return out
 
 
-from pbrtool.lint.registry import RULES as _RULES  # noqa: E402
+def scene_hits(path: str, document, material_lint) -> list[tuple[str, Hit, str | None]]:
+    """(rule key, hit, severity override) for a scene document; `material_lint(bytes)` lints a
+    material file's contents and returns its findings."""
+    try:
+        scene = Scene.model_validate(document.value)
+    except ValidationError as error:
+        return _schema_hits(error)
+    folder = Path(path).parent if path != "-" else Path.cwd()
+    return (_environment_hits(folder, scene) + _baked_range_hits(folder, scene)
+            + _material_file_hits(folder, scene, material_lint))
 
-SCENE_RULES["below-baked-range"] = _RULES["PBR304"]
+
+def _computed_levels(folder: Path, scene: Scene) -> set[int] | None:
+    manifest = read_manifest(folder / scene.output)
+    try:
+        return set(next(o for o in manifest["outputs"] if o["kind"] == "prefilter")["parameters"]["computed"])
+    except (KeyError, StopIteration, TypeError):
+        return None
 
 
-def _baked_range_hits(folder: Path, scene) -> list:
+def _baked_range_hits(folder: Path, scene: Scene) -> list:
     """Materials whose roughness reads prefiltered levels outside those the output folder's last
     bake computed (its manifest): the bake is stale for them."""
-    import json
-
-    from pbrtool.material.derived import environment_lobes
-    from pbrtool.material.loading import MaterialError, load_material
-    from pbrtool.ibl.prefilter import levels_read
-    from pbrtool.scene.plan import LEVELS
-
-    manifest = folder / scene.output / "manifest.json"
-    try:
-        outputs = json.loads(manifest.read_text())["outputs"]
-        computed = set(next(o for o in outputs if o["kind"] == "prefilter")["parameters"]["computed"])
-    except (OSError, ValueError, KeyError, StopIteration, TypeError):
+    computed = _computed_levels(folder, scene)
+    if computed is None:
         return []
+    manifest = folder / scene.output / "manifest.json"
     hits = []
     for index, entry in enumerate(scene.materials):
         try:

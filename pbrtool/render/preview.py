@@ -18,17 +18,11 @@ from pbrtool.render.camera import intersect_unit_sphere, primary_rays
 from pbrtool.render.model import DfgTable, SurfaceModel
 from pbrtool.render.reference import EnvironmentSampler, render_reference
 from pbrtool.render.split_sum import IblLighting, shade_split_sum
+from pbrtool.render.sun import Sun
 
 __all__ = ["Sun", "PreviewSettings", "PreviewImage", "render_preview", "error_metrics", "BLOCK_PIXELS"]
 
 BLOCK_PIXELS = 1 << 17  # pixels shaded at once: a few tens of MB of float64 temporaries
-
-
-@dataclass(frozen=True)
-class Sun:
-    direction: NDArray  # unit, towards the sun
-    illuminance: float  # lux
-    color: NDArray  # linear RGB of unit luminance
 
 
 @dataclass
@@ -58,6 +52,28 @@ def _sun_light(model: SurfaceModel, n: NDArray, v: NDArray, sun: Sun) -> NDArray
     return model.evaluate(n, v, l) * (sun.illuminance * sun.color)
 
 
+def _reference_sampler(environment: Environment) -> EnvironmentSampler:
+    """The reference mode's light: the environment as lat-long (a cube is resampled)."""
+    if environment.rotation:
+        raise ValueError("reference mode takes an unrotated environment")
+    image = environment.image
+    return EnvironmentSampler(image if environment.layout == "latlong" else envmap.cube_to_latlong(image))
+
+
+def _shade_cell(model: SurfaceModel, hits, settings: PreviewSettings, ibl: IblLighting | None,
+                sampler: EnvironmentSampler | None, seed: tuple) -> tuple[NDArray, NDArray | None]:
+    """Radiance (and, in reference mode, standard error) of one sphere's visible pixels."""
+    error = None
+    if settings.mode == "fast":
+        shaded = shade_split_sum(model, hits.normal, hits.view, ibl)
+    else:  # a seed per sphere and block: no two blocks share their sample shifts
+        result = render_reference(model, hits.normal, hits.view, sampler, settings.spp, seed=seed)
+        shaded, error = result.radiance, result.standard_error
+    if settings.sun is not None and model.inputs.shading_model != "unlit":
+        shaded = shaded + _sun_light(model, hits.normal, hits.view, settings.sun)
+    return shaded, error
+
+
 def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, environment: NDArray | Environment,
                    dfg: DfgTable, ibl: IblLighting | None = None,
                    progress: Callable[[int], None] | None = None) -> PreviewImage:
@@ -72,13 +88,9 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
     rows = int(np.ceil(len(materials) / columns))
     radiance = np.zeros((rows * cell, columns * cell, 3), np.float32)
     alpha = np.zeros((rows * cell, columns * cell), np.float32)
-    error = np.zeros_like(radiance) if settings.mode == "reference" else None
-    sampler = None
-    if settings.mode == "reference":
-        if environment.rotation:
-            raise ValueError("reference mode takes an unrotated environment")
-        image = environment.image
-        sampler = EnvironmentSampler(image if environment.layout == "latlong" else envmap.cube_to_latlong(image))
+    reference = settings.mode == "reference"
+    error = np.zeros_like(radiance) if reference else None
+    sampler = _reference_sampler(environment) if reference else None
     models = [SurfaceModel(inputs, dfg, settings.energy_compensation, settings.diffuse_model) for inputs in materials]
     step = max(1, BLOCK_PIXELS // cell)
     for block, top in enumerate(range(0, cell, step)):
@@ -89,23 +101,17 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
             background[~hits.mask] = environment.lookup(hits.background[~hits.mask])
         for index, model in enumerate(models):
             tile = background.copy()
-            tile_error = np.zeros_like(tile) if error is not None else None
+            tile_error = np.zeros_like(tile) if reference else None
             if hits.mask.any():
-                if settings.mode == "fast":
-                    shaded = shade_split_sum(model, hits.normal, hits.view, ibl)
-                else:  # a seed per sphere and block: no two blocks share their sample shifts
-                    result = render_reference(model, hits.normal, hits.view, sampler, settings.spp,
-                                              seed=(settings.seed, index, block))
-                    shaded = result.radiance
-                    tile_error[hits.mask] = result.standard_error
-                if settings.sun is not None and model.inputs.shading_model != "unlit":
-                    shaded = shaded + _sun_light(model, hits.normal, hits.view, settings.sun)
-                tile[hits.mask] = shaded
+                tile[hits.mask], cell_error = _shade_cell(model, hits, settings, ibl, sampler,
+                                                          (settings.seed, index, block))
+                if reference:
+                    tile_error[hits.mask] = cell_error
             r, c = divmod(index, columns)
             place = (slice(r * cell + band.start, r * cell + band.stop), slice(c * cell, (c + 1) * cell))
             radiance[place] = tile
             alpha[place] = hits.mask
-            if error is not None:
+            if reference:
                 error[place] = tile_error
         if progress is not None:
             progress(band.stop - band.start)  # rows of the cells done

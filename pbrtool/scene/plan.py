@@ -8,13 +8,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from pbrtool.ibl.prefilter import levels_read
+from pbrtool.ibl.levels import DEFAULT_LEVELS, levels_read
 from pbrtool.material.derived import environment_lobes, shading_inputs, uses_cloth_dfg
 from pbrtool.material.schema import Material
 
 __all__ = ["Step", "Plan", "make_plan", "DFG_CURVE", "DFG_CLOTH_CURVE", "PREFILTER_CURVE", "LEVELS", "FACE"]
 
-LEVELS = 5
+LEVELS = DEFAULT_LEVELS
 FACE = 256
 DFG_SIZE = 128
 
@@ -54,63 +54,83 @@ def _from_curve(curve: dict[int, float], target: float) -> tuple[int, float, boo
     return samples, curve[samples], False
 
 
+def _sample_counts(quality: str, accuracy: float | None, cloth: bool, notes: list[str]):
+    """(DFG samples, its expected error, prefilter nodes, its expected error)."""
+    dfg_curve = DFG_CLOTH_CURVE if cloth else DFG_CURVE
+    dfg_samples, prefilter_samples = QUALITY[quality]
+    if quality == "default" and cloth:
+        dfg_samples = 576  # the cloth channel needs it for 1e-4 (DFG_CLOTH_CURVE)
+    dfg_error, prefilter_error = dfg_curve.get(dfg_samples), PREFILTER_CURVE.get(prefilter_samples)
+    if accuracy is None:
+        return dfg_samples, dfg_error, prefilter_samples, prefilter_error
+    dfg_samples, dfg_error, ok = _from_curve(dfg_curve, accuracy)
+    if not ok:
+        notes.append(f"DFG: {accuracy:g} is below the best measured error; using {dfg_samples} samples ({dfg_error:.1e})")
+    prefilter_samples, prefilter_error, ok = _from_curve(PREFILTER_CURVE, accuracy)
+    if not ok:
+        notes.append(f"prefilter: {accuracy:g} is below the best measured median error; using "
+                     f"{prefilter_samples} nodes ({prefilter_error:.1e})")
+    return dfg_samples, dfg_error, prefilter_samples, prefilter_error
+
+
+def _levels_by_user(names: list[str], materials: list[Material]) -> dict[int, list[str]]:
+    users: dict[int, list[str]] = {}
+    for name, m in zip(names, materials):
+        for what, r in environment_lobes(m):
+            for level in levels_read(r, LEVELS):
+                users.setdefault(level, []).append(f"{name} {what}")
+    return users
+
+
+def _prefilter_step(names, materials, samples: int, error, skipped: list) -> Step:
+    users = _levels_by_user(names, materials)
+    low, high = max(min(users) - 1, 0), min(max(users) + 1, LEVELS - 1)
+    levels = list(range(low, high + 1))
+    unused = [k for k in range(LEVELS) if k not in levels]
+    if unused:
+        skipped.append((f"prefiltered levels {unused}", "no material's roughness reads them; the file holds "
+                        "resampled copies of the nearest computed level there"))
+    reason = ("levels read by " + "; ".join(f"{k}: {', '.join(sorted(set(users[k])))}" for k in sorted(users))
+              + " (plus one level either side for interpolation)")
+    return Step("prefilter", "environment_ibl.exr",
+                {"face": FACE, "levels": LEVELS, "computed": levels, "samples": samples}, reason, error)
+
+
+def _lit_steps(names, materials, inputs, quality, accuracy, skipped, notes) -> list[Step]:
+    """The bakes of a scene with at least one lit material: DFG, prefilter, SH."""
+    cloth_users = [n for n, m in zip(names, materials) if uses_cloth_dfg(m)]
+    dfg_samples, dfg_error, prefilter_samples, prefilter_error = _sample_counts(
+        quality, accuracy, bool(cloth_users), notes)
+    reason = "specular image-based lighting (E = x + f0 (y - x), multiscatter 1 + f0 (1/y - 1))"
+    if cloth_users:
+        reason += f"; cloth channel for {', '.join(cloth_users)}"
+    else:
+        skipped.append(("DFG cloth channel", "no cloth or sheen material"))
+    steps = [Step("dfg", "dfg.exr", {"size": DFG_SIZE, "samples": dfg_samples, "cloth": bool(cloth_users)},
+                  reason, dfg_error),
+             _prefilter_step(names, materials, prefilter_samples, prefilter_error, skipped)]
+    diffuse = [n for n, m in zip(names, inputs)
+               if m.shading_model == "cloth" or (m.shading_model == "lit" and max(m.diffuse_color) > 0)]
+    if diffuse:
+        steps.append(Step("sh", "environment_sh.json", {"bands": 3}, f"diffuse irradiance for {', '.join(diffuse)}"))
+    else:
+        skipped.append(("SH irradiance", "no material has a diffuse lobe (all metals)"))
+    coat = [n for n, m in zip(names, inputs) if m.shading_model == "lit" and m.clear_coat > 0]
+    aniso = [n for n, m in zip(names, inputs) if m.shading_model == "lit" and m.anisotropy != 0]
+    notes.append(f"clear-coat lobe: {', '.join(coat) if coat else 'no material (not computed)'}")
+    notes.append(f"anisotropic lobe: {', '.join(aniso) if aniso else 'no material (not computed)'}")
+    return steps
+
+
 def make_plan(names: list[str], materials: list[Material], *, quality: str = "default",
               accuracy: float | None = None, sun: bool = False) -> Plan:
     """The steps for these materials (names for messages)."""
     inputs = [shading_inputs(m) for m in materials]
-    lit = [m for m in inputs if m.shading_model != "unlit"]
     steps, skipped, notes = [], [], []
-    cloth_users = [n for n, m in zip(names, materials) if uses_cloth_dfg(m)]
-    dfg_samples, prefilter_samples = QUALITY[quality]
-    if quality == "default" and cloth_users:
-        dfg_samples = 576  # the cloth channel needs it for 1e-4 (DFG_CLOTH_CURVE)
-    dfg_error = (DFG_CLOTH_CURVE if cloth_users else DFG_CURVE).get(dfg_samples)
-    prefilter_error = PREFILTER_CURVE.get(prefilter_samples)
-    if accuracy is not None:
-        dfg_samples, dfg_error, ok = _from_curve(DFG_CLOTH_CURVE if cloth_users else DFG_CURVE, accuracy)
-        if not ok:
-            notes.append(f"DFG: {accuracy:g} is below the best measured error; using {dfg_samples} samples ({dfg_error:.1e})")
-        prefilter_samples, prefilter_error, ok = _from_curve(PREFILTER_CURVE, accuracy)
-        if not ok:
-            notes.append(f"prefilter: {accuracy:g} is below the best measured median error; using "
-                         f"{prefilter_samples} nodes ({prefilter_error:.1e})")
-    if not lit:
-        skipped.append(("DFG table, prefiltered environment, SH", "every material is unlit"))
+    if any(m.shading_model != "unlit" for m in inputs):
+        steps = _lit_steps(names, materials, inputs, quality, accuracy, skipped, notes)
     else:
-        reason = "specular image-based lighting (E = x + f0 (y - x), multiscatter 1 + f0 (1/y - 1))"
-        if cloth_users:
-            reason += f"; cloth channel for {', '.join(cloth_users)}"
-        else:
-            skipped.append(("DFG cloth channel", "no cloth or sheen material"))
-        steps.append(Step("dfg", "dfg.exr", {"size": DFG_SIZE, "samples": dfg_samples, "cloth": bool(cloth_users)},
-                          reason, dfg_error))
-        read, users = set(), {}
-        for name, m in zip(names, materials):
-            for what, r in environment_lobes(m):
-                for level in levels_read(r, LEVELS):
-                    read.add(level)
-                    users.setdefault(level, []).append(f"{name} {what}")
-        low, high = max(min(read) - 1, 0), min(max(read) + 1, LEVELS - 1)
-        levels = list(range(low, high + 1))
-        unused = [k for k in range(LEVELS) if k not in levels]
-        steps.append(Step("prefilter", "environment_ibl.exr",
-                          {"face": FACE, "levels": LEVELS, "computed": levels, "samples": prefilter_samples},
-                          "levels read by " + "; ".join(f"{k}: {', '.join(sorted(set(users[k])))}" for k in sorted(users))
-                          + " (plus one level either side for interpolation)", prefilter_error))
-        if unused:
-            skipped.append((f"prefiltered levels {unused}", "no material's roughness reads them; the file holds "
-                            "resampled copies of the nearest computed level there"))
-        diffuse = [n for n, m in zip(names, inputs)
-                   if m.shading_model == "cloth" or (m.shading_model == "lit" and max(m.diffuse_color) > 0)]
-        if diffuse:
-            steps.append(Step("sh", "environment_sh.json", {"bands": 3},
-                              f"diffuse irradiance for {', '.join(diffuse)}", None))
-        else:
-            skipped.append(("SH irradiance", "no material has a diffuse lobe (all metals)"))
-        coat = [n for n, m in zip(names, inputs) if m.shading_model == "lit" and m.clear_coat > 0]
-        aniso = [n for n, m in zip(names, inputs) if m.shading_model == "lit" and m.anisotropy != 0]
-        notes.append(f"clear-coat lobe: {', '.join(coat) if coat else 'no material (not computed)'}")
-        notes.append(f"anisotropic lobe: {', '.join(aniso) if aniso else 'no material (not computed)'}")
+        skipped.append(("DFG table, prefiltered environment, SH", "every material is unlit"))
     steps.append(Step("preview", "preview.exr", {"spheres": len(materials), "mode": "fast", "sun": sun},
                       "preview spheres of every material with the scene's bakes (and preview.png)", None))
     return Plan(steps, skipped, notes)

@@ -1,0 +1,90 @@
+"""The prefiltered environment file: pbrtool's GGX mip chain as a tiled, mip-mapped OpenEXR
+environment. Written by `pbrtool prefilter` and scene bakes, read by `pbrtool preview --ibl`
+and incremental scene bakes: this module is the file's one home.
+
+Convention (OpenEXR's envmap: texels on the face edges, DESIGN.md): mip level k of a file with
+`pbrtool:levels` = L prefiltered levels holds perceptual roughness `pbrtool:roughness[k]`; levels
+from L on are box-filtered copies of level L - 1 (OpenEXR needs a complete chain) and are listed
+at roughness 1. `pbrtool:layout` is "cube" (6 faces as a 1:6 strip) or "latlong";
+`pbrtool:sh` holds the 9 x RGB SH irradiance coefficients of the source (pbrtool.io.sh_json's
+convention), row-major.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from pbrtool.errors import InputError
+from pbrtool.ibl import envmap
+from pbrtool.io.environments import read_environment_levels, write_environment_levels
+from pbrtool.io.images import read_attributes
+
+__all__ = ["PrefilteredHeader", "PrefilteredFile", "write_prefiltered", "read_prefiltered_header",
+           "read_prefiltered"]
+
+
+@dataclass
+class PrefilteredHeader:
+    levels: int  # prefiltered levels (the file's chain may be longer)
+    roughness: list[float]  # perceptual roughness of each prefiltered level
+    layout: str  # "cube" or "latlong"
+    sh: np.ndarray | None  # [9, 3] SH irradiance coefficients, or None for files without them
+    attributes: dict
+
+
+@dataclass
+class PrefilteredFile:
+    header: PrefilteredHeader
+    levels: list[np.ndarray | None]  # cube [6, w, w, 3] (or lat-long [H, W, 3]); None: not read
+
+
+def write_prefiltered(path: Path, levels: Sequence[np.ndarray], layout: str, *, roughness: Sequence[float],
+                      sh: np.ndarray, attributes: Mapping[str, object], half: bool = False,
+                      clamp: bool = False) -> None:
+    """Write prefiltered levels (cube [6, w, w, 3] or lat-long [2w, 4w, 3] arrays), atomically."""
+    files = [envmap.cube_to_image(level) if layout == "cube" else level for level in levels]
+    chain = max(files[0].shape[:2]).bit_length()
+    roughness = [float(r) for r in roughness]
+    header = {
+        **attributes,
+        "pbrtool:levels": len(files),
+        "pbrtool:layout": layout,
+        "pbrtool:roughness": roughness + [1.0] * (chain - len(roughness)),
+        "pbrtool:sh": np.asarray(sh, np.float64).ravel(),
+    }
+    write_environment_levels(path, files, layout, attributes=header, half=half, clamp=clamp)
+
+
+def read_prefiltered_header(path: Path) -> PrefilteredHeader:
+    """The header of a prefiltered file; InputError if it is not one."""
+    path = Path(path)
+    try:
+        attributes = read_attributes(path)
+    except OSError as problem:
+        raise InputError(str(problem)) from None
+    roughness = attributes.get("pbrtool:roughness")
+    count = attributes.get("pbrtool:levels")
+    if roughness is None or count is None:
+        raise InputError(f"{path}: not written by pbrtool prefilter (no pbrtool:roughness); "
+                         "make one with pbrtool prefilter ENV -o FILE")
+    count = int(count)
+    stored = attributes.get("pbrtool:sh")
+    sh = np.asarray(stored, np.float64).reshape(9, 3) if stored is not None and np.size(stored) == 27 else None
+    return PrefilteredHeader(count, [float(r) for r in np.asarray(roughness)[:count]],
+                             str(attributes.get("pbrtool:layout", "cube")), sh, attributes)
+
+
+def read_prefiltered(path: Path, wanted: set[int] | None = None,
+                     header: PrefilteredHeader | None = None) -> PrefilteredFile:
+    """The levels in `wanted` (every level with None) of a prefiltered cube file, float32."""
+    header = header or read_prefiltered_header(path)
+    if header.layout != "cube":
+        raise InputError(f"{path}: has lat-long levels; the preview reads cube files: "
+                         "pbrtool prefilter ENV --layout cube -o FILE")
+    wanted = set(range(header.levels)) if wanted is None else wanted
+    files = read_environment_levels(Path(path), wanted, header.levels)
+    return PrefilteredFile(header, [None if f is None else envmap.image_to_cube(f) for f in files])

@@ -1,0 +1,108 @@
+"""Job: bake the split-sum DFG table, measure its error, write it (EXR, C header, GLSL, PNG)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pbrtool import __version__
+from pbrtool.ibl.dfg import DfgQuality, bake, default_samples, estimate_error, to_layout
+from pbrtool.jobs.progress import Progress, stage
+from pbrtool.io.files import output_errors
+from pbrtool.io.dfg_files import write_dfg_exr, write_dfg_glsl, write_dfg_header, write_dfg_png
+
+__all__ = ["DfgSettings", "DfgResult", "bake_dfg", "DFG_FORMATS", "default_output"]
+
+DFG_FORMATS = ("exr", "header", "glsl")
+_DEFAULT_NAMES = {"exr": "dfg.exr", "header": "dfg.h", "glsl": "dfg.glsl"}
+_CHANNELS = {"filament": "R=x G=y", "split-sum": "R=y-x G=x"}
+TEXELS = "column i: NoV=(i+0.5)/size; scanline j from top: perceptual roughness=(j+0.5)/size"
+
+
+def default_output(output_format: str) -> Path:
+    return Path(_DEFAULT_NAMES[output_format])
+
+
+@dataclass
+class DfgSettings:
+    """What to bake and where. `output` None: compute only, write nothing."""
+
+    size: int = 128
+    cloth: bool = False
+    layout: str = "filament"  # or "split-sum"
+    method: str = "quadrature"  # or "mc"
+    samples: int | None = None  # None: the method's default (ibl.dfg.default_samples)
+    half: bool = False
+    output: Path | None = None
+    output_format: str = "exr"
+    png: Path | None = None
+    command: str | None = None  # recorded in the file; None: the equivalent pbrtool bake-dfg line
+
+    @property
+    def sample_count(self) -> int:
+        return self.samples or default_samples(self.method, self.cloth)
+
+    def command_line(self) -> str:
+        return self.command or (
+            f"pbrtool bake-dfg --size {self.size} --layout {self.layout} --method {self.method} "
+            f"--samples {self.sample_count}" + (" --cloth" if self.cloth else "") + (" --half" if self.half else ""))
+
+
+@dataclass
+class DfgResult:
+    table: np.ndarray  # [N, N, 2 or 3] float64: x, y (and cloth), Filament's layout
+    image: np.ndarray  # the table in the requested layout
+    estimated_error: np.ndarray  # max abs error per channel, against a 16x finer quadrature
+    attributes: dict
+    files: list[Path] = field(default_factory=list)
+
+    @property
+    def channel_names(self) -> list[str]:
+        names = ["x", "y", "cloth"] if self.attributes["pbrtool:layout"] == "filament" else ["scale", "bias", "cloth"]
+        return names[: self.image.shape[-1]]
+
+
+def _attributes(settings: DfgSettings, error: np.ndarray) -> dict:
+    return {
+        "pbrtool:version": __version__,
+        "pbrtool:command": settings.command_line(),
+        "pbrtool:table": "dfg",
+        "pbrtool:size": settings.size,
+        "pbrtool:layout": settings.layout,
+        "pbrtool:channels": _CHANNELS[settings.layout] + (" B=cloth" if settings.cloth else ""),
+        "pbrtool:method": settings.method,
+        "pbrtool:samples": settings.sample_count,
+        "pbrtool:texels": TEXELS,
+        "pbrtool:estimatedMaxError": [float(e) for e in error],
+    }
+
+
+def _write(settings: DfgSettings, image: np.ndarray, attributes: dict) -> list[Path]:
+    written = []
+    if settings.output is not None:
+        if settings.output_format == "header":
+            write_dfg_header(settings.output, image, attributes, half=settings.half)
+        elif settings.output_format == "glsl":
+            write_dfg_glsl(settings.output, image, attributes)
+        else:
+            write_dfg_exr(settings.output, image, attributes, half=settings.half)
+        written.append(settings.output)
+    if settings.png is not None:
+        write_dfg_png(settings.png, image)
+        written.append(settings.png)
+    return written
+
+
+def bake_dfg(settings: DfgSettings, progress: Progress | None = None) -> DfgResult:
+    """Bake the table (progress in rows), measure its error, write the outputs."""
+    quality = DfgQuality(settings.method, settings.sample_count)
+    with stage(progress, "DFG", settings.size) as advance:
+        table = bake(settings.size, cloth=settings.cloth, quality=quality, progress=advance)
+    error = estimate_error(settings.size, table, cloth=settings.cloth, quality=quality)
+    image = to_layout(table, settings.layout)
+    attributes = _attributes(settings, error)
+    with output_errors():
+        files = _write(settings, image, attributes)
+    return DfgResult(table, image, error, attributes, files)

@@ -1,0 +1,82 @@
+"""The light a render uses: environments from files or presets, the split-sum lighting
+prefiltered for a preview, or read from a prefiltered file (`--ibl`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+from pbrtool.errors import InputError
+from pbrtool.ibl import envmap, procedural
+from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.irradiance import sh_irradiance
+from pbrtool.ibl.levels import DEFAULT_LEVELS, levels_read
+from pbrtool.ibl.prefilter import PrefilterQuality, prefilter_levels
+from pbrtool.ibl.presets import PRESET_NAMES, PRESET_WIDTH
+from pbrtool.io.environments import EnvironmentFileError, read_environment
+from pbrtool.io.prefiltered import read_prefiltered, read_prefiltered_header
+from pbrtool.material.derived import environment_lobes
+from pbrtool.material.schema import Material
+from pbrtool.render.split_sum import IblLighting
+
+__all__ = ["is_preset", "load_environment", "needed_levels", "prefilter_for_preview", "read_ibl",
+           "PREVIEW_IBL_FACE", "PREVIEW_SAMPLES"]
+
+PREVIEW_IBL_FACE = 256  # largest face a preview prefilters
+PREVIEW_SAMPLES = 48  # quadrature nodes per texel of level 1 for a preview's own prefilter
+
+
+def is_preset(env: str | Path) -> bool:
+    """Whether `env` names a built-in preset (a file of that name wins)."""
+    return str(env) in PRESET_NAMES and not Path(env).exists()
+
+
+def load_environment(env: str | Path, scale: float = 1.0) -> np.ndarray:
+    """A lat-long radiance image [H, W, 3] float32 from a preset name or a file (cubes are
+    resampled to lat-long 4S x 2S), times `scale`."""
+    if is_preset(env):
+        image = procedural.PRESETS[str(env)](PRESET_WIDTH)
+    else:
+        try:
+            source = read_environment(Path(env))
+        except EnvironmentFileError as problem:
+            raise InputError(f"{problem} (or name a preset: {', '.join(PRESET_NAMES)})") from None
+        image = source.image
+        if source.layout == "cube":
+            image = envmap.cube_to_latlong(envmap.image_to_cube(source.image))
+    return (image * np.float32(scale)).astype(np.float32)
+
+
+def needed_levels(materials: Iterable[Material], levels: int = DEFAULT_LEVELS) -> set[int]:
+    """Prefiltered levels the materials' specular, clear-coat and sheen lookups read."""
+    return {k for m in materials for _, r in environment_lobes(m) for k in levels_read(r, levels)}
+
+
+def prefilter_for_preview(environment: Environment, cell: int, materials: list[Material] = ()) -> IblLighting:
+    """Split-sum lighting prefiltered now (only the levels the materials read), for spheres of
+    `cell` pixels: a face of about half the sphere's size keeps reflections sharp; the pyramid's
+    base is the face itself (pbrtool prefilter goes up to twice as fine, for its accuracy)."""
+    size = int(np.clip(1 << max(cell - 1, 1).bit_length() - 1, 16, PREVIEW_IBL_FACE))
+    result = prefilter_levels(environment, size, DEFAULT_LEVELS, quality=PrefilterQuality(samples=PREVIEW_SAMPLES),
+                              source_face=size, needed=needed_levels(materials) if materials else None)
+    return IblLighting(result.levels, result.roughness, sh_irradiance(environment))
+
+
+def read_ibl(path: Path, materials: list[Material] = (), scale: float = 1.0) -> IblLighting:
+    """Split-sum lighting from a prefiltered cube file, times `scale`: level 0 (the environment
+    itself, for the background) and the levels the materials read (all with no materials; the
+    others stay None, unread), and the SH irradiance the file carries in pbrtool:sh."""
+    header = read_prefiltered_header(path)
+    wanted = {0} | (needed_levels(materials, header.levels) if materials else set(range(header.levels)))
+    try:
+        stored = read_prefiltered(path, wanted, header)
+    except EnvironmentFileError as problem:
+        raise InputError(str(problem)) from None
+    levels = [None if level is None else level * np.float32(scale) for level in stored.levels]
+    if header.sh is not None:
+        sh = header.sh * scale
+    else:  # a file from before pbrtool:sh: project level 0 (the environment at the file's resolution)
+        sh = sh_irradiance(Environment("cube", levels[0]))
+    return IblLighting(levels, np.asarray(header.roughness), sh)

@@ -1,0 +1,160 @@
+"""Job: prefilter an environment into GGX levels (OpenEXR), with SH and an irradiance cube."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pbrtool import __version__
+from pbrtool.errors import InputError, UsageError
+from pbrtool.ibl import envmap
+from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.irradiance import irradiance_cube, sh_irradiance
+from pbrtool.ibl.levels import DEFAULT_LEVELS
+from pbrtool.ibl.prefilter import QUALITY_SAMPLES, PrefilterQuality, prefilter_levels
+from pbrtool.io.environments import read_environment
+from pbrtool.io.files import output_errors
+from pbrtool.io.images import write_exr
+from pbrtool.io.prefiltered import write_prefiltered
+from pbrtool.io.sh_json import write_sh_json
+from pbrtool.jobs.progress import Progress, stage
+
+__all__ = ["PrefilterSettings", "PrefilterResult", "prefilter", "prefilter_environment", "read_source",
+           "METHOD", "QUALITIES"]
+
+QUALITIES = tuple(QUALITY_SAMPLES)
+METHOD = "hybrid: exact light list + GGX-importance quadrature over a filtered pyramid"
+
+
+@dataclass
+class PrefilterSettings:
+    """How to prefilter and where to write. `output` None: compute only."""
+
+    size: int = 256  # face size of level 0 (lat-long levels are 4 w x 2 w)
+    levels: int | None = None  # None: 5, or fewer for small faces
+    quality: str = "default"
+    samples: int | None = None  # quadrature nodes per texel at level 1 (overrides quality)
+    layout: str = "cube"  # or "latlong"
+    rotate: float = 0.0  # degrees about +Y
+    sanitize: bool = False
+    half: bool = False
+    clamp: bool = False
+    output: Path | None = None
+    sh_path: Path | None = None
+    irradiance_path: Path | None = None
+    computed: set[int] | None = None  # only these levels; the others are resampled from the nearest
+    command: str | None = None  # recorded in the files; None: the equivalent pbrtool prefilter line
+
+    @property
+    def level_count(self) -> int:
+        return self.levels if self.levels is not None else min(DEFAULT_LEVELS, self.size.bit_length())
+
+    @property
+    def sample_count(self) -> int:
+        return self.samples or QUALITY_SAMPLES[self.quality]
+
+    def check(self, source: Path | None = None) -> None:
+        """UsageError for settings that cannot work together."""
+        if self.size < 1 or self.size & (self.size - 1):
+            raise UsageError(f"{self.size} is not a power of two", option="--size")
+        if self.level_count > self.size.bit_length():
+            raise UsageError(f"{self.level_count} levels need a face of at least {2 ** (self.level_count - 1)}",
+                             option="--levels")
+        if self.clamp and not self.half:
+            raise UsageError("--clamp only applies with --half", option="--clamp")
+        for target in (self.output, self.sh_path, self.irradiance_path):
+            if source is not None and target is not None and Path(target).resolve() == Path(source).resolve():
+                raise UsageError(f"{target} is the input; choose another output name")
+
+    def command_line(self, source_name: str) -> str:
+        return self.command or (
+            f"pbrtool prefilter {source_name} --size {self.size} --levels {self.level_count} "
+            f"--samples {self.sample_count} --layout {self.layout} --rotate {self.rotate:g}"
+            + (" --sanitize" if self.sanitize else "") + (" --half" if self.half else "")
+            + (" --clamp" if self.clamp else ""))
+
+
+@dataclass
+class PrefilterResult:
+    levels: list[np.ndarray]  # cube [6, w, w, 3] or lat-long [2w, 4w, 3] float32 per level
+    roughness: np.ndarray  # perceptual roughness per level
+    sh: np.ndarray  # [9, 3] SH irradiance coefficients (pbrtool.io.sh_json's convention)
+    lights: int  # source texels integrated exactly
+    computed: list[int]  # levels computed (the others are resampled copies)
+    replaced: int = 0  # input pixels sanitized
+    files: list[Path] = field(default_factory=list)
+
+
+def read_source(path: Path, rotate: float = 0.0, sanitize: bool = False) -> tuple[Environment, int]:
+    """An environment file as an Environment, and how many pixels `sanitize` replaced."""
+    source = read_environment(Path(path), sanitize=sanitize)
+    image = source.image if source.layout == "latlong" else envmap.image_to_cube(source.image)
+    return Environment(source.layout, image, rotation=rotate), source.replaced
+
+
+def _fill_levels(result, computed: set[int], face: int) -> list[np.ndarray]:
+    """Levels nobody reads: the nearest computed one, resampled to the level's face size."""
+    levels = list(result.levels)
+    for k, level in enumerate(levels):
+        if level is None:
+            nearest = min(computed, key=lambda c: abs(c - k))
+            w = max(face >> k, 1)
+            d = envmap.cube_directions(w).reshape(-1, 3)
+            d /= np.linalg.norm(d, axis=-1, keepdims=True)
+            levels[k] = envmap.cube_lookup(result.levels[nearest], d).reshape(6, w, w, 3).astype(np.float32)
+    return levels
+
+
+def _write(settings: PrefilterSettings, env: Environment, result: PrefilterResult, attributes: dict) -> None:
+    if settings.output is not None:
+        write_prefiltered(settings.output, result.levels, settings.layout, roughness=result.roughness,
+                          sh=result.sh, attributes=attributes, half=settings.half, clamp=settings.clamp)
+        result.files.append(settings.output)
+    if settings.sh_path is not None:
+        write_sh_json(settings.sh_path, result.sh, attributes["pbrtool:command"])
+        result.files.append(settings.sh_path)
+    if settings.irradiance_path is not None:
+        cube = envmap.cube_to_image(irradiance_cube(env))
+        write_exr(settings.irradiance_path, cube, channels=["R", "G", "B"], half=settings.half,
+                  attributes={**attributes, "pbrtool:levels": settings.level_count, "pbrtool:layout": settings.layout,
+                              "pbrtool:roughness": [1.0], "pbrtool:sh": result.sh.ravel(),
+                              "textureformat": "CubeFace Environment", "pbrtool:content": "diffuse irradiance E/pi"})
+        result.files.append(settings.irradiance_path)
+
+
+def prefilter_environment(env: Environment, settings: PrefilterSettings, source_name: str = "environment",
+                          progress: Progress | None = None, sh: np.ndarray | None = None,
+                          replaced: int = 0) -> PrefilterResult:
+    """Prefilter an Environment and write the settings' outputs (SH projected unless given)."""
+    settings.check()
+    count = settings.level_count
+    if settings.computed is not None and settings.layout != "cube":
+        raise UsageError("computing only some levels needs the cube layout")
+    with stage(progress, "prefilter", count) as advance:
+        raw = prefilter_levels(env, settings.size, count, layout=settings.layout, needed=settings.computed,
+                               quality=PrefilterQuality(samples=settings.sample_count), progress=advance)
+    computed = sorted(settings.computed) if settings.computed is not None else list(range(count))
+    levels = _fill_levels(raw, set(computed), settings.size) if settings.computed is not None else raw.levels
+    coefficients = sh if sh is not None else sh_irradiance(env)  # every source texel
+    result = PrefilterResult(levels, raw.roughness, coefficients, raw.lights, computed, replaced)
+    attributes = {"pbrtool:version": __version__, "pbrtool:command": settings.command_line(source_name),
+                  "pbrtool:source": source_name, "pbrtool:method": METHOD,
+                  "pbrtool:samples": settings.sample_count, "pbrtool:lights": raw.lights}
+    if settings.computed is not None:
+        attributes["pbrtool:computedLevels"] = computed
+    with output_errors():
+        _write(settings, env, result, attributes)
+    return result
+
+
+def prefilter(source: Path, settings: PrefilterSettings,
+              progress: Progress | None = None) -> PrefilterResult:
+    """Read an environment file (lat-long or cube, EXR or HDR) and prefilter it."""
+    source = Path(source)
+    settings.check(source)
+    if not source.is_file():
+        raise InputError(f"{source}: no such file")
+    env, replaced = read_source(source, settings.rotate, settings.sanitize)
+    return prefilter_environment(env, settings, source.name, progress, replaced=replaced)

@@ -1,0 +1,236 @@
+"""Job: render material spheres under an environment (split-sum or Monte Carlo), expose them,
+and write the linear EXR, the tone-mapped PNG and, where asked, the error images."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from pbrtool import __version__
+from pbrtool.colour_science import rec709_luminance_weights, start_import
+from pbrtool.errors import InputError, UsageError
+from pbrtool.ibl.dfg import DfgQuality
+from pbrtool.ibl.environment import Environment
+from pbrtool.io.files import output_errors, read_input
+from pbrtool.io.images import write_exr, write_png
+from pbrtool.jobs.progress import Progress, stage
+from pbrtool.jobs.lighting import load_environment, prefilter_for_preview, read_ibl
+from pbrtool.material.derived import shading_inputs, uses_cloth_dfg
+from pbrtool.material.loading import MaterialError, load_material
+from pbrtool.material.schema import Material
+from pbrtool.render.model import DfgTable
+from pbrtool.render.preview import PreviewImage, PreviewSettings, error_metrics, render_preview
+from pbrtool.render.split_sum import IblLighting
+from pbrtool.render.sun import Sun, make_sun
+from pbrtool.render.tonemap import auto_ev100, ev100_from_camera, exposure_from_ev100, to_srgb8
+
+__all__ = ["PreviewOptions", "PreviewResult", "preview", "load_materials", "sphere_materials", "choose_ev100",
+           "write_preview", "GRID_PARAMETERS", "DEFAULT_CHART", "NEUTRAL", "RADIANCE_UNITS"]
+
+GRID_PARAMETERS = ("roughness", "metallic", "reflectance", "clearCoat", "clearCoatRoughness", "anisotropy",
+                   "sheenRoughness")
+DEFAULT_CHART = (("roughness", (0.0, 0.25, 0.5, 0.75, 1.0)), ("metallic", (0.0, 1.0)))
+NEUTRAL = {"name": "neutral", "baseColor": [0.8, 0.8, 0.8]}
+RADIANCE_UNITS = "scene-referred radiance, cd/m^2 (nits), linear Rec.709"
+DFG_PREVIEW_SIZE = 64  # the DFG table a preview bakes (rows on demand)
+DFG_PREVIEW_QUALITY = DfgQuality("quadrature", 256)
+
+
+@dataclass
+class PreviewOptions:
+    """A preview: which materials, under what light, how, and where to write it."""
+
+    materials: Sequence[Path | str] = ()  # files ('-' for stdin); none: the neutral chart
+    env: str | Path | None = None  # file or preset; None: studio, or the --ibl file's level 0
+    ibl: Path | None = None  # a prefiltered cube file for the fast mode's light
+    grid: Sequence[tuple[str, tuple[float, ...]]] = ()  # at most two (parameter, values) sweeps
+    size: int = 256
+    fov: float | None = None
+    alpha: bool = False
+    mode: str = "fast"  # or "reference"
+    spp: int = 64
+    seed: int = 0
+    compare: bool = False
+    sun: tuple[float, float, float] | None = None
+    sun_lux: float = 100000.0
+    sun_kelvin: float = 5800.0
+    env_scale: float = 1.0
+    ev100: float | None = None
+    camera: tuple[float, float, float] | None = None  # aperture, shutter (s), ISO
+    energy_compensation: bool = True
+    diffuse: str = "lambert"
+    output: Path | None = Path("preview.exr")  # None: render only
+    png: Path | None = None  # None: the output name with .png
+    write_png: bool = True
+
+    def check(self) -> None:
+        if self.ev100 is not None and self.camera is not None:
+            raise UsageError("give --ev100 or --aperture/--shutter/--iso, not both", option="--ev100")
+        if self.ibl is not None and self.mode == "reference" and not self.compare:
+            raise UsageError("--ibl is for the fast mode", option="--ibl")
+        if len(self.grid) > 2:
+            raise UsageError("at most two --grid sweeps (columns, then rows)", option="--grid")
+
+    @property
+    def png_path(self) -> Path | None:
+        if not self.write_png or self.output is None:
+            return None
+        return self.png or self.output.with_suffix(".png")
+
+
+@dataclass
+class PreviewResult:
+    images: dict[str, PreviewImage]  # by mode
+    mode: str
+    ev100: float
+    spheres: int
+    files: list[Path] = field(default_factory=list)
+    metrics: dict | None = None  # with compare: rmse, max_error, psnr_db, peak, reference_noise
+
+    @property
+    def image(self) -> PreviewImage:
+        return self.images[self.mode]
+
+
+def load_materials(paths: Sequence[Path | str]) -> list[tuple[str, Material]]:
+    """(name, material) of each file; InputError naming the file and its problems."""
+    sources = []
+    for path in paths:
+        path = str(path)
+        try:
+            material = load_material(read_input(path)).material
+        except MaterialError as problem:
+            details = "; ".join(f"{i.line}:{i.column} {i.message}" for i in problem.issues)
+            raise InputError(f"{path}: not a usable material ({details}); run pbrtool lint {path}") from None
+        except OSError as problem:
+            raise InputError(f"{path}: cannot read it: {problem.strerror or problem}") from None
+        sources.append((Path(path).stem if path != "-" else "stdin", material))
+    return sources
+
+
+def sphere_materials(materials: list[Material], grid) -> tuple[list[Material], int]:
+    """One material per sphere (each material times the sweeps' values, row-major) and the
+    number of columns; no material: the neutral chart."""
+    sweeps = list(grid)
+    if not materials:
+        materials = [Material.model_validate(NEUTRAL)]
+        sweeps = sweeps or list(DEFAULT_CHART)
+    if not sweeps:
+        return list(materials), len(materials)
+    spheres = []
+    names = [n for n, _ in sweeps[::-1]]
+    for material in materials:
+        for values in itertools.product(*[v for _, v in sweeps[::-1]]):
+            changes = dict(zip(names, values))
+            try:
+                spheres.append(material.with_changes(**changes))
+            except ValueError as problem:  # a sweep value outside the parameter's domain
+                raise UsageError(f"{changes}: {problem}", option="--grid") from None
+    return spheres, len(sweeps[0][1])
+
+
+def choose_ev100(image: PreviewImage, ev100: float | None = None,
+                 camera: tuple[float, float, float] | None = None) -> float:
+    """The exposure: given, from the camera (aperture, shutter, ISO), or automatic over the spheres."""
+    if ev100 is not None:
+        return float(ev100)
+    if camera is not None:
+        return ev100_from_camera(*camera)
+    return auto_ev100(image.radiance[image.sphere_mask] @ rec709_luminance_weights())
+
+
+def write_preview(output: Path, image: PreviewImage, ev100: float, attributes: dict, *,
+                  png: Path | None, alpha: bool = False) -> list[Path]:
+    """The linear EXR (RGB, or RGBA with `alpha`) and the exposed, tone-mapped PNG."""
+    rgb = image.radiance
+    pixels = np.concatenate([rgb, image.alpha[..., None]], axis=-1) if alpha else rgb
+    write_exr(output, pixels, channels=["R", "G", "B", "A"] if alpha else ["R", "G", "B"], attributes=attributes)
+    written = [output]
+    if png is not None:
+        write_png(png, to_srgb8(rgb, exposure_from_ev100(ev100), image.alpha if alpha else None))
+        written.append(png)
+    return written
+
+
+def _environment(options: PreviewOptions, prebaked: IblLighting | None) -> Environment:
+    if options.env is None and prebaked is not None:
+        return Environment("cube", prebaked.levels[0])
+    return Environment("latlong", load_environment(options.env or "studio", options.env_scale))
+
+
+def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int,
+                  progress: Progress | None) -> dict[str, PreviewImage]:
+    # colour-science (material colors, PNG) imports on a thread meanwhile: this first part
+    # (files, prefiltering, DFG rows) converts no color
+    start_import()
+    prebaked = read_ibl(options.ibl, spheres, options.env_scale) if options.ibl is not None else None
+    environment = _environment(options, prebaked)
+    modes = ["fast", "reference"] if options.compare else [options.mode]
+    lighting = None
+    if "fast" in modes:
+        lighting = prebaked if prebaked is not None else prefilter_for_preview(environment, options.size, spheres)
+    dfg = DfgTable.on_demand(DFG_PREVIEW_SIZE, cloth=any(uses_cloth_dfg(m) for m in spheres),
+                             quality=DFG_PREVIEW_QUALITY)
+    inputs = [shading_inputs(m) for m in spheres]
+    sun: Sun | None = None
+    if options.sun is not None:
+        sun = make_sun(options.sun, options.sun_lux, options.sun_kelvin)
+    settings = PreviewSettings(cell=options.size, columns=columns, fov_deg=options.fov, mode=options.mode,
+                               spp=options.spp, seed=options.seed, energy_compensation=options.energy_compensation,
+                               diffuse_model=options.diffuse, sun=sun, alpha=options.alpha)
+    images = {}
+    for current in modes:
+        settings.mode = current
+        with stage(progress, current, options.size) as advance:  # rows of the cells
+            images[current] = render_preview(inputs, settings, environment, dfg,
+                                             lighting if current == "fast" else None, progress=advance)
+    return images
+
+
+def _compare_metrics(images: dict[str, PreviewImage], mask: np.ndarray) -> dict:
+    metrics = error_metrics(images["fast"].radiance, images["reference"].radiance, mask)
+    metrics["reference_noise"] = float(np.sqrt(np.mean(images["reference"].standard_error[mask] ** 2)))
+    return metrics
+
+
+def _side_name(output: Path, suffix: str) -> Path:
+    return output.with_name(output.stem + suffix)
+
+
+def _write_all(options: PreviewOptions, result: PreviewResult) -> None:
+    main = result.image
+    command = f"pbrtool preview --mode {options.mode} --size {options.size} --spp {options.spp} --seed {options.seed}"
+    attributes = {"pbrtool:version": __version__, "pbrtool:command": command, "pbrtool:mode": options.mode,
+                  "pbrtool:ev100": float(result.ev100), "pbrtool:spheres": result.spheres,
+                  "pbrtool:units": RADIANCE_UNITS}
+    output = options.output
+    result.files += write_preview(output, main, result.ev100, attributes, png=options.png_path, alpha=options.alpha)
+    if options.mode == "reference" and main.standard_error is not None:
+        path = _side_name(output, "_stderr.exr")
+        write_exr(path, main.standard_error, channels=["R", "G", "B"], attributes=attributes)
+        result.files.append(path)
+    if options.compare:
+        path = _side_name(output, "_error.exr")
+        difference = np.abs(result.images["fast"].radiance - result.images["reference"].radiance)
+        write_exr(path, difference, channels=["R", "G", "B"], attributes=attributes)
+        result.files.append(path)
+
+
+def preview(options: PreviewOptions, progress: Progress | None = None) -> PreviewResult:
+    """Render, expose and write a preview (progress in rows of the cells, per mode)."""
+    options.check()
+    materials = [m for _, m in load_materials(options.materials)]
+    spheres, columns = sphere_materials(materials, options.grid)
+    images = _render_modes(options, spheres, columns, progress)
+    main = images[options.mode]
+    ev100 = choose_ev100(main, options.ev100, options.camera)
+    metrics = _compare_metrics(images, main.sphere_mask) if options.compare else None
+    result = PreviewResult(images, options.mode, ev100, len(spheres), metrics=metrics)
+    if options.output is not None:
+        with output_errors():
+            _write_all(options, result)
+    return result

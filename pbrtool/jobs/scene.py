@@ -1,0 +1,122 @@
+"""Jobs: plan a look-dev scene, and bake it (or many) into its output folder with a manifest,
+skipping outputs whose inputs have not changed."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+from pbrtool import __version__
+from pbrtool.errors import PbrtoolError
+from pbrtool.io.manifest import read_manifest, write_manifest
+from pbrtool.jobs.distributed import bake_distributed
+from pbrtool.jobs.progress import Progress
+from pbrtool.jobs.scene_steps import BakeState, reload_step, run_step
+from pbrtool.scene.cache import is_up_to_date, previous_outputs, step_keys
+from pbrtool.scene.loading import LoadedScene, SceneError, load_scene, sha256
+from pbrtool.scene.plan import Plan
+
+__all__ = ["PlannedScene", "plan_scene", "bake_scene", "bake_one", "scene_files", "BatchResult", "bake_scenes",
+           "SceneError"]
+
+
+@dataclass
+class PlannedScene:
+    loaded: LoadedScene
+    plan: Plan
+
+
+def _load(path: Path, accuracy: float | None) -> LoadedScene:
+    loaded = load_scene(Path(path))
+    if accuracy is not None:
+        loaded.scene = loaded.scene.model_copy(update={"accuracy": accuracy})
+    return loaded
+
+
+def plan_scene(path: Path, accuracy: float | None = None) -> PlannedScene:
+    """What a bake of the scene computes, why, and what it skips (`accuracy` overrides the scene's)."""
+    loaded = _load(path, accuracy)
+    return PlannedScene(loaded, loaded.plan())
+
+
+def bake_scene(loaded: LoadedScene, *, force: bool = False, log: Callable[[str], None] = lambda message: None) -> dict:
+    """Run the plan into the output folder; return the manifest (also written as manifest.json)."""
+    out = loaded.output
+    out.mkdir(parents=True, exist_ok=True)
+    previous = {} if force else previous_outputs(out)
+    plan = loaded.plan()
+    keys = step_keys(loaded, plan)
+    if all(is_up_to_date(step, out, previous, keys) for step in plan.steps):
+        log("up to date: nothing to do")
+        return read_manifest(out)
+    state = BakeState(loaded, f"pbrtool bake {loaded.path.name}")
+    entries = []
+    for step in plan.steps:
+        target = out / step.output
+        if is_up_to_date(step, out, previous, keys):
+            entries.append(previous[step.output])
+            log(f"up to date: {step.output}")
+            reload_step(step, target, state)
+            continue
+        start = time.perf_counter()
+        error = run_step(step, target, state)
+        seconds = time.perf_counter() - start
+        entries.append({"file": step.output, "kind": step.kind, "parameters": step.parameters, "reason": step.reason,
+                        "key": keys[step.output], "sha256": sha256(target.read_bytes()), "seconds": round(seconds, 3),
+                        "error": error})
+        log(f"wrote {target} ({seconds:.2f} s)")
+    manifest = {"pbrtool": __version__, "scene": loaded.path.name, "outputs": entries,
+                "skipped": [{"what": w, "why": y} for w, y in plan.skipped], "notes": plan.notes}
+    write_manifest(out, manifest)
+    return manifest
+
+
+def bake_one(path: str, force: bool = False, accuracy: float | None = None,
+             log: Callable[[str], None] = lambda message: None) -> dict:
+    """One scene's bake from its file (a task for Dask workers too): the manifest, or SceneError."""
+    return bake_scene(_load(Path(path), accuracy), force=force, log=log)
+
+
+def scene_files(paths: Sequence[Path]) -> list[Path]:
+    """Scene files as given, folders expanded to their *.json files (sorted)."""
+    found = []
+    for path in map(Path, paths):
+        found.extend(sorted(path.glob("*.json")) if path.is_dir() else [path])
+    return found
+
+
+@dataclass
+class BatchResult:
+    manifests: dict[Path, dict] = field(default_factory=dict)
+    failures: dict[Path, str] = field(default_factory=dict)  # scene -> message
+
+
+def bake_scenes(paths: Sequence[Path], *, force: bool = False, accuracy: float | None = None, workers: int = 1,
+                scheduler: str | None = None, log: Callable[[str], None] = lambda message: None,
+                progress: Progress | None = None,
+                on_done: Callable[[Path, dict | None, str | None], None] | None = None) -> BatchResult:
+    """Bake every scene (folders: their *.json), serially or through Dask (`workers` > 1 local
+    processes, or an existing cluster at `scheduler`). A failed scene is recorded and the others
+    go on; `on_done(path, manifest, error)` is called as each finishes."""
+    files = scene_files(paths)
+    result = BatchResult()
+
+    def done(path: Path, manifest: dict | None, error: str | None) -> None:
+        if error is None:
+            result.manifests[path] = manifest
+        else:
+            result.failures[path] = error
+        if on_done is not None:
+            on_done(path, manifest, error)
+
+    if workers == 1 and scheduler is None:
+        for path in files:
+            try:
+                done(path, bake_one(str(path), force, accuracy, log), None)
+            except PbrtoolError as problem:
+                done(path, None, str(problem))
+    else:
+        bake_distributed(bake_one, files, force, accuracy, workers, scheduler, progress, done)
+    return result

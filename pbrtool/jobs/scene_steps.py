@@ -1,0 +1,140 @@
+"""The steps of a scene bake, each through the job that does it for the command line (bake-dfg,
+prefilter, preview), and each step's reload when its output is up to date."""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pbrtool import __version__
+from pbrtool.ibl import envmap
+from pbrtool.ibl.accuracy import prefilter_errors, random_directions
+from pbrtool.ibl.dfg import bake as bake_table
+from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.irradiance import sh_irradiance
+from pbrtool.ibl.prefilter import level_roughness
+from pbrtool.io.dfg_files import read_dfg_exr
+from pbrtool.io.sh_json import read_sh_json, write_sh_json
+from pbrtool.jobs.dfg import DfgSettings, bake_dfg
+from pbrtool.jobs.lighting import load_environment, read_ibl
+from pbrtool.jobs.prefilter import PrefilterSettings, prefilter_environment
+from pbrtool.jobs.preview import choose_ev100, write_preview
+from pbrtool.render.model import DfgTable
+from pbrtool.render.preview import PreviewSettings, render_preview
+from pbrtool.render.split_sum import IblLighting
+from pbrtool.render.sun import make_sun
+from pbrtool.scene.loading import LoadedScene
+from pbrtool.scene.plan import Step
+
+__all__ = ["BakeState", "run_step", "reload_step", "MEASURE_TEXELS", "MEASURE_DIRECTIONS"]
+
+MEASURE_TEXELS = 1 << 20  # maps up to this size get a brute-force check of every computed level
+MEASURE_DIRECTIONS = 24
+
+
+@dataclass
+class BakeState:
+    """What the steps of one bake share: the environment and what earlier steps made."""
+
+    loaded: LoadedScene
+    command: str
+    values: dict = field(default_factory=dict)  # dfg, ibl, sh
+
+    @functools.cached_property
+    def image(self) -> np.ndarray:
+        """The lat-long radiance of the scene's environment (file or preset)."""
+        env_path = self.loaded.environment_path()
+        return load_environment(env_path if env_path is not None else self.loaded.scene.environment.path)
+
+    @functools.cached_property
+    def environment(self) -> Environment:
+        return Environment("latlong", self.image, rotation=self.loaded.scene.environment.rotation)
+
+    @functools.cached_property
+    def sh(self) -> np.ndarray:  # projected once, for the prefiltered file's header and the sh step
+        return sh_irradiance(self.environment)
+
+
+def _measure_prefilter(env: Environment, result, computed: set[int], expected: float | None) -> dict:
+    """Median and 90th-percentile relative error of the computed levels against brute force at
+    random directions (bilinear lookups of the written cubes), for maps small enough; otherwise
+    the benchmark curve's figure."""
+    if env.texel_count > MEASURE_TEXELS:
+        return {"median_relative": expected, "measured": False,
+                "source": "benchmarks/prefilter_accuracy.py curve on the sky-plus-sun map"}
+    measured = prefilter_errors(env, result.levels, result.roughness, random_directions(MEASURE_DIRECTIONS),
+                                only=computed)
+    if not measured.errors:
+        return {"measured": True, "median_relative": 0.0, "p90_relative": 0.0}
+    return {"measured": True, "median_relative": measured.median(), "p90_relative": measured.p90(),
+            "directions": MEASURE_DIRECTIONS,
+            "note": "includes the texel grid's bilinear interpolation, as a renderer samples it"}
+
+
+def _dfg(step: Step, target: Path, state: BakeState) -> dict:
+    p = step.parameters
+    result = bake_dfg(DfgSettings(size=p["size"], cloth=p["cloth"], samples=p["samples"], output=target,
+                                  command=state.command))
+    state.values["dfg"] = result.table
+    return {"max_abs": float(result.estimated_error.max()), "measured": True}
+
+
+def _prefilter(step: Step, target: Path, state: BakeState) -> dict:
+    p = step.parameters
+    half = state.loaded.scene.half
+    computed = set(p["computed"])
+    settings = PrefilterSettings(size=p["face"], levels=p["levels"], samples=p["samples"], computed=computed,
+                                 half=half, clamp=half, output=target, command=state.command)
+    result = prefilter_environment(state.environment, settings, state.loaded.scene.environment.path, sh=state.sh)
+    state.values["ibl"] = result.levels
+    return _measure_prefilter(state.environment, result, computed, step.expected_error)
+
+
+def _sh(step: Step, target: Path, state: BakeState) -> None:
+    state.values["sh"] = state.sh
+    write_sh_json(target, state.sh, state.command)
+
+
+def _background(state: BakeState) -> np.ndarray:
+    """The environment as the preview shows it: turned like the lighting."""
+    image = state.image
+    if not state.loaded.scene.environment.rotation:
+        return image
+    height, width = image.shape[:2]
+    d = envmap.latlong_directions(width, height).reshape(-1, 3)
+    return state.environment.lookup(d).reshape(height, width, 3).astype(np.float32)
+
+
+def _preview(step: Step, target: Path, state: BakeState) -> None:
+    scene = state.loaded.scene
+    inputs = state.loaded.inputs()
+    table = DfgTable(state.values["dfg"] if "dfg" in state.values else bake_table(64))
+    levels = state.values.get("ibl") or [np.zeros((6, 4, 4, 3), np.float32)] * 5
+    lighting = IblLighting(levels, level_roughness(len(levels)), state.values.get("sh", np.zeros((9, 3))))
+    sun = make_sun(scene.sun.direction, scene.sun.lux, scene.sun.kelvin) if scene.sun is not None else None
+    settings = PreviewSettings(cell=scene.camera.size, columns=len(inputs), fov_deg=scene.camera.fov, sun=sun)
+    picture = render_preview(inputs, settings, _background(state), table, lighting)
+    ev100 = choose_ev100(picture, scene.camera.ev100)
+    write_preview(target, picture, ev100, {"pbrtool:version": __version__, "pbrtool:command": state.command,
+                                           "pbrtool:ev100": float(ev100)}, png=target.with_suffix(".png"))
+
+
+_RUN = {"dfg": _dfg, "prefilter": _prefilter, "sh": _sh, "preview": _preview}
+
+
+def run_step(step: Step, target: Path, state: BakeState) -> dict | None:
+    """Compute the step into `target`; return the error it measured (or None)."""
+    return _RUN[step.kind](step, target, state)
+
+
+def reload_step(step: Step, target: Path, state: BakeState) -> None:
+    """An up-to-date output, read back for the steps after it."""
+    if step.kind == "dfg":
+        state.values["dfg"] = read_dfg_exr(target)
+    elif step.kind == "sh":
+        state.values["sh"] = read_sh_json(target)
+    elif step.kind == "prefilter":
+        state.values["ibl"] = read_ibl(target).levels

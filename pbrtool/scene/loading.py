@@ -1,0 +1,112 @@
+"""Loading a look-dev scene: the scene file, the materials it names (files or inline) and its
+environment (file or preset), with content hashes for the bake cache."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from pbrtool.errors import InputError
+from pbrtool.ibl.presets import PRESET_NAMES
+from pbrtool.material.derived import ShadingInputs, shading_inputs
+from pbrtool.material.jsonpos import JsonSyntaxError, parse_json
+from pbrtool.material.loading import MaterialError, load_material
+from pbrtool.material.schema import Material
+from pbrtool.scene.plan import Plan, make_plan
+from pbrtool.scene.schema import Scene
+
+__all__ = ["SceneError", "LoadedScene", "load_scene", "sha256"]
+
+
+class SceneError(InputError):
+    """A scene that cannot be used: the message says which file and why."""
+
+
+def sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+@dataclass
+class LoadedScene:
+    path: Path
+    scene: Scene
+    names: list[str]
+    materials: list[Material]
+    material_hashes: list[str]
+
+    @property
+    def folder(self) -> Path:
+        return self.path.parent
+
+    @property
+    def output(self) -> Path:
+        return self.folder / self.scene.output
+
+    def inputs(self) -> list[ShadingInputs]:
+        return [shading_inputs(m) for m in self.materials]
+
+    def environment_path(self) -> Path | None:
+        """The environment file, or None for a preset."""
+        candidate = self.folder / self.scene.environment.path
+        if candidate.exists() or self.scene.environment.path not in PRESET_NAMES:
+            return candidate
+        return None
+
+    def plan(self) -> Plan:
+        return make_plan(self.names, self.materials, quality=self.scene.quality, accuracy=self.scene.accuracy,
+                         sun=self.scene.sun is not None)
+
+
+def _parse(path: Path):
+    try:
+        document = parse_json(path.read_bytes())
+    except OSError as error:
+        raise SceneError(f"{path}: cannot read it: {error.strerror}") from None
+    except JsonSyntaxError as error:
+        raise SceneError(f"{path}:{error.line}:{error.column}: {error.message}") from None
+    try:
+        scene = Scene.model_validate(document.value)
+    except ValidationError as error:
+        first = error.errors()[0]
+        pointer = "/" + "/".join(str(p) for p in first["loc"])
+        line, column = document.position(pointer)
+        raise SceneError(f"{path}:{line}:{column}: {pointer}: {first['msg']}") from None
+    return document, scene
+
+
+def _material_file(path: Path, entry: str) -> tuple[Material, str, str]:
+    file = path.parent / entry
+    try:
+        data = file.read_bytes()
+        material = load_material(data).material
+    except OSError:
+        raise SceneError(f"{path}: material {entry!r} not found (looked for {file})") from None
+    except MaterialError as problem:
+        raise SceneError(f"{path}: material {entry!r} is not usable: {problem}; run pbrtool lint {file}") from None
+    return material, material.name or file.stem, sha256(data)
+
+
+def load_scene(path: Path) -> LoadedScene:
+    """Parse and validate a scene and the materials it names (SceneError on any problem)."""
+    path = Path(path)
+    document, scene = _parse(path)
+    names, materials, hashes = [], [], []
+    for index, entry in enumerate(scene.materials):
+        if isinstance(entry, str):
+            material, name, digest = _material_file(path, entry)
+        else:
+            material, name = entry, entry.name or f"material{index}"
+            digest = sha256(json.dumps(document.value["materials"][index], sort_keys=True).encode())
+        names.append(name)
+        materials.append(material)
+        hashes.append(digest)
+    loaded = LoadedScene(path, scene, names, materials, hashes)
+    env = loaded.environment_path()
+    if env is not None and not env.exists():
+        raise SceneError(f"{path}: environment {scene.environment.path!r} not found (looked for {env}); "
+                         f"give a file relative to the scene or a preset: {', '.join(PRESET_NAMES)}")
+    return loaded
