@@ -36,13 +36,14 @@ def main() -> None:
     reference = dfg.bake(size, cloth=cloth, quality=dfg.DfgQuality("quadrature", 16 * dfg.DEFAULT_SAMPLES))
     names = ["x", "y", "cloth"][: reference.shape[-1]]
     print(f"DFG {size}x{size}{' + cloth' if cloth else ''}; error vs 16x quadrature; best of {args.repeat}")
-    print(f"| method | samples/texel | max abs error ({', '.join(names)}) | RMS error (max channel) | time (s) | samples/s |")
+    print(f"| method | samples/texel | max abs error ({', '.join(names)}) | RMS error (max channel) "
+          "| time (s) | samples/s |")
     print("|---|---|---|---|---|---|")
     runs = [("quadrature", n) for n in (64, 144, 196, 256, 400, 576, 1024, 2304)]
     runs += [("mc", n) for n in (256, 1024, 4096, 16384)]
     for method, samples in runs:
         quality = dfg.DfgQuality(method, samples)
-        seconds, table = timed(lambda: dfg.bake(size, cloth=cloth, quality=quality), args.repeat)
+        seconds, table = timed(lambda q=quality: dfg.bake(size, cloth=cloth, quality=q), args.repeat)
         error = np.abs(table - reference)
         worst = ", ".join(f"{e:.1e}" for e in error.max(axis=(0, 1)))
         rms = np.sqrt(np.mean(error**2, axis=(0, 1))).max()

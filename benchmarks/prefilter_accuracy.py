@@ -39,7 +39,9 @@ def main() -> None:
     smooth, lights = split_bright(env)
     pyramid = prefilter.SmoothPyramid.build(smooth, prefilter._source_size(env, FACE))
     print(f"sky with sun {args.width}x{args.width // 2}, {lights.count} sun texels; cube {FACE}, {LEVELS} levels")
-    print("| quality (nodes/texel at level 1, x2 per level) | level: median / p90 relative error | whole prefilter (s) |")
+    print(
+        "| quality (nodes/texel at level 1, x2 per level) | level: median / p90 relative error | whole prefilter (s) |"
+    )
     print("|---|---|---|")
     for name, samples in [("draft", 24), ("", 48), ("default", 64), ("", 128), ("high", 256)]:
         cells = []
@@ -57,9 +59,12 @@ def main() -> None:
         print(f"| {label} | {'; '.join(cells)} | {best:.2f} |")
     reference = irradiance_reference(d, env)
     sh_error = np.abs(sh.evaluate(sh_irradiance(env), d) - reference).max(axis=1) / reference.max(axis=1)
-    print(f"SH irradiance vs brute force: median {100 * np.median(sh_error):.1f} %, "
-          f"p90 {100 * np.percentile(sh_error, 90):.1f} %, max {100 * sh_error.max():.0f} %")
+    print(
+        f"SH irradiance vs brute force: median {100 * np.median(sh_error):.1f} %, "
+        f"p90 {100 * np.percentile(sh_error, 90):.1f} %, max {100 * sh_error.max():.0f} %"
+    )
     from pbrtool.ibl import envmap
+
     cube = irradiance_cube(env, 16)
     dc = envmap.cube_directions(16).reshape(-1, 3)
     dc /= np.linalg.norm(dc, axis=1, keepdims=True)

@@ -56,7 +56,8 @@ mi.set_variant(variant)
 T = mi.ScalarTransform4f
 scene = mi.load_dict({"type": "scene",
     "integrator": {"type": "direct"},
-    "sensor": {"type": "orthographic", "to_world": T().look_at(origin=[0, 0, 5], target=[0, 0, 0], up=[0, 1, 0]) @ T().scale([1.05, 1.05, 1]),
+    "sensor": {"type": "orthographic",
+               "to_world": T().look_at(origin=[0, 0, 5], target=[0, 0, 0], up=[0, 1, 0]) @ T().scale([1.05, 1.05, 1]),
                "film": {"type": "hdrfilm", "width": 128, "height": 128, "rfilter": {"type": "box"}},
                "sampler": {"type": "independent", "sample_count": spp}},
     "sphere": {"type": "sphere", "bsdf": {"type": "roughconductor", "distribution": "ggx", "alpha": 0.0625,
@@ -72,10 +73,17 @@ np.save(path + ".npy", np.stack([a, b])); print(t)
 def mitsuba(env_path: Path, spp: int) -> tuple[str, float, float, np.ndarray] | None:
     mask = disk_mask()
     for variant in ("llvm_ad_rgb", "scalar_rgb"):
-        result = subprocess.run(["python", "-c", MITSUBA, variant, str(spp), str(env_path)], capture_output=True, text=True)
+        result = subprocess.run(
+            ["python", "-c", MITSUBA, variant, str(spp), str(env_path)], capture_output=True, text=True
+        )
         if result.returncode == 0:
             a, b = np.load(str(env_path) + ".npy")
-            return variant, float(result.stdout.split()[-1]), float(np.sqrt(np.mean((a - b)[mask] ** 2) / 2)), a[mask].mean(axis=0)
+            return (
+                variant,
+                float(result.stdout.split()[-1]),
+                float(np.sqrt(np.mean((a - b)[mask] ** 2) / 2)),
+                a[mask].mean(axis=0),
+            )
     return None
 
 
@@ -97,7 +105,9 @@ def main() -> None:
                     print("mitsuba could not be run")
                     break
                 variant, seconds, noise, mean = found
-                print(f"mitsuba {variant} {spp:5d} spp: {seconds:6.2f} s, noise RMS {noise:.3f}, mean {np.round(mean, 3)}")
+                print(
+                    f"mitsuba {variant} {spp:5d} spp: {seconds:6.2f} s, noise RMS {noise:.3f}, mean {np.round(mean, 3)}"
+                )
 
 
 if __name__ == "__main__":

@@ -7,7 +7,8 @@ from pathlib import Path
 import click
 
 from pbrtool.cli.options import progress_factory, quiet_option
-from pbrtool.jobs.dfg import DFG_FORMATS, DfgSettings, bake_dfg as bake_dfg_job, default_output
+from pbrtool.jobs.dfg import DFG_FORMATS, DfgSettings, default_output
+from pbrtool.jobs.dfg import bake_dfg as bake_dfg_job
 
 MAX_SIZE = 4096
 

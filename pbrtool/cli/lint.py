@@ -8,8 +8,8 @@ from pathlib import Path
 import click
 
 from pbrtool.errors import UsageError
-from pbrtool.jobs.lint import (FORMATS, LintSettings, format_report, lint as lint_job, parse_rules, parse_severities,
-                               save_report)
+from pbrtool.jobs.lint import FORMATS, LintSettings, format_report, parse_rules, parse_severities, save_report
+from pbrtool.jobs.lint import lint as lint_job
 
 
 def _rule_tokens(ctx, param, values):

@@ -8,7 +8,8 @@ from pathlib import Path
 import click
 
 from pbrtool.cli.options import progress_factory, quiet_option
-from pbrtool.jobs.prefilter import QUALITIES, PrefilterSettings, prefilter as prefilter_job
+from pbrtool.jobs.prefilter import QUALITIES, PrefilterSettings
+from pbrtool.jobs.prefilter import prefilter as prefilter_job
 
 
 def _power_of_two(ctx, param, value):

@@ -8,7 +8,8 @@ from pathlib import Path
 import click
 
 from pbrtool.cli.options import progress_factory, quiet_option
-from pbrtool.jobs.preview import GRID_PARAMETERS, PreviewOptions, PreviewResult, preview as preview_job
+from pbrtool.jobs.preview import GRID_PARAMETERS, PreviewOptions, PreviewResult
+from pbrtool.jobs.preview import preview as preview_job
 
 
 def _grid(ctx, param, values):
@@ -98,13 +99,45 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
 @click.option("--ev100", type=float, default=None, help="Exposure for the PNG [default: automatic].")
 @click.option("--aperture", type=click.FloatRange(0.5, 64), default=None, help="f-stop (with --shutter, --iso).")
 @click.option("--shutter", type=click.FloatRange(1e-6, 60), default=None, help="Seconds.")
-@click.option("--iso", type=click.FloatRange(25, 409600), default=None, help="Sensitivity (with --aperture, --shutter).")
+@click.option(
+    "--iso", type=click.FloatRange(25, 409600), default=None, help="Sensitivity (with --aperture, --shutter)."
+)
 @click.option("--no-energy-compensation", is_flag=True, help="Single-scattering specular only.")
-@click.option("--diffuse", type=click.Choice(["lambert", "burley"]), default="lambert", show_default=True,
-              help="Diffuse model: Lambert, or Burley's (Disney) with retro-reflection.")
+@click.option(
+    "--diffuse",
+    type=click.Choice(["lambert", "burley"]),
+    default="lambert",
+    show_default=True,
+    help="Diffuse model: Lambert, or Burley's (Disney) with retro-reflection.",
+)
 @quiet_option
-def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, spp, seed, compare, ibl, sun,
-            sun_lux, sun_kelvin, env_scale, ev100, aperture, shutter, iso, no_energy_compensation, diffuse, quiet):
+def preview(
+    materials,
+    env,
+    output,
+    png,
+    no_png,
+    size,
+    fov,
+    alpha,
+    grid,
+    mode,
+    spp,
+    seed,
+    compare,
+    ibl,
+    sun,
+    sun_lux,
+    sun_kelvin,
+    env_scale,
+    ev100,
+    aperture,
+    shutter,
+    iso,
+    no_energy_compensation,
+    diffuse,
+    quiet,
+):
     """Render material spheres under an environment, to a linear EXR and a tone-mapped PNG.
 
     With no material, renders a neutral chart swept over roughness and metallic.
@@ -118,10 +151,29 @@ def preview(materials, env, output, png, no_png, size, fov, alpha, grid, mode, s
       pbrtool preview materials/copper.json --mode reference --spp 256 --compare
     """
     options = PreviewOptions(
-        materials=materials, env=env, ibl=ibl, grid=grid, size=size, fov=fov, alpha=alpha, mode=mode, spp=spp,
-        seed=seed, compare=compare, sun=sun, sun_lux=sun_lux, sun_kelvin=sun_kelvin, env_scale=env_scale,
-        ev100=ev100, camera=_camera(aperture, shutter, iso), energy_compensation=not no_energy_compensation,
-        diffuse=diffuse, output=output, png=png, write_png=not no_png)
+        materials=materials,
+        env=env,
+        ibl=ibl,
+        grid=grid,
+        size=size,
+        fov=fov,
+        alpha=alpha,
+        mode=mode,
+        spp=spp,
+        seed=seed,
+        compare=compare,
+        sun=sun,
+        sun_lux=sun_lux,
+        sun_kelvin=sun_kelvin,
+        env_scale=env_scale,
+        ev100=ev100,
+        camera=_camera(aperture, shutter, iso),
+        energy_compensation=not no_energy_compensation,
+        diffuse=diffuse,
+        output=output,
+        png=png,
+        write_png=not no_png,
+    )
     start = time.perf_counter()
     result = preview_job(options, progress=progress_factory(quiet))
     if not quiet:

@@ -6,7 +6,8 @@ import json
 
 import click
 
-from pbrtool.jobs.show import TARGETS, show as show_job
+from pbrtool.jobs.show import TARGETS
+from pbrtool.jobs.show import show as show_job
 
 
 def _text(value) -> str:

@@ -6,8 +6,8 @@ max over RGB of P_ref(d), where P_ref sums every source texel with its solid ang
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray

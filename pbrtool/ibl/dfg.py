@@ -24,8 +24,8 @@ cost more than the 1e-4 accuracy goal near the roughness -> 0 peak).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -87,7 +87,7 @@ class DfgQuality:
     method: str = "quadrature"
     samples: int | None = None
 
-    def resolved(self, cloth: bool) -> "DfgQuality":
+    def resolved(self, cloth: bool) -> DfgQuality:
         return self if self.samples is not None else DfgQuality(self.method, default_samples(self.method, cloth))
 
 
@@ -262,7 +262,8 @@ def dfg_quadrature(n_dot_v: ArrayLike, roughness: ArrayLike, *, cloth: bool = Fa
 
 def dfg_monte_carlo(n_dot_v: ArrayLike, roughness: ArrayLike, *, cloth: bool = False,
                     samples: int = 1024) -> NDArray:
-    """DFG terms by Filament cmgen's estimator: GGX-importance-sampled Hammersley points (cloth: uniform) (Karis 2013)."""
+    """DFG terms by Filament cmgen's estimator: GGX-importance-sampled Hammersley points (cloth:
+    uniform) (Karis 2013)."""
     shape, nov, alpha = _prepare(n_dot_v, roughness)
     points = hammersley(samples)
     out = np.empty((nov.size, 3 if cloth else 2))
@@ -298,8 +299,9 @@ def dfg_monte_carlo(n_dot_v: ArrayLike, roughness: ArrayLike, *, cloth: bool = F
     return out.reshape(*shape, out.shape[-1])
 
 
-def evaluate(n_dot_v: ArrayLike, roughness: ArrayLike, *, cloth: bool = False,
-             quality: DfgQuality = DfgQuality()) -> NDArray:
+def evaluate(
+    n_dot_v: ArrayLike, roughness: ArrayLike, *, cloth: bool = False, quality: DfgQuality = DfgQuality()
+) -> NDArray:
     """DFG terms [..., (x, y[, cloth])] at any (NoV, perceptual roughness) with the given method."""
     quality = quality.resolved(cloth)
     if quality.method == "quadrature":
@@ -309,8 +311,9 @@ def evaluate(n_dot_v: ArrayLike, roughness: ArrayLike, *, cloth: bool = False,
     raise ValueError(f"unknown DFG method {quality.method!r}; use one of {', '.join(METHODS)}")
 
 
-def bake(size: int, *, cloth: bool = False, quality: DfgQuality = DfgQuality(),
-         progress: Callable[[int], None] | None = None) -> NDArray:
+def bake(
+    size: int, *, cloth: bool = False, quality: DfgQuality = DfgQuality(), progress: Callable[[int], None] | None = None
+) -> NDArray:
     """The DFG image [size, size, 2|3] in Filament's layout: column i NoV = (i + 0.5)/size, scanline
     j (from the top) roughness (j + 0.5)/size; channels x, y[, cloth] (DESIGN.md "DFG LUT").
 
@@ -333,10 +336,10 @@ def bake_rows(size: int, rows: ArrayLike, *, cloth: bool = False, quality: DfgQu
     return evaluate(n_dot_v, roughness, cloth=cloth, quality=quality)
 
 
-def estimate_error(size: int, table: NDArray, *, cloth: bool, quality: DfgQuality,
-                   texels: int = 1024) -> NDArray:
+def estimate_error(size: int, table: NDArray, *, cloth: bool, quality: DfgQuality, texels: int = 1024) -> NDArray:
     """Max absolute error per channel of `table`, measured on a subset of its texels (every grazing
-    and smoothest texel, and a regular grid) against a quadrature with 16x the samples (of the default, for mc) (whose own
+    and smoothest texel, and a regular grid) against a quadrature with 16x the samples (of the default, for mc)
+    (whose own
     error is under 1e-7, see tests/ibl/test_dfg.py)."""
     centers = texel_centers(size)
     step = max(1, int(np.ceil(size / np.sqrt(texels))))
@@ -345,7 +348,9 @@ def estimate_error(size: int, table: NDArray, *, cloth: bool, quality: DfgQualit
     rows = np.r_[rows.ravel(), np.arange(size), np.zeros(size, int)]
     columns = np.r_[columns.ravel(), np.zeros(size, int), np.arange(size)]
     quality = quality.resolved(cloth)
-    samples = DEFAULT_SAMPLES if quality.method == "mc" else min(max(quality.samples, DEFAULT_SAMPLES), 4 * DEFAULT_SAMPLES)
+    samples = (
+        DEFAULT_SAMPLES if quality.method == "mc" else min(max(quality.samples, DEFAULT_SAMPLES), 4 * DEFAULT_SAMPLES)
+    )
     finer = DfgQuality("quadrature", 16 * samples)
     reference = evaluate(centers[columns], centers[rows], cloth=cloth, quality=finer)
     return np.max(np.abs(table[rows, columns] - reference), axis=0)

@@ -9,8 +9,8 @@ sums are float64.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Iterator
 
 import numpy as np
 from numpy.typing import NDArray
@@ -98,7 +98,7 @@ class Environment:
             return envmap.latlong_lookup(self.image, local)
         return envmap.cube_lookup(self.image, local)
 
-    def with_image(self, image: NDArray) -> "Environment":
+    def with_image(self, image: NDArray) -> Environment:
         return Environment(self.layout, image, self.rotation, self._omega)
 
 

@@ -21,15 +21,15 @@ Geometry, weights and sums are float64; pyramids and outputs are float32.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
-from pbrtool.ibl.levels import levels_read, lod_for  # noqa: F401  (re-exported)
 from pbrtool.ibl.environment import Environment, LightList, downsample_cube, resample_to_cube, split_bright
+from pbrtool.ibl.levels import levels_read, lod_for  # noqa: F401  (re-exported)
 from pbrtool.shading.brdf import d_ggx
 
 __all__ = [
@@ -150,11 +150,11 @@ class SmoothPyramid:
     levels: list[NDArray]
 
     @classmethod
-    def build(cls, environment: Environment, size: int) -> "SmoothPyramid":
+    def build(cls, environment: Environment, size: int) -> SmoothPyramid:
         return cls.build_from(resample_to_cube(environment, size))
 
     @classmethod
-    def build_from(cls, base: NDArray) -> "SmoothPyramid":
+    def build_from(cls, base: NDArray) -> SmoothPyramid:
         levels = [base]
         while levels[-1].shape[1] >= 8:
             levels.append(downsample_cube(levels[-1]))

@@ -67,7 +67,11 @@ def _softbox(d: NDArray, center: NDArray, half_width_deg: float, half_height_deg
     safe = np.where(forward > 0, forward, 1.0)
     x = (d @ right) / safe
     y = (d @ up) / safe
-    return (forward > 0) & (np.abs(x) <= np.tan(np.radians(half_width_deg))) & (np.abs(y) <= np.tan(np.radians(half_height_deg)))
+    return (
+        (forward > 0)
+        & (np.abs(x) <= np.tan(np.radians(half_width_deg)))
+        & (np.abs(y) <= np.tan(np.radians(half_height_deg)))
+    )
 
 
 def studio(width: int = 1024, height: int | None = None) -> NDArray:

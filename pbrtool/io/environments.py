@@ -9,9 +9,9 @@ and non-negative (or, with `sanitize`, such pixels are replaced by 0 and counted
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 import OpenImageIO as oiio
@@ -49,63 +49,83 @@ def _first(mask: np.ndarray) -> str:
     return f"x={x}, y={y}"
 
 
-def read_environment(path: Path, *, sanitize: bool = False, memory_limit: int = DEFAULT_MEMORY_LIMIT) -> EnvironmentFile:
-    """Read and check one environment map; raise EnvironmentFileError with a useful message."""
-    path = Path(path)
-    if not path.is_file():
-        raise EnvironmentFileError(f"{path}: no such file")
+def _layout(path: Path, spec, width: int, height: int) -> str:
+    """The map's layout from its textureformat tag (or its shape), checked against its shape."""
+    tag = spec.get_string_attribute("textureformat")
+    if tag == TEXTUREFORMAT["cube"] or (not tag and height == 6 * width):
+        layout = "cube"
+    elif tag == TEXTUREFORMAT["latlong"] or not tag:
+        layout = "latlong"
+    else:
+        raise EnvironmentFileError(f"{path}: textureformat {tag!r} is not an environment map")
+    if layout == "latlong" and width != 2 * height:
+        raise EnvironmentFileError(
+            f"{path}: {width}x{height} is not a 2:1 lat-long map (nor a 1:6 cube strip); "
+            "pbrtool reads OpenEXR's lat-long and cube layouts")
+    if layout == "cube" and height != 6 * width:
+        raise EnvironmentFileError(f"{path}: a cube map is W wide and 6 W high, not {width}x{height}")
+    if width < 2 or height < 1:
+        raise EnvironmentFileError(f"{path}: {width}x{height} is too small for an environment map")
+    return layout
+
+
+def _check_size(path: Path, spec, memory_limit: int) -> None:
+    width, height, channels = spec.width, spec.height, spec.nchannels
+    needed = width * height * 3 * 4
+    if needed > memory_limit:
+        raise EnvironmentFileError(
+            f"{path}: {width}x{height} needs {needed / 2**30:.1f} GiB as float RGB, more than the "
+            f"{memory_limit / 2**30:.1f} GiB limit; downsample the map first (for example with oiiotool --resize)")
+    if channels not in (1, 3, 4):
+        raise EnvironmentFileError(f"{path}: {channels} channels; an environment is RGB, RGBA or grey")
+
+
+def _read_pixels(path: Path, memory_limit: int) -> tuple[str, np.ndarray]:
+    """(layout, float32 RGB pixels) of a checked environment file."""
     image_input = oiio.ImageInput.open(str(path))
     if image_input is None:
         message = oiio.geterror().strip() or "unknown format"
         raise EnvironmentFileError(f"{path}: not a readable image ({message}); use an OpenEXR or Radiance .hdr map")
     try:
         spec = image_input.spec()
-        width, height, channels = spec.width, spec.height, spec.nchannels
-        needed = width * height * 3 * 4
-        if needed > memory_limit:
-            raise EnvironmentFileError(
-                f"{path}: {width}x{height} needs {needed / 2**30:.1f} GiB as float RGB, more than the "
-                f"{memory_limit / 2**30:.1f} GiB limit; downsample the map first (for example with oiiotool --resize)")
-        if channels not in (1, 3, 4):
-            raise EnvironmentFileError(f"{path}: {channels} channels; an environment is RGB, RGBA or grey")
-        tag = spec.get_string_attribute("textureformat")
-        if tag == TEXTUREFORMAT["cube"] or (not tag and height == 6 * width):
-            layout = "cube"
-        elif tag == TEXTUREFORMAT["latlong"] or not tag:
-            layout = "latlong"
-        else:
-            raise EnvironmentFileError(f"{path}: textureformat {tag!r} is not an environment map")
-        if layout == "latlong" and width != 2 * height:
-            raise EnvironmentFileError(
-                f"{path}: {width}x{height} is not a 2:1 lat-long map (nor a 1:6 cube strip); "
-                "pbrtool reads OpenEXR's lat-long and cube layouts")
-        if layout == "cube" and height != 6 * width:
-            raise EnvironmentFileError(f"{path}: a cube map is W wide and 6 W high, not {width}x{height}")
-        if width < 2 or height < 1:
-            raise EnvironmentFileError(f"{path}: {width}x{height} is too small for an environment map")
-        last = min(channels, 3)
+        _check_size(path, spec, memory_limit)
+        layout = _layout(path, spec, spec.width, spec.height)
+        last = min(spec.nchannels, 3)
         pixels = image_input.read_image(0, 0, 0, last, oiio.FLOAT)
         if pixels is None:
             raise EnvironmentFileError(f"{path}: cannot read its pixels ({image_input.geterror().strip()}); "
                                        "the file may be truncated")
     finally:
         image_input.close()
-    image = np.asarray(pixels, dtype=np.float32).reshape(height, width, last)
-    if last == 1:
-        image = np.repeat(image, 3, axis=-1)
+    image = np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, last)
+    return layout, (np.repeat(image, 3, axis=-1) if last == 1 else image)
+
+
+def _unusable_pixels(path: Path, image: np.ndarray, sanitize: bool) -> int:
+    """Pixels that are not finite and non-negative: an error, or with `sanitize` set to 0 and counted."""
     bad = ~np.isfinite(image).all(axis=-1)
     negative = ~bad & (image < 0).any(axis=-1)
-    replaced = 0
-    if bad.any() or negative.any():
-        if not sanitize:
-            problems = []
-            if bad.any():
-                problems.append(f"{int(bad.sum())} NaN or infinite pixels (first at {_first(bad)})")
-            if negative.any():
-                problems.append(f"{int(negative.sum())} negative pixels (first at {_first(negative)})")
-            raise EnvironmentFileError(f"{path}: {' and '.join(problems)}; pass --sanitize to replace them with 0")
-        replaced = int(bad.sum() + negative.sum())
-        image[bad | negative] = 0.0
+    if not (bad.any() or negative.any()):
+        return 0
+    if not sanitize:
+        problems = []
+        if bad.any():
+            problems.append(f"{int(bad.sum())} NaN or infinite pixels (first at {_first(bad)})")
+        if negative.any():
+            problems.append(f"{int(negative.sum())} negative pixels (first at {_first(negative)})")
+        raise EnvironmentFileError(f"{path}: {' and '.join(problems)}; pass --sanitize to replace them with 0")
+    image[bad | negative] = 0.0
+    return int(bad.sum() + negative.sum())
+
+
+def read_environment(path: Path, *, sanitize: bool = False,
+                     memory_limit: int = DEFAULT_MEMORY_LIMIT) -> EnvironmentFile:
+    """Read and check one environment map; raise EnvironmentFileError with a useful message."""
+    path = Path(path)
+    if not path.is_file():
+        raise EnvironmentFileError(f"{path}: no such file")
+    layout, image = _read_pixels(path, memory_limit)
+    replaced = _unusable_pixels(path, image, sanitize)
     return EnvironmentFile(layout, image, replaced)
 
 
@@ -149,9 +169,16 @@ def full_chain(levels: Sequence[np.ndarray]) -> list[np.ndarray]:
     return chain
 
 
-def write_environment_levels(path: Path, levels: Sequence[np.ndarray], layout: str, *,
-                             attributes: Mapping[str, object] | None = None, half: bool = False,
-                             clamp: bool = False, tile: int = 64) -> list[np.ndarray]:
+def write_environment_levels(
+    path: Path,
+    levels: Sequence[np.ndarray],
+    layout: str,
+    *,
+    attributes: Mapping[str, object] | None = None,
+    half: bool = False,
+    clamp: bool = False,
+    tile: int = 64,
+) -> list[np.ndarray]:
     """Write a tiled, mip-mapped OpenEXR environment (every level, down to 1 x 1), atomically.
 
     `levels` are file-layout images (cube: 1:6 strips); returns the whole chain written. With
@@ -166,7 +193,8 @@ def write_environment_levels(path: Path, levels: Sequence[np.ndarray], layout: s
                 over = sum(int((level > HALF_MAX).any(axis=-1).sum()) for level in chain)
                 raise ImageWriteError(
                     f"{path}: {over} texels exceed the half-float maximum 65504 (peak {peak:.4g}); "
-                    "pass --clamp to clamp them, or drop --half: float32 output holds a sun")
+                    "pass --clamp to clamp them, or drop --half: float32 output holds a sun"
+                )
             chain = [np.minimum(level, HALF_MAX) for level in chain]
     try:
         with atomic_path(path) as temporary:

@@ -7,8 +7,8 @@ so a failed run leaves no half-written file.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 import OpenImageIO as oiio
@@ -25,7 +25,7 @@ class ImageWriteError(OutputError):
     """An image could not be written (the message says which file and why)."""
 
 
-def _set_attribute(spec: "oiio.ImageSpec", name: str, value) -> None:
+def _set_attribute(spec: oiio.ImageSpec, name: str, value) -> None:
     if isinstance(value, bool):
         spec.attribute(name, int(value))
     elif isinstance(value, (int, float, str)):
@@ -73,7 +73,7 @@ def write_png(path: Path, image: np.ndarray) -> None:
     _write(Path(path), spec, image)
 
 
-def _write(path: Path, spec: "oiio.ImageSpec", pixels: np.ndarray) -> None:
+def _write(path: Path, spec: oiio.ImageSpec, pixels: np.ndarray) -> None:
     try:
         with atomic_path(path) as temporary:
             output = oiio.ImageOutput.create(str(temporary))
@@ -94,7 +94,7 @@ def _write(path: Path, spec: "oiio.ImageSpec", pixels: np.ndarray) -> None:
         raise ImageWriteError(f"{path}: cannot write: {error.strerror or error}") from None
 
 
-def read_image(path: Path) -> tuple[np.ndarray, "oiio.ImageSpec"]:
+def read_image(path: Path) -> tuple[np.ndarray, oiio.ImageSpec]:
     """Read a whole image as float32 [H, W, C] and its spec (for tests and inputs)."""
     image_input = oiio.ImageInput.open(str(path))
     if image_input is None:

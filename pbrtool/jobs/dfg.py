@@ -9,9 +9,9 @@ import numpy as np
 
 from pbrtool import __version__
 from pbrtool.ibl.dfg import DfgQuality, bake, default_samples, estimate_error, to_layout
-from pbrtool.jobs.progress import Progress, stage
-from pbrtool.io.files import output_errors
 from pbrtool.io.dfg_files import write_dfg_exr, write_dfg_glsl, write_dfg_header, write_dfg_png
+from pbrtool.io.files import output_errors
+from pbrtool.jobs.progress import Progress, stage
 
 __all__ = ["DfgSettings", "DfgResult", "bake_dfg", "DFG_FORMATS", "default_output"]
 

@@ -3,8 +3,8 @@ are byte-identical to a serial run (each scene is one task running the serial co
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
 
 from pbrtool.errors import InputError
 from pbrtool.jobs.progress import Progress, stage

@@ -3,8 +3,8 @@ prefiltered for a preview, or read from a prefiltered file (`--ibl`)."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 import numpy as np
 

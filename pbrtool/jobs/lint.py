@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
 
 from pbrtool.errors import InputError, OutputError, UsageError
 from pbrtool.io.files import collect_json_files, read_input, write_text_atomic
@@ -13,8 +13,17 @@ from pbrtool.lint.engine import FileReport, lint_bytes, severity_at_least
 from pbrtool.lint.registry import SEVERITIES
 from pbrtool.lint.report import FORMATS, format_json, format_sarif, format_text
 
-__all__ = ["LintSettings", "LintResult", "lint", "parse_rules", "parse_severities", "format_report", "save_report", "FORMATS",
-           "SEVERITIES"]
+__all__ = [
+    "LintSettings",
+    "LintResult",
+    "lint",
+    "parse_rules",
+    "parse_severities",
+    "format_report",
+    "save_report",
+    "FORMATS",
+    "SEVERITIES",
+]
 
 
 @dataclass(frozen=True)
@@ -50,8 +59,9 @@ def parse_severities(values: Sequence[str]) -> dict[str, str]:
     for value in values:
         token, sep, level = value.partition("=")
         if not sep or level not in SEVERITIES:
-            raise UsageError(f"{value!r}: write RULE=LEVEL with LEVEL one of {', '.join(SEVERITIES)}",
-                             option="--severity")
+            raise UsageError(
+                f"{value!r}: write RULE=LEVEL with LEVEL one of {', '.join(SEVERITIES)}", option="--severity"
+            )
         for rule_id in parse_rules([token], "--severity"):
             overrides[rule_id] = level
     return overrides
@@ -59,12 +69,21 @@ def parse_severities(values: Sequence[str]) -> dict[str, str]:
 
 def _config_for(path: str, settings: LintSettings, cache: dict) -> LintConfig:
     try:
-        base = find_project_config(Path.cwd() if path == "-" else Path(path), cache) if settings.use_config \
+        base = (
+            find_project_config(Path.cwd() if path == "-" else Path(path), cache)
+            if settings.use_config
             else LintConfig()
+        )
     except ConfigError as error:
         raise UsageError(str(error)) from None
-    return base.merged(profile=settings.profile, target=settings.target, select=settings.select,
-                       ignore=settings.ignore, severity=settings.severity, fail_on=settings.fail_on)
+    return base.merged(
+        profile=settings.profile,
+        target=settings.target,
+        select=settings.select,
+        ignore=settings.ignore,
+        severity=settings.severity,
+        fail_on=settings.fail_on,
+    )
 
 
 def lint(paths: Sequence[str | Path], settings: LintSettings = LintSettings()) -> LintResult:
@@ -82,8 +101,7 @@ def lint(paths: Sequence[str | Path], settings: LintSettings = LintSettings()) -
     return LintResult(reports, failed)
 
 
-def format_report(result: LintResult, output_format: str = "text",
-                  style: Callable[..., str] | None = None) -> str:
+def format_report(result: LintResult, output_format: str = "text", style: Callable[..., str] | None = None) -> str:
     """The report as text (coloured by `style`, e.g. click.style), JSON or SARIF 2.1.0."""
     if output_format == "json":
         return format_json(result.reports)

@@ -4,9 +4,9 @@ and write the linear EXR, the tone-mapped PNG and, where asked, the error images
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -17,8 +17,8 @@ from pbrtool.ibl.dfg import DfgQuality
 from pbrtool.ibl.environment import Environment
 from pbrtool.io.files import output_errors, read_input
 from pbrtool.io.images import write_exr, write_png
-from pbrtool.jobs.progress import Progress, stage
 from pbrtool.jobs.lighting import load_environment, prefilter_for_preview, read_ibl
+from pbrtool.jobs.progress import Progress, stage
 from pbrtool.material.derived import shading_inputs, uses_cloth_dfg
 from pbrtool.material.loading import MaterialError, load_material
 from pbrtool.material.schema import Material

@@ -4,8 +4,9 @@ nothing."""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager as ContextManager
 from contextlib import contextmanager
-from typing import Callable, ContextManager, Iterator
 
 __all__ = ["Progress", "no_progress", "stage"]
 

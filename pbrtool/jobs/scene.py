@@ -4,9 +4,9 @@ skipping outputs whose inputs have not changed."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
 
 from pbrtool import __version__
 from pbrtool.errors import PbrtoolError

@@ -73,7 +73,7 @@ class LintConfig:
     def severity_of(self, item: Rule) -> str:
         return self.severity.get(item.id, item.severity)
 
-    def merged(self, **overrides) -> "LintConfig":
+    def merged(self, **overrides) -> LintConfig:
         """This config with command-line overrides (None means 'not given')."""
         changes = {k: v for k, v in overrides.items() if v is not None}
         if "severity" in changes:
@@ -81,7 +81,7 @@ class LintConfig:
         return replace(self, **changes)
 
     @classmethod
-    def from_table(cls, table: dict, where: str) -> "LintConfig":
+    def from_table(cls, table: dict, where: str) -> LintConfig:
         unknown = set(table) - _KEYS
         if unknown:
             raise ConfigError(f"{where}: unknown setting(s) {sorted(unknown)}; known: {sorted(_KEYS)}")

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Callable, Iterable
 
 __all__ = ["SEVERITIES", "Rule", "Hit", "Context", "RULES", "rule", "schema_rule", "find_rule"]
 

@@ -23,7 +23,12 @@ __all__ = ["is_scene", "scene_hits", "SCENE_RULES"]
 HALF_MAX = 65504.0
 
 
-@rule("PBR304", "below-baked-range", "warning", "A material reads prefiltered levels the scene's last bake did not compute.")
+@rule(
+    "PBR304",
+    "below-baked-range",
+    "warning",
+    "A material reads prefiltered levels the scene's last bake did not compute.",
+)
 def _below_baked_range(material, context):
     return ()  # a scene rule: checked in scene_hits, never on a material alone
 
@@ -33,7 +38,9 @@ SCENE_RULES = {
     "missing-file": schema_rule("PBR301", "missing-file", "A scene names a file that does not exist."),
     "unusable-material": schema_rule("PBR302", "unusable-material", "A scene's material has schema errors."),
     "below-baked-range": RULES["PBR304"],
-    "half-overflow": schema_rule("PBR303", "half-overflow", "The environment exceeds 65504 and the scene asks for half floats."),
+    "half-overflow": schema_rule(
+        "PBR303", "half-overflow", "The environment exceeds 65504 and the scene asks for half floats."
+    ),
 }
 
 
@@ -45,8 +52,9 @@ def _schema_hits(error: ValidationError) -> list:
     out = []
     for item in error.errors():
         pointer = "/" + "/".join(str(p) for p in item["loc"] if not str(p).startswith(("str", "Material")))
-        out.append(("scene-schema", Hit(pointer, f"{pointer}: {item['msg']}", "see the scene format in the README"),
-                    None))
+        out.append(
+            ("scene-schema", Hit(pointer, f"{pointer}: {item['msg']}", "see the scene format in the README"), None)
+        )
     return out
 
 
@@ -54,9 +62,17 @@ def _environment_hits(folder: Path, scene: Scene) -> list:
     env = scene.environment.path
     env_file = folder / env
     if not env_file.exists() and env not in PRESET_NAMES:
-        return [("missing-file", Hit("/environment/path", f"environment {env!r} not found (looked for {env_file})",
-                                     f"give a file relative to the scene, or a preset: {', '.join(PRESET_NAMES)}"),
-                 None)]
+        return [
+            (
+                "missing-file",
+                Hit(
+                    "/environment/path",
+                    f"environment {env!r} not found (looked for {env_file})",
+                    f"give a file relative to the scene, or a preset: {', '.join(PRESET_NAMES)}",
+                ),
+                None,
+            )
+        ]
     if not (env_file.exists() and scene.half):
         return []
     try:
@@ -65,9 +81,18 @@ def _environment_hits(folder: Path, scene: Scene) -> list:
         return [("missing-file", Hit("/environment/path", str(problem), "fix or replace the environment"), None)]
     if peak <= HALF_MAX:
         return []
-    return [("half-overflow", Hit("/half", f"the environment peaks at {peak:.4g}, above the half-float "
-                                  "maximum 65504; its mirror level would be clamped",
-                                  "set \"half\": false (float32 holds a sun)"), None)]
+    return [
+        (
+            "half-overflow",
+            Hit(
+                "/half",
+                f"the environment peaks at {peak:.4g}, above the half-float "
+                "maximum 65504; its mirror level would be clamped",
+                "set \"half\": false (float32 holds a sun)",
+            ),
+            None,
+        )
+    ]
 
 
 def _material_file_hits(folder: Path, scene: Scene, material_lint) -> list:
@@ -77,16 +102,33 @@ def _material_file_hits(folder: Path, scene: Scene, material_lint) -> list:
             continue
         file = folder / entry
         if not file.exists():
-            out.append(("missing-file", Hit(f"/materials/{index}", f"material {entry!r} not found (looked for {file})",
-                                            "fix the path (relative to the scene file)"), None))
+            out.append(
+                (
+                    "missing-file",
+                    Hit(
+                        f"/materials/{index}",
+                        f"material {entry!r} not found (looked for {file})",
+                        "fix the path (relative to the scene file)",
+                    ),
+                    None,
+                )
+            )
             continue
         errors = [f for f in material_lint(file.read_bytes()) if f.severity == "error"]
         if errors:
             first = errors[0]
-            out.append(("unusable-material", Hit(f"/materials/{index}",
-                                                 f"material {entry!r} has {len(errors)} errors (first: {first.rule} "
-                                                 f"at {first.line}:{first.column}: {first.message})",
-                                                 f"run pbrtool lint {file}"), None))
+            out.append(
+                (
+                    "unusable-material",
+                    Hit(
+                        f"/materials/{index}",
+                        f"material {entry!r} has {len(errors)} errors (first: {first.rule} "
+                        f"at {first.line}:{first.column}: {first.message})",
+                        f"run pbrtool lint {file}",
+                    ),
+                    None,
+                )
+            )
     return out
 
 
@@ -98,8 +140,11 @@ def scene_hits(path: str, document, material_lint) -> list[tuple[str, Hit, str |
     except ValidationError as error:
         return _schema_hits(error)
     folder = Path(path).parent if path != "-" else Path.cwd()
-    return (_environment_hits(folder, scene) + _baked_range_hits(folder, scene)
-            + _material_file_hits(folder, scene, material_lint))
+    return (
+        _environment_hits(folder, scene)
+        + _baked_range_hits(folder, scene)
+        + _material_file_hits(folder, scene, material_lint)
+    )
 
 
 def _computed_levels(folder: Path, scene: Scene) -> set[int] | None:
@@ -126,9 +171,16 @@ def _baked_range_hits(folder: Path, scene: Scene) -> list:
         for lobe, roughness in environment_lobes(material):
             missing = sorted(levels_read(roughness, LEVELS) - computed)
             if missing:
-                hits.append(("below-baked-range", Hit(
-                    f"/materials/{index}",
-                    f"{lobe} roughness {roughness:g} reads prefiltered levels {missing}, which the last bake "
-                    f"({manifest}) did not compute (it has {sorted(computed)})",
-                    "run pbrtool bake on the scene again"), None))
+                hits.append(
+                    (
+                        "below-baked-range",
+                        Hit(
+                            f"/materials/{index}",
+                            f"{lobe} roughness {roughness:g} reads prefiltered levels {missing}, which the last bake "
+                            f"({manifest}) did not compute (it has {sorted(computed)})",
+                            "run pbrtool bake on the scene again",
+                        ),
+                        None,
+                    )
+                )
     return hits

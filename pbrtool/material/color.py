@@ -33,7 +33,7 @@ class Color:
     encoding: Literal["srgb", "linear"] = "srgb"
 
     @classmethod
-    def from_hex(cls, text: str) -> "Color":
+    def from_hex(cls, text: str) -> Color:
         """'#rrggbb' (sRGB-encoded, 8 bits a channel)."""
         return cls(tuple(int(text[i : i + 2], 16) / 255.0 for i in (1, 3, 5)), "srgb")
 

@@ -119,7 +119,9 @@ def shading_inputs(material: Material, roughness_clamp: float = ROUGHNESS_CLAMP[
     )
 
 
-def environment_lobes(material: Material, roughness_clamp: float = ROUGHNESS_CLAMP["desktop"]) -> list[tuple[str, float]]:
+def environment_lobes(
+    material: Material, roughness_clamp: float = ROUGHNESS_CLAMP["desktop"]
+) -> list[tuple[str, float]]:
     """(lobe, perceptual roughness) of each lobe that reads the prefiltered environment, with
     shading_inputs' clamps: specular (cloth: its sheen), clear coat, lit sheen. No color is
     converted, so this runs before colour-science is loaded."""

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pydantic import ValidationError
 
 from pbrtool.errors import InputError
-
 from pbrtool.material.jsonpos import JsonSyntaxError, ParsedJson, parse_json, pointer_escape
 from pbrtool.material.schema import COLOR_TAGS, PROPERTY_NAMES, Material
 
@@ -90,9 +89,17 @@ def _describe(error: dict, pointer: str, known: list[str]) -> tuple[str, str, st
         actual = ctx.get("actual_length", len(value) if isinstance(value, list) else "?")
         return "wrong-length", f"{name} has {actual} components; it needs {expected}", "write [r, g, b] / [x, y, z]"
     if kind_of == "string_pattern_mismatch":
-        return "invalid-value", f"{name} is {value!r}, not a '#rrggbb' hex color", 'write six hex digits, e.g. "#ffd891"'
+        return (
+            "invalid-value",
+            f"{name} is {value!r}, not a '#rrggbb' hex color",
+            'write six hex digits, e.g. "#ffd891"',
+        )
     if kind_of == "literal_error":
-        return "invalid-value", f"{name} is {value!r}; it must be one of {ctx.get('expected')}", "use one of the listed values"
+        return (
+            "invalid-value",
+            f"{name} is {value!r}; it must be one of {ctx.get('expected')}",
+            "use one of the listed values",
+        )
     if kind_of == "color_type":
         return "wrong-type", f"{name} is {value!r}, not a color", 'write "#rrggbb", [r, g, b], or {"linear": [r, g, b]}'
     if kind_of in ("float_type", "float_parsing"):
@@ -123,7 +130,11 @@ def load_material(data: bytes | str) -> LoadedMaterial:
         raise MaterialError(
             [
                 SchemaIssue(
-                    "invalid-json", "", 1, 1, f"the document is a JSON {kind}, not an object",
+                    "invalid-json",
+                    "",
+                    1,
+                    1,
+                    f"the document is a JSON {kind}, not an object",
                     'a material is one JSON object: {"baseColor": ..., "roughness": ...}',
                 )
             ]

@@ -8,7 +8,7 @@ file actually set, which the lint rules use (a default is never "set on a metal"
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_serializer, field_validator
 
@@ -58,12 +58,10 @@ def _color_form(value: Any) -> str | None:
 
 
 ColorInput = Annotated[
-    Union[
-        Annotated[HexColor, Tag("<hex>")],
-        Annotated[UnitTriple, Tag("<rgb>")],
-        Annotated[_SrgbColor, Tag("<srgb>")],
-        Annotated[_LinearColor, Tag("<linear>")],
-    ],
+    Annotated[HexColor, Tag("<hex>")]
+    | Annotated[UnitTriple, Tag("<rgb>")]
+    | Annotated[_SrgbColor, Tag("<srgb>")]
+    | Annotated[_LinearColor, Tag("<linear>")],
     Discriminator(
         _color_form,
         custom_error_type="color_type",
@@ -87,9 +85,7 @@ def _to_color(value: Any) -> Color | None:
 class Material(BaseModel):
     """One material in Filament's model; property names and defaults as in Filament's shaders."""
 
-    model_config = ConfigDict(
-        extra="forbid", arbitrary_types_allowed=True, frozen=True, validate_default=True
-    )
+    model_config = ConfigDict(extra="forbid", arbitrary_types_allowed=True, frozen=True, validate_default=True)
 
     name: str | None = Field(None, min_length=1, description="Display name.")
     description: str | None = Field(None, description="Free text: what it is, and the source of its values.")
@@ -119,7 +115,7 @@ class Material(BaseModel):
     def _dump_colors(self, value: Color | None):
         return None if value is None else value.to_json()
 
-    def with_changes(self, **changes) -> "Material":
+    def with_changes(self, **changes) -> Material:
         """A copy with some properties changed, validated like a file (ValidationError if not)."""
         return Material.model_validate({**self.model_dump(exclude_unset=True), **changes})
 

@@ -13,8 +13,8 @@ Float64.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,7 +41,7 @@ class DfgTable:
     quality: DfgQuality | None = None
 
     @classmethod
-    def on_demand(cls, size: int, *, cloth: bool, quality: DfgQuality) -> "DfgTable":
+    def on_demand(cls, size: int, *, cloth: bool, quality: DfgQuality) -> DfgTable:
         return cls(np.zeros((size, size, 3 if cloth else 2)), np.zeros(size, bool), quality)
 
     def lookup(self, n_dot_v: NDArray, roughness: float) -> NDArray:

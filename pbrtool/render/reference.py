@@ -49,7 +49,9 @@ class EnvironmentSampler:
 
     def texel_of(self, directions: NDArray) -> tuple[NDArray, NDArray]:
         x, y = envmap.latlong_position(directions, self.width, self.height)
-        return np.clip(np.rint(y), 0, self.height - 1).astype(np.int64), np.clip(np.rint(x), 0, self.width - 1).astype(np.int64)
+        return np.clip(np.rint(y), 0, self.height - 1).astype(np.int64), np.clip(np.rint(x), 0, self.width - 1).astype(
+            np.int64
+        )
 
     def radiance(self, directions: NDArray) -> NDArray:
         row, column = self.texel_of(directions)
@@ -121,7 +123,11 @@ class _BrdfSampler:
         edges = np.concatenate([[0.0], np.cumsum(self.weights)])
         out = np.zeros(u.shape[:-1] + (3,))
         for k, lobe in enumerate(self.lobes):
-            pick = (u[..., 0] >= edges[k]) & (u[..., 0] < edges[k + 1]) if k < len(self.lobes) - 1 else u[..., 0] >= edges[k]
+            pick = (
+                (u[..., 0] >= edges[k]) & (u[..., 0] < edges[k + 1])
+                if k < len(self.lobes) - 1
+                else u[..., 0] >= edges[k]
+            )
             if not pick.any():
                 continue
             uu = u[pick].copy()
@@ -159,8 +165,15 @@ def environment_fraction(environment: EnvironmentSampler) -> float:
     return 0.5 * float(np.clip(np.log2(max(contrast, 1.0)) / 4.0, 0.0, 1.0))
 
 
-def render_reference(model: SurfaceModel, n: NDArray, v: NDArray, environment: EnvironmentSampler,
-                     spp: int, seed: int | tuple[int, ...] = 0, chunk: int = 1 << 16) -> ReferenceResult:
+def render_reference(
+    model: SurfaceModel,
+    n: NDArray,
+    v: NDArray,
+    environment: EnvironmentSampler,
+    spp: int,
+    seed: int | tuple[int, ...] = 0,
+    chunk: int = 1 << 16,
+) -> ReferenceResult:
     """Outgoing radiance and its standard error [n, 3] at pixels, spp samples a pixel (`seed`:
     an int or a tuple of ints for NumPy's seed sequence)."""
     count = len(n)

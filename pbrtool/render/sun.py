@@ -8,8 +8,8 @@ cosine (Filament.md, "Directional lights").
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray

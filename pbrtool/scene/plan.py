@@ -65,11 +65,15 @@ def _sample_counts(quality: str, accuracy: float | None, cloth: bool, notes: lis
         return dfg_samples, dfg_error, prefilter_samples, prefilter_error
     dfg_samples, dfg_error, ok = _from_curve(dfg_curve, accuracy)
     if not ok:
-        notes.append(f"DFG: {accuracy:g} is below the best measured error; using {dfg_samples} samples ({dfg_error:.1e})")
+        notes.append(
+            f"DFG: {accuracy:g} is below the best measured error; using {dfg_samples} samples ({dfg_error:.1e})"
+        )
     prefilter_samples, prefilter_error, ok = _from_curve(PREFILTER_CURVE, accuracy)
     if not ok:
-        notes.append(f"prefilter: {accuracy:g} is below the best measured median error; using "
-                     f"{prefilter_samples} nodes ({prefilter_error:.1e})")
+        notes.append(
+            f"prefilter: {accuracy:g} is below the best measured median error; using "
+            f"{prefilter_samples} nodes ({prefilter_error:.1e})"
+        )
     return dfg_samples, dfg_error, prefilter_samples, prefilter_error
 
 
@@ -88,29 +92,49 @@ def _prefilter_step(names, materials, samples: int, error, skipped: list) -> Ste
     levels = list(range(low, high + 1))
     unused = [k for k in range(LEVELS) if k not in levels]
     if unused:
-        skipped.append((f"prefiltered levels {unused}", "no material's roughness reads them; the file holds "
-                        "resampled copies of the nearest computed level there"))
-    reason = ("levels read by " + "; ".join(f"{k}: {', '.join(sorted(set(users[k])))}" for k in sorted(users))
-              + " (plus one level either side for interpolation)")
-    return Step("prefilter", "environment_ibl.exr",
-                {"face": FACE, "levels": LEVELS, "computed": levels, "samples": samples}, reason, error)
+        skipped.append(
+            (
+                f"prefiltered levels {unused}",
+                "no material's roughness reads them; the file holds "
+                "resampled copies of the nearest computed level there",
+            )
+        )
+    reason = (
+        "levels read by "
+        + "; ".join(f"{k}: {', '.join(sorted(set(users[k])))}" for k in sorted(users))
+        + " (plus one level either side for interpolation)"
+    )
+    return Step(
+        "prefilter",
+        "environment_ibl.exr",
+        {"face": FACE, "levels": LEVELS, "computed": levels, "samples": samples},
+        reason,
+        error,
+    )
 
 
 def _lit_steps(names, materials, inputs, quality, accuracy, skipped, notes) -> list[Step]:
     """The bakes of a scene with at least one lit material: DFG, prefilter, SH."""
     cloth_users = [n for n, m in zip(names, materials) if uses_cloth_dfg(m)]
     dfg_samples, dfg_error, prefilter_samples, prefilter_error = _sample_counts(
-        quality, accuracy, bool(cloth_users), notes)
+        quality, accuracy, bool(cloth_users), notes
+    )
     reason = "specular image-based lighting (E = x + f0 (y - x), multiscatter 1 + f0 (1/y - 1))"
     if cloth_users:
         reason += f"; cloth channel for {', '.join(cloth_users)}"
     else:
         skipped.append(("DFG cloth channel", "no cloth or sheen material"))
-    steps = [Step("dfg", "dfg.exr", {"size": DFG_SIZE, "samples": dfg_samples, "cloth": bool(cloth_users)},
-                  reason, dfg_error),
-             _prefilter_step(names, materials, prefilter_samples, prefilter_error, skipped)]
-    diffuse = [n for n, m in zip(names, inputs)
-               if m.shading_model == "cloth" or (m.shading_model == "lit" and max(m.diffuse_color) > 0)]
+    steps = [
+        Step(
+            "dfg", "dfg.exr", {"size": DFG_SIZE, "samples": dfg_samples, "cloth": bool(cloth_users)}, reason, dfg_error
+        ),
+        _prefilter_step(names, materials, prefilter_samples, prefilter_error, skipped),
+    ]
+    diffuse = [
+        n
+        for n, m in zip(names, inputs)
+        if m.shading_model == "cloth" or (m.shading_model == "lit" and max(m.diffuse_color) > 0)
+    ]
     if diffuse:
         steps.append(Step("sh", "environment_sh.json", {"bands": 3}, f"diffuse irradiance for {', '.join(diffuse)}"))
     else:
@@ -122,8 +146,14 @@ def _lit_steps(names, materials, inputs, quality, accuracy, skipped, notes) -> l
     return steps
 
 
-def make_plan(names: list[str], materials: list[Material], *, quality: str = "default",
-              accuracy: float | None = None, sun: bool = False) -> Plan:
+def make_plan(
+    names: list[str],
+    materials: list[Material],
+    *,
+    quality: str = "default",
+    accuracy: float | None = None,
+    sun: bool = False,
+) -> Plan:
     """The steps for these materials (names for messages)."""
     inputs = [shading_inputs(m) for m in materials]
     steps, skipped, notes = [], [], []
@@ -131,6 +161,13 @@ def make_plan(names: list[str], materials: list[Material], *, quality: str = "de
         steps = _lit_steps(names, materials, inputs, quality, accuracy, skipped, notes)
     else:
         skipped.append(("DFG table, prefiltered environment, SH", "every material is unlit"))
-    steps.append(Step("preview", "preview.exr", {"spheres": len(materials), "mode": "fast", "sun": sun},
-                      "preview spheres of every material with the scene's bakes (and preview.png)", None))
+    steps.append(
+        Step(
+            "preview",
+            "preview.exr",
+            {"spheres": len(materials), "mode": "fast", "sun": sun},
+            "preview spheres of every material with the scene's bakes (and preview.png)",
+            None,
+        )
+    )
     return Plan(steps, skipped, notes)

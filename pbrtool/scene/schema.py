@@ -15,7 +15,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -51,7 +51,7 @@ class Scene(_Strict):
     name: str | None = None
     description: str | None = None
     environment: EnvironmentRef
-    materials: Annotated[list[Union[str, Material]], Field(min_length=1)]
+    materials: Annotated[list[str | Material], Field(min_length=1)]
     sun: SunSpec | None = None
     camera: CameraSpec = CameraSpec()
     output: str = "out"

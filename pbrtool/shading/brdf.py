@@ -76,7 +76,9 @@ def d_ggx(n_dot_h: ArrayLike, alpha: ArrayLike, one_minus_n_dot_h_sq: ArrayLike 
     return k * k * (1.0 / np.pi)
 
 
-def d_ggx_anisotropic(n_dot_h: ArrayLike, t_dot_h: ArrayLike, b_dot_h: ArrayLike, at: ArrayLike, ab: ArrayLike) -> NDArray:
+def d_ggx_anisotropic(
+    n_dot_h: ArrayLike, t_dot_h: ArrayLike, b_dot_h: ArrayLike, at: ArrayLike, ab: ArrayLike
+) -> NDArray:
     """Anisotropic GGX D(h) (Filament.md eq. 'D_GGX_Anisotropic'; Burley 2012).
 
     D = 1 / (pi at ab (ToH^2/at^2 + BoH^2/ab^2 + NoH^2)^2), in Filament's form
@@ -101,7 +103,8 @@ def v_smith_ggx_correlated(n_dot_v: ArrayLike, n_dot_l: ArrayLike, alpha: ArrayL
 
 
 def v_smith_ggx_correlated_fast(n_dot_v: ArrayLike, n_dot_l: ArrayLike, alpha: ArrayLike) -> NDArray:
-    """Approximate height-correlated Smith visibility, no square roots (Filament.md eq. 'V_SmithGGXCorrelatedFast'; Hammon 2017)."""
+    """Approximate height-correlated Smith visibility, no square roots
+    (Filament.md eq. 'V_SmithGGXCorrelatedFast'; Hammon 2017)."""
     n_dot_v, n_dot_l, alpha = _float(n_dot_v, n_dot_l, alpha)
     ggx_v = n_dot_l * (n_dot_v * (1.0 - alpha) + alpha)
     ggx_l = n_dot_v * (n_dot_l * (1.0 - alpha) + alpha)
@@ -118,7 +121,8 @@ def v_smith_ggx_correlated_anisotropic(
     n_dot_v: ArrayLike,
     n_dot_l: ArrayLike,
 ) -> NDArray:
-    """Anisotropic height-correlated Smith visibility (Filament.md eq. 'V_SmithGGXCorrelated_Anisotropic'; Heitz 2014)."""
+    """Anisotropic height-correlated Smith visibility
+    (Filament.md eq. 'V_SmithGGXCorrelated_Anisotropic'; Heitz 2014)."""
     at, ab, t_dot_v, b_dot_v, t_dot_l, b_dot_l, n_dot_v, n_dot_l = _float(
         at, ab, t_dot_v, b_dot_v, t_dot_l, b_dot_l, n_dot_v, n_dot_l
     )
@@ -128,7 +132,8 @@ def v_smith_ggx_correlated_anisotropic(
 
 
 def anisotropic_alphas(alpha: ArrayLike, anisotropy: ArrayLike) -> tuple[NDArray, NDArray]:
-    """Tangent and bitangent roughness at = alpha (1 + a), ab = alpha (1 - a) (Filament.md 'Anisotropic model'; Kulla 2017)."""
+    """Tangent and bitangent roughness at = alpha (1 + a), ab = alpha (1 - a)
+    (Filament.md 'Anisotropic model'; Kulla 2017)."""
     alpha, anisotropy = _float(alpha, anisotropy)
     at = np.maximum(alpha * (1.0 + anisotropy), ALPHA_MIN)
     ab = np.maximum(alpha * (1.0 - anisotropy), ALPHA_MIN)
@@ -167,7 +172,8 @@ def v_kelemen(l_dot_h: ArrayLike) -> NDArray:
 
 
 def d_charlie(n_dot_h: ArrayLike, alpha: ArrayLike, one_minus_n_dot_h_sq: ArrayLike | None = None) -> NDArray:
-    """Charlie sheen NDF D = (2 + 1/alpha) sin(theta_h)^(1/alpha) / (2 pi) (Filament.md eq. 'D_Charlie'; Estevez and Kulla 2017).
+    """Charlie sheen NDF D = (2 + 1/alpha) sin(theta_h)^(1/alpha) / (2 pi)
+    (Filament.md eq. 'D_Charlie'; Estevez and Kulla 2017).
 
     Unlike Filament's fp16 shader, sin^2 is not floored at 2^-7: this is the exact distribution.
     """

@@ -68,7 +68,8 @@ def pdf_cosine_hemisphere(direction: ArrayLike) -> NDArray:
 
 
 def sample_ggx_ndf(u: ArrayLike, alpha: ArrayLike) -> NDArray:
-    """Half vectors distributed as D(h) NoH: cos^2 theta = (1 - u)/(1 + (alpha^2 - 1) u) (Walter et al. 2007 eq. 35-36)."""
+    """Half vectors distributed as D(h) NoH: cos^2 theta = (1 - u)/(1 + (alpha^2 - 1) u)
+    (Walter et al. 2007 eq. 35-36)."""
     u = np.asarray(u, dtype=np.float64)
     alpha = np.maximum(np.asarray(alpha, dtype=np.float64), ALPHA_MIN)
     u0 = u[..., 0]
@@ -95,7 +96,8 @@ def smith_g1_ggx(v: ArrayLike, alpha_x: ArrayLike, alpha_y: ArrayLike) -> NDArra
 
 
 def sample_ggx_vndf(u: ArrayLike, v: ArrayLike, alpha_x: ArrayLike, alpha_y: ArrayLike | None = None) -> NDArray:
-    """Visible normals of (anisotropic) GGX for view v (Heitz 2018, 'Sampling the GGX distribution of visible normals')."""
+    """Visible normals of (anisotropic) GGX for view v
+    (Heitz 2018, 'Sampling the GGX distribution of visible normals')."""
     u = np.asarray(u, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
     ax = np.maximum(np.asarray(alpha_x, dtype=np.float64), ALPHA_MIN)

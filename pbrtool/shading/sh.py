@@ -72,7 +72,8 @@ BASIS_FROM_MONOMIALS = np.array([
 
 
 def project_moments(moments: NDArray) -> NDArray:
-    """L_i = sum_j L_j Y_i(w_j) dw_j from the moments sum_j L_j m(w_j) dw_j [10, C] (Ramamoorthi and Hanrahan 2001 eq. 3, term by term)."""
+    """L_i = sum_j L_j Y_i(w_j) dw_j from the moments sum_j L_j m(w_j) dw_j [10, C]
+    (Ramamoorthi and Hanrahan 2001 eq. 3, term by term)."""
     return BASIS_FROM_MONOMIALS @ moments
 
 

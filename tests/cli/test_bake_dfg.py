@@ -36,7 +36,9 @@ def test_output_is_deterministic(tmp_path):
 
 def test_half_layout_cloth_and_png(tmp_path):
     out = tmp_path / "t.exr"
-    result = run("-o", str(out), "--size", "8", "--cloth", "--layout", "split-sum", "--half", "--png", str(tmp_path / "t.png"))
+    result = run(
+        "-o", str(out), "--size", "8", "--cloth", "--layout", "split-sum", "--half", "--png", str(tmp_path / "t.png")
+    )
     assert result.exit_code == 0, result.output
     image, spec = read_image(out)
     assert spec.format == "half" and image.shape == (8, 8, 3)
@@ -57,13 +59,28 @@ def test_header_format(tmp_path):
     assert run("--format", "header", "-o", str(out), "--size", "4").exit_code == 0
     text = out.read_text()
     assert "#define PBRTOOL_DFG_SIZE 4" in text and "const float PBRTOOL_DFG_LUT[32]" in text
-    values = np.array([float(v.strip().rstrip("f")) for line in text.splitlines() if line.startswith("    ")
-                       for v in line.strip().rstrip(",").split(",")])
+    values = np.array(
+        [
+            float(v.strip().rstrip("f"))
+            for line in text.splitlines()
+            if line.startswith("    ")
+            for v in line.strip().rstrip(",").split(",")
+        ]
+    )
     assert np.allclose(values, dfg.bake(4).astype(np.float32).ravel(), atol=1e-7)
 
 
-@pytest.mark.parametrize("args", [["--size", "0"], ["--size", "-3"], ["--size", "100000"], ["--samples", "0"],
-                                  ["--method", "magic"], ["--layout", "karis"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--size", "0"],
+        ["--size", "-3"],
+        ["--size", "100000"],
+        ["--samples", "0"],
+        ["--method", "magic"],
+        ["--layout", "karis"],
+    ],
+)
 def test_bad_options_are_usage_errors_before_any_work(tmp_path, args):
     result = run("-o", str(tmp_path / "x.exr"), *args)
     assert result.exit_code == 2

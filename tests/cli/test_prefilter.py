@@ -122,13 +122,23 @@ def test_bad_inputs_exit_one_with_a_message(tmp_path):
     write_exr(tmp_path / "nan.exr", image)
     result = run(str(tmp_path / "nan.exr"), "-o", str(tmp_path / "o.exr"))
     assert result.exit_code == 1 and "first at x=2, y=1" in result.output and "Traceback" not in result.output
-    assert run(str(tmp_path / "nan.exr"), "-o", str(tmp_path / "o.exr"), "--size", "8", "--sanitize", "-q").exit_code == 0
+    sanitized = run(str(tmp_path / "nan.exr"), "-o", str(tmp_path / "o.exr"), "--size", "8", "--sanitize", "-q")
+    assert sanitized.exit_code == 0
     (tmp_path / "junk.exr").write_bytes(b"\x00" * 100)
     assert run(str(tmp_path / "junk.exr")).exit_code == 1
 
 
-@pytest.mark.parametrize("args", [["--size", "100"], ["--size", "2"], ["--levels", "9", "--size", "16"],
-                                  ["--quality", "ultra"], ["--samples", "0"], ["--clamp"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--size", "100"],
+        ["--size", "2"],
+        ["--levels", "9", "--size", "16"],
+        ["--quality", "ultra"],
+        ["--samples", "0"],
+        ["--clamp"],
+    ],
+)
 def test_usage_errors(sky, tmp_path, args):
     result = run(str(sky), "-o", str(tmp_path / "o.exr"), *args)
     assert result.exit_code == 2

@@ -146,7 +146,7 @@ def test_env_presets_are_latlong_environments(here, preset):
 
 
 def test_read_ibl_reads_level_zero_and_the_levels_the_materials_need(here, white_ibl):
-    from pbrtool.cli.scene_inputs import read_ibl
+    from pbrtool.jobs.lighting import read_ibl
     from pbrtool.material.schema import Material
 
     smooth = read_ibl(here / white_ibl, [Material(roughness=0.0)])  # lod 0.35: levels 0 and 1
@@ -157,9 +157,9 @@ def test_read_ibl_reads_level_zero_and_the_levels_the_materials_need(here, white
 
 
 def test_read_ibl_without_pbrtool_sh_projects_level_zero(here):
-    from pbrtool.cli.scene_inputs import read_ibl
     from pbrtool.ibl import envmap
     from pbrtool.io.environments import write_environment_levels
+    from pbrtool.jobs.lighting import read_ibl
     from pbrtool.shading import sh
 
     levels = [envmap.cube_to_image(np.full((6, 16 >> k, 16 >> k, 3), 0.75, np.float32)) for k in range(5)]

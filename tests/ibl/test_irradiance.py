@@ -1,5 +1,5 @@
-import pytest
 import numpy as np
+import pytest
 
 from pbrtool.ibl import envmap, procedural
 from pbrtool.ibl.brute_force import irradiance_reference

@@ -2,8 +2,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from pbrtool.io.environments import (EnvironmentFileError, full_chain, read_environment,
-                                     write_environment_levels)
+from pbrtool.io.environments import EnvironmentFileError, full_chain, read_environment, write_environment_levels
 from pbrtool.io.images import ImageWriteError, read_image, write_exr
 
 

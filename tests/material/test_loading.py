@@ -32,7 +32,7 @@ def test_defaults_follow_filament():
     ],
 )
 def test_color_forms(written, expected):
-    assert load_material('{"baseColor": %s}' % written).material.baseColor == expected
+    assert load_material(f'{{"baseColor": {written}}}').material.baseColor == expected
 
 
 @pytest.mark.parametrize(

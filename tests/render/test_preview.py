@@ -91,7 +91,9 @@ def test_reference_converges_as_one_over_root_spp():
     n = np.tile([0.0, 0.0, 1.0], (400, 1))
     v = np.tile([0.0, 0.0, 1.0], (400, 1))
     sampler = EnvironmentSampler(two_tone())
-    exact = np.sum(sampler.image[..., 0] * sampler.omega * np.maximum(envmap.latlong_directions(64, 32)[..., 2], 0)) / np.pi
+    exact = (
+        np.sum(sampler.image[..., 0] * sampler.omega * np.maximum(envmap.latlong_directions(64, 32)[..., 2], 0)) / np.pi
+    )
     assert exact == pytest.approx(1.25, rel=2e-2)
     errors, spread = [], []
     for spp in (8, 32, 128):
@@ -132,9 +134,13 @@ def test_mirror_reflects_the_environment():
 @pytest.mark.parametrize("image", ["black", "sun"])
 def test_extremes_are_finite(mode, image):
     env = np.zeros((16, 32, 3), np.float32) if image == "black" else procedural.sky_with_sun(64, sun_radiance=1e5)
-    materials = [inputs(roughness=0), inputs(roughness=1, metallic=1, baseColor=[1, 1, 1]),
-                 inputs(clearCoat=1, anisotropy=0.8, baseColor=[0.5, 0.5, 0.5]),
-                 inputs(shadingModel="cloth", baseColor=[0.5, 0.3, 0.3]), inputs(shadingModel="unlit")]
+    materials = [
+        inputs(roughness=0),
+        inputs(roughness=1, metallic=1, baseColor=[1, 1, 1]),
+        inputs(clearCoat=1, anisotropy=0.8, baseColor=[0.5, 0.5, 0.5]),
+        inputs(shadingModel="cloth", baseColor=[0.5, 0.3, 0.3]),
+        inputs(shadingModel="unlit"),
+    ]
     settings = PreviewSettings(cell=16, columns=5, mode=mode, spp=8)
     ibl = lighting(env) if mode == "fast" else None
     result = render_preview(materials, settings, env, DFG, ibl)
@@ -163,8 +169,9 @@ def test_lit_sheen_lobe_in_both_integrators():
     """A sheen layer on a lit material: modelled only when sheenColor is given, finite, and the
     two integrators agree in a uniform environment (where split-sum is exact up to the tables)."""
     plain = SurfaceModel(inputs(baseColor=[0.3, 0.3, 0.5], roughness=0.6), DFG)
-    sheen = SurfaceModel(inputs(baseColor=[0.3, 0.3, 0.5], roughness=0.6, sheenColor=[0.8, 0.8, 0.8],
-                                sheenRoughness=0.5), DFG)
+    sheen = SurfaceModel(
+        inputs(baseColor=[0.3, 0.3, 0.5], roughness=0.6, sheenColor=[0.8, 0.8, 0.8], sheenRoughness=0.5), DFG
+    )
     assert "sheen" in sheen.lobes and "sheen" not in plain.lobes
     hits = sphere(16)
     fast = shade_split_sum(sheen, hits.normal, hits.view, lighting(WHITE))

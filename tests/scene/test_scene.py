@@ -6,11 +6,12 @@ import pytest
 from click.testing import CliRunner
 
 from pbrtool.cli.main import main
+from pbrtool.io.images import write_exr
+from pbrtool.jobs.scene import bake_scene
 from pbrtool.lint.config import LintConfig
 from pbrtool.lint.engine import lint_bytes
 from pbrtool.material.schema import Material
-from pbrtool.io.images import write_exr
-from pbrtool.scene.bake import SceneError, bake_scene, load_scene
+from pbrtool.scene.loading import SceneError, load_scene
 from pbrtool.scene.plan import make_plan
 
 LIBRARY = Path(__file__).resolve().parents[2] / "materials"
@@ -69,7 +70,6 @@ def test_bake_writes_outputs_and_a_manifest_then_does_nothing(scene, monkeypatch
     import pbrtool.scene.plan as plan_module
 
     monkeypatch.setattr(plan_module, "FACE", 16)
-    monkeypatch.setattr("pbrtool.scene.bake.FACE", 16)
     loaded = load_scene(scene)
     manifest = bake_scene(loaded)
     out = scene.parent / "out"
@@ -112,11 +112,22 @@ def test_scene_lint(tmp_path):
     (tmp_path / "bad_material.json").write_text('{"roughness": 7}')
     write_exr(tmp_path / "sun.exr", np.full((8, 16, 3), 1e5, np.float32))
     path = tmp_path / "s.json"
-    path.write_text(json.dumps({"environment": {"path": "sun.exr"}, "half": True,
-                                "materials": ["missing.json", "bad_material.json", {"metallic": 0.5, "baseColor": [0.8] * 3}]}))
+    path.write_text(
+        json.dumps(
+            {
+                "environment": {"path": "sun.exr"},
+                "half": True,
+                "materials": ["missing.json", "bad_material.json", {"metallic": 0.5, "baseColor": [0.8] * 3}],
+            }
+        )
+    )
     rules = sorted((f.rule, f.pointer) for f in lint(path))
-    assert rules == [("PBR203", "/materials/2/metallic"), ("PBR301", "/materials/0"),
-                     ("PBR302", "/materials/1"), ("PBR303", "/half")]
+    assert rules == [
+        ("PBR203", "/materials/2/metallic"),
+        ("PBR301", "/materials/0"),
+        ("PBR302", "/materials/1"),
+        ("PBR303", "/half"),
+    ]
     path.write_text(json.dumps({"environment": {"path": "nowhere.exr"}, "materials": [{"baseColor": [0.5] * 3}]}))
     assert [f.rule for f in lint(path)] == ["PBR301"]
     path.write_text(json.dumps({"environment": {"path": "studio"}, "materials": [{"baseColor": [0.5] * 3}]}))
@@ -125,7 +136,6 @@ def test_scene_lint(tmp_path):
 
 def test_scene_lint_finds_a_stale_bake(scene, monkeypatch):
     monkeypatch.setattr("pbrtool.scene.plan.FACE", 16)
-    monkeypatch.setattr("pbrtool.scene.bake.FACE", 16)
     document = json.loads(scene.read_text())
     document["materials"] = [{"metallic": 1, "baseColor": [0.9] * 3, "roughness": 0.1}]
     scene.write_text(json.dumps(document))
@@ -144,7 +154,6 @@ def test_scene_lint_finds_a_stale_bake(scene, monkeypatch):
 
 def test_plan_and_bake_commands(scene, monkeypatch):
     monkeypatch.setattr("pbrtool.scene.plan.FACE", 16)
-    monkeypatch.setattr("pbrtool.scene.bake.FACE", 16)
     result = CliRunner().invoke(main, ["plan", str(scene)])
     assert result.exit_code == 0 and "compute dfg.exr" in result.output and "because" in result.output
     data = json.loads(CliRunner().invoke(main, ["plan", "--format", "json", str(scene)]).output)
@@ -165,9 +174,17 @@ def test_parallel_bake_through_dask_matches_serial(tmp_path, monkeypatch):
         base = tmp_path / folder
         base.mkdir()
         for name, preset in (("a", "white"), ("b", "sky")):
-            (base / f"{name}.json").write_text(json.dumps({
-                "environment": {"path": preset}, "quality": "draft", "camera": {"size": 16},
-                "output": f"out_{name}", "materials": [{"baseColor": [0.5, 0.5, 0.5], "roughness": 0.7}]}))
+            (base / f"{name}.json").write_text(
+                json.dumps(
+                    {
+                        "environment": {"path": preset},
+                        "quality": "draft",
+                        "camera": {"size": 16},
+                        "output": f"out_{name}",
+                        "materials": [{"baseColor": [0.5, 0.5, 0.5], "roughness": 0.7}],
+                    }
+                )
+            )
         (base / "broken.json").write_text('{"environment": {"path": "sky"}, "materials": ["nope.json"]}')
     serial = CliRunner().invoke(main, ["bake", str(tmp_path / "serial"), "-q"])
     parallel = CliRunner().invoke(main, ["bake", str(tmp_path / "parallel"), "--workers", "2", "-q"])

@@ -71,7 +71,9 @@ def test_ggx_ndf_pdf_is_d_times_cos():
     assert np.allclose(sampling.pdf_ggx_ndf(h, 0.3), d_ggx(h[:, 2], 0.3) * h[:, 2])
 
 
-@pytest.mark.parametrize("alpha_x, alpha_y, theta_v", [(0.3, 0.3, 0.0), (0.3, 0.3, 1.2), (0.6, 0.15, 0.8), (1.0, 1.0, 1.5)])
+@pytest.mark.parametrize(
+    "alpha_x, alpha_y, theta_v", [(0.3, 0.3, 0.0), (0.3, 0.3, 1.2), (0.6, 0.15, 0.8), (1.0, 1.0, 1.5)]
+)
 def test_ggx_vndf_sampling_matches_its_pdf(alpha_x, alpha_y, theta_v):
     v = np.array([np.sin(theta_v) * np.cos(0.4), np.sin(theta_v) * np.sin(0.4), np.cos(theta_v)])
     h = sampling.sample_ggx_vndf(uniform(4), v, alpha_x, alpha_y)
