@@ -25,9 +25,30 @@ COMMANDS = {
 }
 
 
+# what `pbrtool --help` lists, without importing every command (tests check it against each
+# command's own help)
+SUMMARIES = {
+    "bake": "Bake what each scene needs (DFG, prefiltered levels, SH) and render its previews.",
+    "bake-dfg": "Bake the split-sum DFG table (with the multiscatter term) for image-based lighting.",
+    "env": "Write a procedural HDR environment (linear radiance in nits, lat-long, OpenEXR envmap).",
+    "lint": "Check material files (or folders of *.json, or - for stdin) for physically plausible values.",
+    "plan": "Print what `pbrtool bake` will compute for a scene, why, and what it skips.",
+    "prefilter": "Prefilter an HDR environment for split-sum image-based lighting.",
+    "preview": "Render material spheres under an environment, to a linear EXR and a tone-mapped PNG.",
+    "show": "Print the linear shading inputs (diffuse color, f0, alpha, IOR, ...) of a material.",
+}
+
+
 class LazyGroup(click.Group):
     def list_commands(self, ctx):
         return sorted(COMMANDS)
+
+    def format_commands(self, ctx, formatter):
+        """The command list from SUMMARIES: `pbrtool --help` imports no command."""
+        limit = formatter.width - 6 - max(len(name) for name in COMMANDS)
+        rows = [(name, click.utils.make_default_short_help(SUMMARIES[name], limit)) for name in sorted(COMMANDS)]
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
 
     def get_command(self, ctx, name):
         target = COMMANDS.get(name)

@@ -48,6 +48,10 @@ class LevelErrors:
         pooled = self.pooled()
         return float(np.percentile(pooled, 90)) if pooled.size else 0.0
 
+    def by_level(self) -> dict[int, tuple[float, float]]:
+        """Level -> (median, 90th percentile) relative error."""
+        return {k: (float(np.median(e)), float(np.percentile(e, 90))) for k, e in self.errors.items()}
+
 
 def prefilter_errors(environment: Environment, levels: Sequence[NDArray | None], roughness: Sequence[float],
                      directions: NDArray, only: set[int] | None = None) -> LevelErrors:

@@ -10,6 +10,7 @@ import numpy as np
 from pbrtool import __version__
 from pbrtool.errors import InputError, UsageError
 from pbrtool.ibl import envmap
+from pbrtool.ibl.accuracy import LevelErrors, prefilter_errors, random_directions
 from pbrtool.ibl.environment import Environment
 from pbrtool.ibl.irradiance import irradiance_cube, sh_irradiance
 from pbrtool.ibl.levels import DEFAULT_LEVELS
@@ -21,7 +22,7 @@ from pbrtool.io.prefiltered import write_prefiltered
 from pbrtool.io.sh_json import write_sh_json
 from pbrtool.jobs.progress import Progress, stage
 
-__all__ = ["PrefilterSettings", "PrefilterResult", "prefilter", "prefilter_environment", "read_source",
+__all__ = ["PrefilterSettings", "PrefilterResult", "prefilter", "prefilter_environment", "read_source", "measure",
            "METHOD", "QUALITIES"]
 
 QUALITIES = tuple(QUALITY_SAMPLES)
@@ -158,3 +159,11 @@ def prefilter(source: Path, settings: PrefilterSettings,
         raise InputError(f"{source}: no such file")
     env, replaced = read_source(source, settings.rotate, settings.sanitize)
     return prefilter_environment(env, settings, source.name, progress, replaced=replaced)
+
+
+def measure(environment: Environment, result: PrefilterResult, directions: int = 200, seed: int = 0) -> LevelErrors:
+    """The cube levels' relative error against brute force (every source texel) at random
+    directions, as benchmarks/prefilter_accuracy.py defines it. Costs directions x texels."""
+    if any(level.ndim != 4 for level in result.levels):
+        raise UsageError("measuring needs the cube layout")
+    return prefilter_errors(environment, result.levels, result.roughness, random_directions(directions, seed))
