@@ -140,3 +140,22 @@ def test_a_planted_upward_import_is_caught(tmp_path):
     assert imports == [("pbrtool.cli.main", True)]
     target_package, target_rank = _layer(imports[0][0])
     assert target_rank > _layer("pbrtool.io.images")[1]
+
+
+def test_the_command_line_calls_jobs_and_nothing_lower():
+    allowed = ("pbrtool.cli", "pbrtool.jobs", "pbrtool.errors")
+    for module, imports in GRAPH.items():
+        if module.startswith("pbrtool.cli"):
+            for target, _ in imports:
+                if target.startswith("pbrtool"):
+                    assert target == "pbrtool" or target.startswith(allowed), f"{module} imports {target}"
+
+
+def test_only_io_touches_openimageio_and_shading_imports_only_numpy():
+    for module, imports in GRAPH.items():
+        targets = {t.split(".")[0] for t, _ in imports}
+        if "OpenImageIO" in targets:
+            assert module.startswith("pbrtool.io."), module
+        if module.startswith("pbrtool.shading"):
+            assert targets <= {"numpy", "__future__", "dataclasses", "typing", "math", "pbrtool"}, (module, targets)
+            assert all(t.startswith("pbrtool.shading") for t, _ in imports if t.startswith("pbrtool.")), module
