@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from pbrtool.ibl import prefilter, procedural
+from pbrtool.ibl.accuracy import random_directions, relative_error
 from pbrtool.ibl.brute_force import irradiance_reference, prefiltered_reference
 from pbrtool.ibl.environment import Environment, split_bright
 from pbrtool.ibl.irradiance import irradiance_cube, sh_irradiance
@@ -31,9 +32,7 @@ def main() -> None:
     parser.add_argument("--directions", type=int, default=400)
     args = parser.parse_args()
     env = Environment("latlong", procedural.sky_with_sun(args.width))
-    rng = np.random.default_rng(0)
-    d = rng.normal(size=(args.directions, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d = random_directions(args.directions)
     roughness = prefilter.level_roughness(LEVELS)
     references = {k: prefiltered_reference(d, env, r * r) for k, r in enumerate(roughness) if k}
     smooth, lights = split_bright(env)
@@ -48,7 +47,7 @@ def main() -> None:
         for k in range(1, LEVELS):
             r = roughness[k]
             value = prefilter.prefilter_directions(d, r * r, pyramid, lights, min(samples << (k - 1), 1024))
-            error = np.abs(value - references[k]).max(axis=1) / references[k].max(axis=1)
+            error = relative_error(value, references[k])
             cells.append(f"r={r:.2f}: {100 * np.median(error):.2f} / {100 * np.percentile(error, 90):.2f} %")
         best = float("inf")
         for _ in range(2):

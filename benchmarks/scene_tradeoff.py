@@ -31,9 +31,10 @@ def main() -> None:
     from pbrtool.ibl.irradiance import sh_irradiance
     from pbrtool.io.environments import read_environment
     from pbrtool.io.images import read_image
+    from pbrtool.jobs.scene import bake_scene
     from pbrtool.render.model import DfgTable
     from pbrtool.render.preview import PreviewSettings, render_preview
-    from pbrtool.scene.bake import bake_scene, load_scene
+    from pbrtool.scene.loading import load_scene
     from pbrtool.shading import sh
 
     if not (SCENE / "sky.exr").exists():
