@@ -39,6 +39,13 @@ SUMMARIES = {
 }
 
 
+def _shorten(text: str, limit: int) -> str:
+    """`text` cut at a word boundary to at most `limit` characters, with '...' when cut."""
+    if len(text) <= limit:
+        return text
+    return text[: max(limit - 3, 1)].rsplit(" ", 1)[0] + "..."
+
+
 class LazyGroup(click.Group):
     def list_commands(self, ctx):
         return sorted(COMMANDS)
@@ -46,7 +53,7 @@ class LazyGroup(click.Group):
     def format_commands(self, ctx, formatter):
         """The command list from SUMMARIES: `pbrtool --help` imports no command."""
         limit = formatter.width - 6 - max(len(name) for name in COMMANDS)
-        rows = [(name, click.utils.make_default_short_help(SUMMARIES[name], limit)) for name in sorted(COMMANDS)]
+        rows = [(name, _shorten(SUMMARIES[name], limit)) for name in sorted(COMMANDS)]
         with formatter.section("Commands"):
             formatter.write_dl(rows)
 
