@@ -8,7 +8,8 @@ from pathlib import Path
 import click
 
 from pbrtool.cli.options import progress_factory, quiet_option
-from pbrtool.jobs.prefilter import QUALITIES, PrefilterSettings
+from pbrtool.io.ktx import KTX1_FORMATS, KTX2_FORMATS
+from pbrtool.jobs.prefilter import FORMATS, QUALITIES, PrefilterSettings
 from pbrtool.jobs.prefilter import prefilter as prefilter_job
 
 
@@ -20,8 +21,19 @@ def _power_of_two(ctx, param, value):
 
 @click.command("prefilter")
 @click.argument("environment", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Output EXR [default: <input name>_ibl.exr in the current folder].")
+@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
+              help="Output [default, in the current folder: <input name>_ibl.exr; with --format ktx the folder "
+                   "<input name>/; with --format ktx2 <input name>_ibl.ktx2].")
+@click.option("--format", "output_format", type=click.Choice(FORMATS), default="exr", show_default=True,
+              help="exr: a mip-mapped OpenEXR envmap (texels on the face edges, OpenEXR's convention); "
+                   "ktx: the folder cmgen -x DIR -f ktx writes for Filament (DIR_ibl.ktx, DIR_skybox.ktx, sh.txt); "
+                   "ktx2: a KTX2 cube map for glTF viewers. Both KTX formats hold GPU texels, each the "
+                   "prefiltered radiance through its center.")
+@click.option("--pixel-format", type=click.Choice(sorted(set(KTX1_FORMATS) | set(KTX2_FORMATS))), default=None,
+              help="KTX texel format [default: r11f_g11f_b10f for ktx, as cmgen; rgba16f for ktx2]; ktx also "
+                   "takes rgb16f, rgba16f, rgb32f, ktx2 rgba32f.")
+@click.option("--no-mirror", is_flag=True, help="KTX: flip the faces in x, as cmgen --no-mirror does (for maps "
+              "already mirrored).")
 @click.option("--size", type=int, default=256, show_default=True, callback=_power_of_two,
               help="Face size of level 0 (lat-long levels are 4 w x 2 w).")
 @click.option("--levels", type=click.IntRange(1, 12), default=None,
@@ -42,8 +54,8 @@ def _power_of_two(ctx, param, value):
 @click.option("--half", is_flag=True, help="Store half floats (values above 65504 are an error unless --clamp).")
 @click.option("--clamp", is_flag=True, help="With --half, clamp values above 65504.")
 @quiet_option
-def prefilter(environment, output, size, levels, quality, samples, layout, rotate, sh_path, irradiance,
-              sanitize, half, clamp, quiet):
+def prefilter(environment, output, output_format, pixel_format, no_mirror, size, levels, quality, samples, layout,
+              rotate, sh_path, irradiance, sanitize, half, clamp, quiet):
     """Prefilter an HDR environment for split-sum image-based lighting.
 
     Reads a lat-long (2:1, OpenEXR convention) or cube (1:6 strip) EXR or Radiance .hdr map and
@@ -56,11 +68,15 @@ def prefilter(environment, output, size, levels, quality, samples, layout, rotat
       pbrtool prefilter studio.exr -o studio_ibl.exr
       pbrtool prefilter sky.hdr --quality high --sh sky_sh.json --irradiance sky_irr.exr
       pbrtool prefilter sky.exr --layout latlong --rotate 90 -o sky_ll.exr
+      pbrtool prefilter sky.exr --format ktx -o sky_ibl      (for Filament: gltf_viewer --ibl sky_ibl)
+      pbrtool prefilter sky.exr --format ktx2 --irradiance sky_lambertian.ktx2
     """
+    default = {"exr": f"{environment.stem}_ibl.exr", "ktx": environment.stem, "ktx2": f"{environment.stem}_ibl.ktx2"}
     settings = PrefilterSettings(size=size, levels=levels, quality=quality, samples=samples, layout=layout,
                                  rotate=rotate, sanitize=sanitize, half=half, clamp=clamp,
-                                 output=output or Path(f"{environment.stem}_ibl.exr"), sh_path=sh_path,
-                                 irradiance_path=irradiance)
+                                 output=output or Path(default[output_format]), sh_path=sh_path,
+                                 irradiance_path=irradiance, output_format=output_format, pixel_format=pixel_format,
+                                 mirror=not no_mirror)
     start = time.perf_counter()
     result = prefilter_job(environment, settings, progress=progress_factory(quiet))
     if quiet:
@@ -68,10 +84,12 @@ def prefilter(environment, output, size, levels, quality, samples, layout, rotat
     if result.replaced:
         click.echo(f"sanitized {result.replaced} pixels of {environment} (NaN, infinite or negative -> 0)", err=True)
     shape = result.levels[0].shape
-    face = f"{shape[1]}x{shape[1] * 6}" if layout == "cube" else f"{shape[1]}x{shape[0]}"
-    click.echo(f"wrote {settings.output} ({layout}, level 0 {face}, {settings.level_count} levels, "
+    if output_format == "exr":
+        what = f"{layout}, level 0 {shape[1]}x{shape[1] * 6 if layout == 'cube' else shape[0]}"
+    else:
+        what = f"{output_format} {settings.texel_format} cube, level 0 faces {shape[1]}x{shape[1]}, texel centers"
+    click.echo(f"wrote {result.files[0]} ({what}, {settings.level_count} levels, "
                f"roughness {', '.join(f'{r:.3f}' for r in result.roughness)}; {result.lights} texels as exact "
                f"lights; {settings.sample_count} nodes/texel; {time.perf_counter() - start:.1f} s)")
-    for extra in (sh_path, irradiance):
-        if extra is not None:
-            click.echo(f"wrote {extra}")
+    for extra in result.files[1:]:
+        click.echo(f"wrote {extra}")

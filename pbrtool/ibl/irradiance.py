@@ -10,9 +10,10 @@ from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment, LightList, cube_texels, resample_to_cube, split_bright
+from pbrtool.ibl.gpu_cube import face_directions
 from pbrtool.shading import sh
 
-__all__ = ["sh_irradiance", "irradiance_cube", "irradiance_at"]
+__all__ = ["sh_irradiance", "irradiance_cube", "irradiance_faces", "irradiance_in", "irradiance_at"]
 
 
 def sh_irradiance(environment: Environment) -> NDArray:
@@ -72,12 +73,23 @@ def irradiance_at(directions: NDArray, source_cube: NDArray, lights: LightList |
     return out
 
 
-def irradiance_cube(environment: Environment, face: int = 32, source_face: int = 32) -> NDArray:
-    """An internal cube [6, face, face, 3] of E(n)/pi: the brightest texels exactly (as in the
-    prefilter), the rest summed over the environment resampled to `source_face` (the clamped
-    cosine is smooth, so coarse texels suffice)."""
+def irradiance_in(environment: Environment, directions: NDArray, source_face: int = 32) -> NDArray:
+    """E(n)/pi [n, 3] in unit directions: the brightest texels exactly (as in the prefilter), the
+    rest summed over the environment resampled to `source_face` (the clamped cosine is smooth,
+    so coarse texels suffice)."""
     smooth, lights = split_bright(environment)
     source = resample_to_cube(smooth, source_face)
+    return irradiance_at(directions, source, lights)
+
+
+def irradiance_cube(environment: Environment, face: int = 32, source_face: int = 32) -> NDArray:
+    """An internal cube [6, face, face, 3] of E(n)/pi (OpenEXR's edge-sampled texels)."""
     d = envmap.cube_directions(face).reshape(-1, 3)
     d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-    return irradiance_at(d, source, lights).reshape(6, face, face, 3).astype(np.float32)
+    return irradiance_in(environment, d, source_face).reshape(6, face, face, 3).astype(np.float32)
+
+
+def irradiance_faces(environment: Environment, face: int = 32, source_face: int = 32, mirror: bool = True) -> NDArray:
+    """GPU faces [6, face, face, 3] of E(n)/pi at texel centers (pbrtool.ibl.gpu_cube)."""
+    d = face_directions(face, mirror).reshape(-1, 3)
+    return irradiance_in(environment, d, source_face).reshape(6, face, face, 3).astype(np.float32)

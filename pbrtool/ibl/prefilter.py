@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment, LightList, downsample_cube, resample_to_cube, split_bright
+from pbrtool.ibl.gpu_cube import area_average, face_directions
 from pbrtool.ibl.levels import levels_read, lod_for  # noqa: F401  (re-exported)
 from pbrtool.shading.brdf import d_ggx
 
@@ -219,14 +220,38 @@ def _source_size(environment: Environment, face: int) -> int:
     return int(face)
 
 
+def _level_directions(layout: str, w: int, mirror: bool) -> tuple[tuple[int, ...], NDArray]:
+    """Output shape (without channels) and unit directions of one level's texels."""
+    if layout == "gpu":
+        return (6, w, w), face_directions(w, mirror).reshape(-1, 3)
+    if layout == "cube":
+        d = envmap.cube_directions(w).reshape(-1, 3)
+        return (6, w, w), d / np.linalg.norm(d, axis=-1, keepdims=True)
+    d = envmap.latlong_directions(4 * w, 2 * w).reshape(-1, 3)
+    return (2 * w, 4 * w), d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def _mirror_level(environment: Environment, whole: NDArray, layout: str, w: int, d: NDArray, shape, mirror: bool):
+    """Level 0: the environment itself, averaged over each output texel's cell."""
+    if layout == "gpu":
+        return area_average(environment, w, mirror)
+    if layout == "cube":
+        mirror_cube = whole
+        while mirror_cube.shape[1] > w:
+            mirror_cube = downsample_cube(mirror_cube)
+        return mirror_cube.astype(np.float32)
+    return envmap.cube_lookup(whole, d).reshape(*shape, 3).astype(np.float32)
+
+
 def prefilter_levels(environment: Environment, face: int, levels: int, *, layout: str = "cube",
                      quality: PrefilterQuality = PrefilterQuality(), source_face: int | None = None,
-                     needed: set[int] | None = None,
+                     needed: set[int] | None = None, mirror: bool = True,
                      progress: Callable[[int], None] | None = None) -> Prefiltered:
     """Every level of the prefiltered environment: level k has face size face >> k (lat-long:
-    4 w x 2 w for w = face >> k) and roughness level_roughness(levels)[k]. With `needed`, only
-    those levels are computed; the others are None (a renderer that reads two levels per
-    roughness needs no more)."""
+    4 w x 2 w for w = face >> k) and roughness level_roughness(levels)[k]. Layouts: "cube"
+    (OpenEXR's edge-sampled internal cube), "latlong", and "gpu" (GPU faces at texel centers,
+    pbrtool.ibl.gpu_cube, flipped in x unless `mirror`). With `needed`, only those levels are
+    computed; the others are None (a renderer that reads two levels per roughness needs no more)."""
     roughness = level_roughness(levels)
     smooth, lights = split_bright(environment, contrast=quality.contrast, max_lights=quality.max_lights)
     source = source_face or _source_size(environment, face)
@@ -238,31 +263,17 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
     for k, r in enumerate(roughness):
         if needed is not None and k not in needed:
             out.append(None)
-            if progress is not None:
-                progress(1)
-            continue
-        w = max(face >> k, 1)
-        if layout == "cube":
-            shape = (6, w, w)
-            d = envmap.cube_directions(w).reshape(-1, 3)
         else:
-            shape = (2 * w, 4 * w)
-            d = envmap.latlong_directions(4 * w, 2 * w).reshape(-1, 3)
-        d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-        if k == 0:
-            if layout == "cube":
-                mirror = whole
-                while mirror.shape[1] > w:
-                    mirror = downsample_cube(mirror)
+            w = max(face >> k, 1)
+            shape, d = _level_directions(layout, w, mirror)
+            if k == 0:
+                out.append(_mirror_level(environment, whole, layout, w, d, shape, mirror))
             else:
-                mirror = envmap.cube_lookup(whole, d).reshape(*shape, 3)
-            out.append(mirror.astype(np.float32))
-        else:
-            # level k has a quarter of the texels of level k-1: twice the nodes cost half as much,
-            # and the broad lobes of rough levels are where the error was largest
-            samples = min(quality.samples << (k - 1), 1024)
-            value = prefilter_directions(d, float(r * r), pyramid, lights, samples)
-            out.append(value.reshape(*shape, 3).astype(np.float32))
+                # level k has a quarter of the texels of level k-1: twice the nodes cost half as much,
+                # and the broad lobes of rough levels are where the error was largest
+                samples = min(quality.samples << (k - 1), 1024)
+                value = prefilter_directions(d, float(r * r), pyramid, lights, samples)
+                out.append(value.reshape(*shape, 3).astype(np.float32))
         if progress is not None:
             progress(1)
     return Prefiltered(roughness, out, lights.count)

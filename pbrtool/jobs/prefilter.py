@@ -12,20 +12,26 @@ from pbrtool.errors import InputError, UsageError
 from pbrtool.ibl import envmap
 from pbrtool.ibl.accuracy import LevelErrors, prefilter_errors, random_directions
 from pbrtool.ibl.environment import Environment
-from pbrtool.ibl.irradiance import irradiance_cube, sh_irradiance
+from pbrtool.ibl.irradiance import irradiance_cube, irradiance_faces, sh_irradiance
 from pbrtool.ibl.levels import DEFAULT_LEVELS
 from pbrtool.ibl.prefilter import QUALITY_SAMPLES, PrefilterQuality, prefilter_levels
 from pbrtool.io.environments import read_environment
+from pbrtool.io.filament_ibl import write_filament_ibl
 from pbrtool.io.files import output_errors
 from pbrtool.io.images import write_exr
+from pbrtool.io.ktx import KTX1_FORMATS, KTX2_FORMATS, format_limit, write_ktx1, write_ktx2
 from pbrtool.io.prefiltered import write_prefiltered
 from pbrtool.io.sh_json import write_sh_json
 from pbrtool.jobs.progress import Progress, stage
+from pbrtool.shading.sh import mirror_x, to_shader
 
 __all__ = ["PrefilterSettings", "PrefilterResult", "prefilter", "prefilter_environment", "read_source", "measure",
            "METHOD", "QUALITIES"]
 
 QUALITIES = tuple(QUALITY_SAMPLES)
+FORMATS = ("exr", "ktx", "ktx2")
+DEFAULT_PIXEL_FORMAT = {"ktx": "r11f_g11f_b10f", "ktx2": "rgba16f"}
+IRRADIANCE_FACE = 32
 METHOD = "hybrid: exact light list + GGX-importance quadrature over a filtered pyramid"
 
 
@@ -47,6 +53,16 @@ class PrefilterSettings:
     irradiance_path: Path | None = None
     computed: set[int] | None = None  # only these levels; the others are resampled from the nearest
     command: str | None = None  # recorded in the files; None: the equivalent pbrtool prefilter line
+    output_format: str = "exr"  # exr (OpenEXR envmap), ktx (Filament's IBL folder), ktx2 (glTF viewers)
+    pixel_format: str | None = None  # ktx: r11f_g11f_b10f (default), rgb16f, rgba16f, rgb32f; ktx2: rgba16f, rgba32f
+    mirror: bool = True  # ktx/ktx2: False flips x, as cmgen --no-mirror
+
+    @property
+    def texel_format(self) -> str | None:
+        """The engine pixel format (None for OpenEXR)."""
+        if self.output_format == "exr":
+            return None
+        return self.pixel_format or DEFAULT_PIXEL_FORMAT[self.output_format]
 
     @property
     def level_count(self) -> int:
@@ -63,18 +79,36 @@ class PrefilterSettings:
         if self.level_count > self.size.bit_length():
             raise UsageError(f"{self.level_count} levels need a face of at least {2 ** (self.level_count - 1)}",
                              option="--levels")
-        if self.clamp and not self.half:
-            raise UsageError("--clamp only applies with --half", option="--clamp")
+        self._check_format()
         for target in (self.output, self.sh_path, self.irradiance_path):
             if source is not None and target is not None and Path(target).resolve() == Path(source).resolve():
                 raise UsageError(f"{target} is the input; choose another output name")
+
+    def _check_format(self) -> None:
+        if self.output_format not in FORMATS:
+            raise UsageError(f"unknown format {self.output_format!r}; choose one of {', '.join(FORMATS)}",
+                             option="--format")
+        engine = self.output_format != "exr"
+        if self.clamp and not (self.half or engine):
+            raise UsageError("--clamp only applies with --half or an engine format", option="--clamp")
+        if engine and (self.half or self.layout != "cube" or self.computed is not None):
+            raise UsageError(f"--format {self.output_format} writes GPU cube maps: its pixel format comes from "
+                             "--pixel-format, and --half and --layout latlong do not apply", option="--format")
+        if not engine and (self.pixel_format is not None or not self.mirror):
+            raise UsageError("--pixel-format and --no-mirror apply to --format ktx and ktx2", option="--pixel-format")
+        allowed = KTX1_FORMATS if self.output_format == "ktx" else KTX2_FORMATS
+        if engine and self.texel_format not in allowed:
+            raise UsageError(f"--format {self.output_format} takes the pixel formats {', '.join(allowed)}",
+                             option="--pixel-format")
 
     def command_line(self, source_name: str) -> str:
         return self.command or (
             f"pbrtool prefilter {source_name} --size {self.size} --levels {self.level_count} "
             f"--samples {self.sample_count} --layout {self.layout} --rotate {self.rotate:g}"
             + (" --sanitize" if self.sanitize else "") + (" --half" if self.half else "")
-            + (" --clamp" if self.clamp else ""))
+            + (" --clamp" if self.clamp else "")
+            + (f" --format {self.output_format} --pixel-format {self.texel_format}" if self.texel_format else "")
+            + ("" if self.mirror else " --no-mirror"))
 
 
 @dataclass
@@ -117,12 +151,81 @@ def _write(settings: PrefilterSettings, env: Environment, result: PrefilterResul
         write_sh_json(settings.sh_path, result.sh, attributes["pbrtool:command"])
         result.files.append(settings.sh_path)
     if settings.irradiance_path is not None:
+        _write_irradiance(settings, env, attributes, result)
+
+
+def _within_limit(levels: list[np.ndarray], settings: PrefilterSettings, where: str,
+                  pixel_format: str | None = None) -> list[np.ndarray]:
+    """The levels, checked against the pixel format's largest value (clamped with --clamp)."""
+    pixel_format = pixel_format or settings.texel_format
+    limit = format_limit(pixel_format)
+    peak = max(float(level.max()) for level in levels)
+    if peak <= limit:
+        return levels
+    if not settings.clamp:
+        over = sum(int((level > limit).any(axis=-1).sum()) for level in levels)
+        raise InputError(f"{where}: {over} texels exceed the {pixel_format} maximum {limit:g} (peak "
+                         f"{peak:.4g}); pass --clamp to clamp them, or --pixel-format rgb32f / rgba32f")
+    return [np.minimum(level, np.float32(limit)) for level in levels]
+
+
+def _engine_keys(settings: PrefilterSettings, command: str) -> dict[str, bytes]:
+    return {"KTXwriter": f"pbrtool {__version__}".encode() + b"\0", "pbrtool:command": command.encode() + b"\0",
+            "pbrtool:mirror": b"1\0" if settings.mirror else b"0\0"}
+
+
+def _write_irradiance(settings: PrefilterSettings, env: Environment, attributes: dict, result) -> None:
+    """--irradiance: E/pi as a GPU cube (.ktx, .ktx2) or an OpenEXR envmap cube (any other name)."""
+    path = settings.irradiance_path
+    suffix = path.suffix.lower()
+    if suffix in (".ktx", ".ktx2"):
+        kind = suffix[1:]
+        pixel_format = settings.texel_format if settings.output_format == kind else DEFAULT_PIXEL_FORMAT[kind]
+        faces = _within_limit([irradiance_faces(env, IRRADIANCE_FACE, mirror=settings.mirror)], settings, str(path),
+                              pixel_format)
+        keys = _engine_keys(settings, attributes["pbrtool:command"])
+        (write_ktx2 if kind == "ktx2" else write_ktx1)(path, faces, pixel_format, keys)
+    else:
         cube = envmap.cube_to_image(irradiance_cube(env))
-        write_exr(settings.irradiance_path, cube, channels=["R", "G", "B"], half=settings.half,
+        write_exr(path, cube, channels=["R", "G", "B"], half=settings.half,
                   attributes={**attributes, "pbrtool:levels": settings.level_count, "pbrtool:layout": settings.layout,
                               "pbrtool:roughness": [1.0], "pbrtool:sh": result.sh.ravel(),
                               "textureformat": "CubeFace Environment", "pbrtool:content": "diffuse irradiance E/pi"})
-        result.files.append(settings.irradiance_path)
+    result.files.append(path)
+
+
+def _write_engine(settings: PrefilterSettings, env: Environment, result: PrefilterResult, command: str) -> None:
+    output = settings.output
+    if output is not None:
+        result.levels = _within_limit(result.levels, settings, str(output))
+        if settings.output_format == "ktx":
+            frame = result.sh if settings.mirror else mirror_x(result.sh)
+            result.files += write_filament_ibl(output, result.levels, to_shader(frame), mirror=settings.mirror,
+                                               pixel_format=settings.texel_format, command=command)
+        else:
+            write_ktx2(output, result.levels, settings.texel_format, _engine_keys(settings, command))
+            result.files.append(output)
+
+
+def _prefilter_engine(env: Environment, settings: PrefilterSettings, source_name: str, progress: Progress | None,
+                      sh: np.ndarray | None, replaced: int) -> PrefilterResult:
+    """GPU cube maps at texel centers for Filament (KTX1 folder) or glTF viewers (KTX2)."""
+    count = settings.level_count
+    with stage(progress, "prefilter", count) as advance:
+        raw = prefilter_levels(env, settings.size, count, layout="gpu", mirror=settings.mirror,
+                               quality=PrefilterQuality(samples=settings.sample_count), progress=advance)
+    coefficients = sh if sh is not None else sh_irradiance(env)
+    result = PrefilterResult(raw.levels, raw.roughness, coefficients, raw.lights, list(range(count)), replaced)
+    command = settings.command_line(source_name)
+    attributes = {"pbrtool:version": __version__, "pbrtool:command": command}
+    with output_errors():
+        _write_engine(settings, env, result, command)
+        if settings.sh_path is not None:
+            write_sh_json(settings.sh_path, result.sh, command)
+            result.files.append(settings.sh_path)
+        if settings.irradiance_path is not None:
+            _write_irradiance(settings, env, attributes, result)
+    return result
 
 
 def prefilter_environment(env: Environment, settings: PrefilterSettings, source_name: str = "environment",
@@ -130,6 +233,8 @@ def prefilter_environment(env: Environment, settings: PrefilterSettings, source_
                           replaced: int = 0) -> PrefilterResult:
     """Prefilter an Environment and write the settings' outputs (SH projected unless given)."""
     settings.check()
+    if settings.output_format != "exr":
+        return _prefilter_engine(env, settings, source_name, progress, sh, replaced)
     count = settings.level_count
     if settings.computed is not None and settings.layout != "cube":
         raise UsageError("computing only some levels needs the cube layout")

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ["BASIS", "sh_basis", "project", "project_moments", "MONOMIALS", "irradiance_coefficients", "evaluate",
-           "COSINE_LOBE_BANDS"]
+           "COSINE_LOBE_BANDS", "SHADER_SCALE", "to_shader", "from_shader", "mirror_x", "SHADER_NAMES"]
 
 BASIS = (
     (0, 0, "0.282095"),
@@ -92,3 +92,29 @@ def irradiance_coefficients(radiance_coefficients: NDArray) -> NDArray:
 def evaluate(coefficients: NDArray, directions: NDArray) -> NDArray:
     """sum_i c_i Y_i(d): [..., C] for coefficients [9, C]."""
     return sh_basis(directions) @ coefficients
+
+
+# Filament's shader (shading_lit.fs, Irradiance_SphericalHarmonics) evaluates
+#   sh[0] + sh[1] y + sh[2] z + sh[3] x + sh[4] yx + sh[5] yz + sh[6] (3 z^2 - 1) + sh[7] zx + sh[8] (x^2 - y^2)
+# so cmgen's "irradiance, pre-scaled base" coefficients (--sh-shader, IndirectLight::Builder::
+# irradiance(3, sh)) are c_i times the constant of Y_i: the basis constants are folded in.
+SHADER_SCALE = np.array([_C0, _C1, _C1, _C1, _C2, _C2, _C3, _C2, _C4])
+SHADER_NAMES = ("L00", "L1-1", "L10", "L11", "L2-2", "L2-1", "L20", "L21", "L22")
+
+
+def to_shader(coefficients: NDArray) -> NDArray:
+    """Pre-scaled coefficients for Filament's shader from c_i (E/pi = sum c_i Y_i): c_i K_i."""
+    return np.asarray(coefficients, np.float64) * SHADER_SCALE[:, None]
+
+
+def from_shader(prescaled: NDArray) -> NDArray:
+    """c_i from Filament's pre-scaled coefficients (the inverse of to_shader)."""
+    return np.asarray(prescaled, np.float64) / SHADER_SCALE[:, None]
+
+
+def mirror_x(coefficients: NDArray) -> NDArray:
+    """Coefficients of the environment flipped in x, L'(x, y, z) = L(-x, y, z): the basis
+    functions odd in x (x, xy, xz) change sign."""
+    out = np.array(coefficients, np.float64, copy=True)
+    out[[3, 4, 7]] *= -1.0
+    return out

@@ -1,0 +1,115 @@
+"""Cube maps as GPUs sample them (OpenGL 4.6 section 8.13, "Cube Map Texture Selection"; the same
+faces and orientation in Vulkan, KTX 1 and KTX 2): faces +X, -X, +Y, -Y, +Z, -Z; texel (i, j) of
+an S x S face (column i, row j, row 0 first in memory) at its center s = 2 (i + 0.5)/S - 1,
+t = 2 (j + 0.5)/S - 1, in the direction
+
+    +X: (1, -t, -s)   -X: (-1, -t, s)   +Y: (s, 1, t)   -Y: (s, -1, -t)   +Z: (s, -t, 1)   -Z: (-s, -t, -1)
+
+This differs from OpenEXR's envmap cube (pbrtool.ibl.envmap), whose samples sit on the face
+edges. Engine outputs are computed at these texel centers directly.
+
+Directions are in pbrtool's frame (OpenEXR's envmap: right-handed, +Y up). `mirror=False` flips
+x, as cmgen's --no-mirror does: by default cmgen mirrors its input so that its faces hold the
+environment in this frame, which is what `mirror=True` (the default) gives.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pbrtool.ibl.environment import Environment
+
+__all__ = ["face_directions", "texel_index", "area_average", "lookup", "MIRROR_X"]
+
+MIRROR_X = np.array([-1.0, 1.0, 1.0])
+
+
+def _face_vectors(face: int, s: NDArray, t: NDArray) -> NDArray:
+    one = np.ones_like(s)
+    axes = [(one, -t, -s), (-one, -t, s), (s, one, t), (s, -one, -t), (s, -t, one), (-s, -t, -one)][face]
+    return np.stack(axes, axis=-1)
+
+
+def face_directions(size: int, mirror: bool = True) -> NDArray:
+    """Unit directions [6, S, S, 3] through every texel center (row j, column i)."""
+    centers = 2.0 * (np.arange(size) + 0.5) / size - 1.0
+    s, t = np.meshgrid(centers, centers)  # s along columns, t along rows
+    d = np.stack([_face_vectors(face, s, t) for face in range(6)])
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    return d if mirror else d * MIRROR_X
+
+
+def _face_coordinates(directions: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Face index and (s, t) in [-1, 1] of directions (OpenGL's major-axis selection)."""
+    d = np.asarray(directions, np.float64)
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    ax, ay, az = np.abs(x), np.abs(y), np.abs(z)
+    use_x = (ax >= ay) & (ax >= az)
+    use_y = ~use_x & (ay >= az)
+    major = np.where(use_x, ax, np.where(use_y, ay, az))
+    major = np.where(major > 0.0, major, 1.0)
+    face = np.where(use_x, np.where(x > 0, 0, 1), np.where(use_y, np.where(y > 0, 2, 3), np.where(z > 0, 4, 5)))
+    sc = np.select([face == 0, face == 1, face == 2, face == 3, face == 4], [-z, z, x, x, x], -x)
+    tc = np.select([face == 0, face == 1, face == 2, face == 3, face == 4], [-y, -y, z, -z, -y], -y)
+    return face, sc / major, tc / major
+
+
+def texel_index(directions: NDArray, size: int, mirror: bool = True) -> NDArray:
+    """Flat index (face * S + row) * S + column of the texel whose cell contains each direction."""
+    d = np.asarray(directions, np.float64)
+    face, s, t = _face_coordinates(d if mirror else d * MIRROR_X)
+    i = np.clip(np.floor((s + 1.0) * 0.5 * size), 0, size - 1).astype(np.int64)
+    j = np.clip(np.floor((t + 1.0) * 0.5 * size), 0, size - 1).astype(np.int64)
+    return (face * size + j) * size + i
+
+
+def area_average(environment: Environment, size: int, mirror: bool = True, samples: int = 4) -> NDArray:
+    """Faces [6, S, S, 3] (float32) whose texels are the environment's mean over their cells:
+    source texels summed into cells, weighted by solid angle, where the source is at least twice
+    as fine; supersampled lookups (samples^2 per texel) elsewhere."""
+    channels = environment.image.shape[-1]
+    cells = 6 * size * size
+    if 4.0 * np.pi / environment.texel_count * 4.0 <= 4.0 * np.pi / cells:
+        accumulator = np.zeros((cells, channels))
+        weight = np.zeros(cells)
+        for directions, omega, radiance in environment.texels():
+            index = texel_index(directions, size, mirror)
+            weight += np.bincount(index, weights=omega, minlength=cells)
+            for c in range(channels):
+                accumulator[:, c] += np.bincount(index, weights=omega * radiance[:, c], minlength=cells)
+        empty = weight <= 0.0
+        out = accumulator / np.where(empty, 1.0, weight)[:, None]
+        if empty.any():
+            out[empty] = environment.lookup(face_directions(size, mirror).reshape(-1, 3)[empty])
+        return out.reshape(6, size, size, channels).astype(np.float32)
+    offsets = ((np.arange(samples) + 0.5) / samples - 0.5) * (2.0 / size)
+    centers = 2.0 * (np.arange(size) + 0.5) / size - 1.0
+    out = np.empty((6, size, size, channels), np.float32)
+    for face in range(6):
+        total = np.zeros((size, size, channels))
+        for ds in offsets:
+            for dt in offsets:
+                s, t = np.meshgrid(centers + ds, centers + dt)
+                d = _face_vectors(face, s, t)
+                d /= np.linalg.norm(d, axis=-1, keepdims=True)
+                d = d if mirror else d * MIRROR_X
+                total += environment.lookup(d.reshape(-1, 3)).reshape(size, size, channels)
+        out[face] = total / samples**2
+    return out
+
+
+def lookup(faces: NDArray, directions: NDArray, mirror: bool = True) -> NDArray:
+    """Bilinear values [..., C] of GPU faces [6, S, S, C] in directions, as a sampler without
+    seamless filtering reads them (texel centers, clamped at face edges)."""
+    size = faces.shape[1]
+    d = np.asarray(directions, np.float64)
+    face, s, t = _face_coordinates(d if mirror else d * MIRROR_X)
+    x = np.clip((s + 1.0) * 0.5 * size - 0.5, 0.0, size - 1.0)
+    y = np.clip((t + 1.0) * 0.5 * size - 0.5, 0.0, size - 1.0)
+    x0 = np.minimum(np.floor(x).astype(np.int64), size - 2) if size > 1 else np.zeros_like(x, np.int64)
+    y0 = np.minimum(np.floor(y).astype(np.int64), size - 2) if size > 1 else np.zeros_like(y, np.int64)
+    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
+    x1, y1 = np.minimum(x0 + 1, size - 1), np.minimum(y0 + 1, size - 1)
+    return ((faces[face, y0, x0] * (1 - fx) + faces[face, y0, x1] * fx) * (1 - fy)
+            + (faces[face, y1, x0] * (1 - fx) + faces[face, y1, x1] * fx) * fy)

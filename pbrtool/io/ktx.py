@@ -1,0 +1,327 @@
+"""KTX 1.1 and KTX 2.0 cube maps: writer and reader, for engine outputs (no maintained Python
+library writes KTX; this is the container only, small on purpose).
+
+KTX 1.1 (Khronos, "KTX File Format Specification", version 1.1): section 2 "File Structure":
+a 12-byte identifier, the endianness word 0x04030201, glType, glTypeSize, glFormat,
+glInternalFormat, glBaseInternalFormat, pixelWidth, pixelHeight, pixelDepth,
+numberOfArrayElements, numberOfFaces, numberOfMipmapLevels, bytesOfKeyValueData (2.1-2.14);
+key/value pairs, each `keyAndValueByteSize` then the NUL-terminated key and the value, padded to
+4 bytes (2.15-2.16); then per mip level `imageSize` (the bytes of one face, for a cube map that is
+not an array) and the six faces, each row padded to 4 bytes (GL_UNPACK_ALIGNMENT 4) and each face
+padded to 4 bytes (cubePadding, 2.17-2.20). For packed formats glType is the packed type and
+glFormat / glBaseInternalFormat the unsized format (2.2-2.6: GL_R11F_G11F_B10F is written with
+glType GL_UNSIGNED_INT_10F_11F_11F_REV and GL_RGB).
+
+KTX 2.0 (Khronos, "KTX File Format Specification", version 2.0): section 3 "File Structure":
+identifier, vkFormat, typeSize, pixelWidth, pixelHeight, pixelDepth, layerCount, faceCount,
+levelCount, supercompressionScheme (3.1-3.9); the index of the data format descriptor, the
+key/value data and the supercompression data (3.10); the level index, one (byteOffset,
+byteLength, uncompressedByteLength) per level (3.11); the data format descriptor (3.12, a
+Khronos Basic Data Format Descriptor Block, Khronos Data Format Specification 1.3 section 5);
+key/value data (3.13, `KTXwriter`); mip levels stored from the smallest to the largest, each
+aligned to lcm(texel block size, 4) (3.15-3.16), faces in order within a level, no row padding.
+
+Faces are in GPU order and orientation (pbrtool.ibl.gpu_cube): +X, -X, +Y, -Y, +Z, -Z, row 0 first.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pbrtool.errors import InputError, OutputError
+from pbrtool.io.files import atomic_path
+
+__all__ = ["KTX1_FORMATS", "KTX2_FORMATS", "KtxCube", "write_ktx1", "read_ktx1", "write_ktx2", "read_ktx2",
+           "encode_r11g11b10f", "decode_r11g11b10f", "format_limit"]
+
+KTX1_IDENTIFIER = b"\xabKTX 11\xbb\r\n\x1a\n"
+KTX2_IDENTIFIER = b"\xabKTX 20\xbb\r\n\x1a\n"
+
+# OpenGL enums (glcorearb.h)
+GL_RGB, GL_RGBA = 0x1907, 0x1908
+GL_FLOAT, GL_HALF_FLOAT, GL_UNSIGNED_INT_10F_11F_11F_REV = 0x1406, 0x140B, 0x8C3B
+GL_R11F_G11F_B10F, GL_RGB16F, GL_RGBA16F, GL_RGB32F, GL_RGBA32F = 0x8C3A, 0x881B, 0x881A, 0x8815, 0x8814
+
+
+@dataclass(frozen=True)
+class _Ktx1Format:
+    gl_type: int
+    type_size: int
+    gl_format: int
+    internal: int
+    channels: int
+    texel_bytes: int
+
+
+KTX1_FORMATS = {
+    "r11f_g11f_b10f": _Ktx1Format(GL_UNSIGNED_INT_10F_11F_11F_REV, 4, GL_RGB, GL_R11F_G11F_B10F, 3, 4),
+    "rgb16f": _Ktx1Format(GL_HALF_FLOAT, 2, GL_RGB, GL_RGB16F, 3, 6),
+    "rgba16f": _Ktx1Format(GL_HALF_FLOAT, 2, GL_RGBA, GL_RGBA16F, 4, 8),
+    "rgb32f": _Ktx1Format(GL_FLOAT, 4, GL_RGB, GL_RGB32F, 3, 12),
+}
+# VkFormat values (vulkan_core.h): VK_FORMAT_R16G16B16A16_SFLOAT, VK_FORMAT_R32G32B32A32_SFLOAT
+KTX2_FORMATS = {"rgba16f": (97, 2), "rgba32f": (109, 4)}
+
+R11_MAX = 65024.0  # (2 - 2^-6) 2^15, the largest 11-bit unsigned float
+B10_MAX = 64512.0  # (2 - 2^-5) 2^15, the largest 10-bit unsigned float
+HALF_MAX = 65504.0
+
+
+def format_limit(name: str) -> float:
+    """The largest value a pixel format holds (float32: the float32 maximum)."""
+    if name == "r11f_g11f_b10f":
+        return B10_MAX  # the blue channel's limit binds first
+    return HALF_MAX if name.endswith("16f") else float(np.finfo(np.float32).max)
+
+
+@dataclass
+class KtxCube:
+    """A cube map read from a KTX file: header fields, key/values and float32 levels [6, S, S, C]."""
+
+    header: dict
+    key_values: dict[str, bytes]
+    levels: list[np.ndarray] = field(default_factory=list)
+
+
+def _unsigned_float_bits(values: np.ndarray, mantissa_bits: int) -> np.ndarray:
+    """Unsigned small floats (5-bit exponent, bias 15; OpenGL 4.6 sections 2.3.4.3-2.3.4.4), rounded
+    to nearest even; negative values and NaN become 0, values above the maximum the maximum."""
+    v = np.nan_to_num(np.asarray(values, np.float64), nan=0.0, posinf=np.inf, neginf=0.0)
+    v = np.maximum(v, 0.0)
+    scale = float(1 << mantissa_bits)
+    maximum = (2.0 - 1.0 / scale) * 2.0**15
+    v = np.minimum(v, maximum)
+    exponent = np.floor(np.log2(np.where(v > 0, v, 1.0)))
+    exponent = np.clip(exponent, -14, 15)
+    mantissa = np.rint(v / 2.0**exponent * scale)  # in [scale, 2 scale] for normal values
+    normal = v >= 2.0**-14
+    # denormals: value = m / scale * 2^-14, exponent field 0
+    mantissa = np.where(normal, mantissa, np.rint(v / 2.0**-14 * scale))
+    field_e = np.where(normal, exponent + 15, 0)
+    carry = mantissa >= 2 * scale  # rounding overflowed the mantissa
+    field_e = np.where(carry, field_e + 1, field_e)
+    mantissa = np.where(carry, scale, mantissa)
+    promoted = ~normal & (mantissa >= scale)  # a denormal rounded up to the smallest normal
+    field_e = np.where(promoted, 1, field_e)
+    bits = np.where(normal | promoted, mantissa - scale, mantissa)
+    return (field_e.astype(np.uint32) << mantissa_bits) | bits.astype(np.uint32)
+
+
+def encode_r11g11b10f(rgb: np.ndarray) -> np.ndarray:
+    """uint32 words of GL_R11F_G11F_B10F texels: R in bits 0-10, G in 11-21, B in 22-31."""
+    rgb = np.asarray(rgb)
+    r = _unsigned_float_bits(rgb[..., 0], 6)
+    g = _unsigned_float_bits(rgb[..., 1], 6)
+    b = _unsigned_float_bits(rgb[..., 2], 5)
+    return (r | (g << 11) | (b << 22)).astype(np.uint32)
+
+
+def _unsigned_float_values(bits: np.ndarray, mantissa_bits: int) -> np.ndarray:
+    exponent = (bits >> mantissa_bits) & 0x1F
+    mantissa = (bits & ((1 << mantissa_bits) - 1)).astype(np.float64) / (1 << mantissa_bits)
+    return np.where(exponent == 0, mantissa * 2.0**-14, (1.0 + mantissa) * 2.0 ** (exponent.astype(np.float64) - 15))
+
+
+def decode_r11g11b10f(words: np.ndarray) -> np.ndarray:
+    """float32 RGB of GL_R11F_G11F_B10F words."""
+    w = np.asarray(words, np.uint32)
+    return np.stack([_unsigned_float_values(w & 0x7FF, 6), _unsigned_float_values((w >> 11) & 0x7FF, 6),
+                     _unsigned_float_values((w >> 22) & 0x3FF, 5)], axis=-1).astype(np.float32)
+
+
+def _face_bytes(face: np.ndarray, fmt: _Ktx1Format) -> bytes:
+    """One face's texels, each row padded to 4 bytes (KTX 1.1 section 2.19)."""
+    size = face.shape[0]
+    if fmt.internal == GL_R11F_G11F_B10F:
+        rows = encode_r11g11b10f(face[..., :3]).astype("<u4")
+    else:
+        pixels = face[..., :3]
+        if fmt.channels == 4:
+            pixels = np.concatenate([pixels, np.ones(face.shape[:2] + (1,), face.dtype)], axis=-1)
+        rows = pixels.astype("<f2" if fmt.type_size == 2 else "<f4")
+    data = rows.reshape(size, -1).view(np.uint8).reshape(size, -1)
+    pad = (-data.shape[1]) % 4
+    if pad:
+        data = np.concatenate([data, np.zeros((size, pad), np.uint8)], axis=1)
+    return data.tobytes()
+
+
+def _key_value_bytes(key_values: Mapping[str, bytes]) -> bytes:
+    """KTX 1.1 key/value data (section 2.15): size, NUL-terminated key, value, padding."""
+    out = b""
+    for key, value in key_values.items():
+        pair = key.encode("utf-8") + b"\0" + value
+        out += struct.pack("<I", len(pair)) + pair + b"\0" * ((-len(pair)) % 4)
+    return out
+
+
+def _check_levels(levels: Sequence[np.ndarray]) -> int:
+    size = levels[0].shape[1]
+    for k, level in enumerate(levels):
+        if level.shape[:3] != (6, max(size >> k, 1), max(size >> k, 1)):
+            raise ValueError(f"level {k} has shape {level.shape}, not 6 faces of {max(size >> k, 1)}")
+    return size
+
+
+def _write_bytes(path: Path, data: bytes) -> None:
+    try:
+        with atomic_path(Path(path)) as temporary:
+            temporary.write_bytes(data)
+    except OSError as error:
+        raise OutputError(f"{path}: cannot write: {error.strerror or error}") from None
+
+
+def write_ktx1(path: Path, levels: Sequence[np.ndarray], pixel_format: str = "r11f_g11f_b10f",
+               key_values: Mapping[str, bytes] | None = None) -> None:
+    """A KTX 1.1 cube map with these mip levels ([6, S >> k, S >> k, 3] float arrays), atomically."""
+    fmt = KTX1_FORMATS[pixel_format]
+    size = _check_levels(levels)
+    key_value_data = _key_value_bytes(key_values or {})
+    header = struct.pack("<13I", 0x04030201, fmt.gl_type, fmt.type_size, fmt.gl_format, fmt.internal,
+                         fmt.gl_format, size, size, 0, 0, 6, len(levels), len(key_value_data))
+    parts = [KTX1_IDENTIFIER, header, key_value_data]
+    for level in levels:
+        faces = [_face_bytes(level[f], fmt) for f in range(6)]
+        parts.append(struct.pack("<I", len(faces[0])))
+        for face in faces:  # each face is a multiple of 4 bytes already: no cubePadding needed
+            parts.append(face)
+    _write_bytes(path, b"".join(parts))
+
+
+def _read(path: Path) -> bytes:
+    try:
+        return Path(path).read_bytes()
+    except OSError as error:
+        raise InputError(f"{path}: cannot read it: {error.strerror or error}") from None
+
+
+def _decode_face(data: bytes, size: int, fmt: _Ktx1Format) -> np.ndarray:
+    row = size * fmt.texel_bytes
+    stride = row + (-row) % 4
+    rows = np.frombuffer(data, np.uint8)[: stride * size].reshape(size, stride)[:, :row]
+    if fmt.internal == GL_R11F_G11F_B10F:
+        return decode_r11g11b10f(np.ascontiguousarray(rows).view("<u4").reshape(size, size))
+    dtype = "<f2" if fmt.type_size == 2 else "<f4"
+    return np.ascontiguousarray(rows).view(dtype).reshape(size, size, fmt.channels).astype(np.float32)
+
+
+def _parse_key_values(data: bytes) -> dict[str, bytes]:
+    out, offset = {}, 0
+    while offset + 4 <= len(data):
+        (length,) = struct.unpack_from("<I", data, offset)
+        pair = data[offset + 4 : offset + 4 + length]
+        key, _, value = pair.partition(b"\0")
+        out[key.decode("utf-8", "replace")] = value
+        offset += 4 + length + (-length) % 4
+    return out
+
+
+def read_ktx1(path: Path) -> KtxCube:
+    """A KTX 1.1 cube map written in one of KTX1_FORMATS (the internal format decides; cmgen's
+    files, which give the sized format as glType too, read as well)."""
+    data = _read(path)
+    if data[:12] != KTX1_IDENTIFIER or len(data) < 64:
+        raise InputError(f"{path}: not a KTX 1 file")
+    fields = struct.unpack_from("<13I", data, 12)
+    names = ("endianness", "glType", "glTypeSize", "glFormat", "glInternalFormat", "glBaseInternalFormat",
+             "pixelWidth", "pixelHeight", "pixelDepth", "numberOfArrayElements", "numberOfFaces",
+             "numberOfMipmapLevels", "bytesOfKeyValueData")
+    header = dict(zip(names, fields))
+    if header["endianness"] != 0x04030201:
+        raise InputError(f"{path}: a big-endian KTX file; pbrtool reads little-endian ones")
+    fmt = next((f for f in KTX1_FORMATS.values() if f.internal == header["glInternalFormat"]), None)
+    if fmt is None or header["numberOfFaces"] != 6:
+        raise InputError(f"{path}: not a cube map in a format pbrtool reads "
+                         f"(glInternalFormat 0x{header['glInternalFormat']:04x}, {header['numberOfFaces']} faces)")
+    offset = 64 + header["bytesOfKeyValueData"]
+    cube = KtxCube(header, _parse_key_values(data[64:offset]))
+    try:
+        for k in range(max(header["numberOfMipmapLevels"], 1)):
+            (image_size,) = struct.unpack_from("<I", data, offset)
+            offset += 4
+            size = max(header["pixelWidth"] >> k, 1)
+            faces = []
+            for _ in range(6):
+                faces.append(_decode_face(data[offset : offset + image_size], size, fmt))
+                offset += image_size + (-image_size) % 4
+            cube.levels.append(np.stack(faces))
+    except (struct.error, ValueError):
+        raise InputError(f"{path}: truncated KTX file") from None
+    return cube
+
+
+def _dfd(vk_format: int) -> bytes:
+    """The Basic Data Format Descriptor of RGBA16F / RGBA32F (Khronos Data Format 1.3 section 5):
+    RGBSDA colour model, BT.709 primaries, linear transfer, four signed float samples R, G, B, A."""
+    bits = 16 if vk_format == 97 else 32
+    samples = b""
+    for index, channel in enumerate((0, 1, 2, 15)):  # KHR_DF_CHANNEL_RGBSDA_R, G, B, ALPHA
+        qualifiers = 0x80 | 0x40  # KHR_DF_SAMPLE_DATATYPE_FLOAT | KHR_DF_SAMPLE_DATATYPE_SIGNED
+        samples += struct.pack("<IIII", (index * bits) | ((bits - 1) << 16) | ((channel | qualifiers) << 24), 0,
+                               0xBF800000, 0x3F800000)  # sampleLower -1.0f, sampleUpper 1.0f
+    block_size = 24 + len(samples)
+    block = struct.pack("<IIIIII", 0, 2 | (block_size << 16), 1 | (1 << 8) | (1 << 16), 0, 4 * bits // 8, 0)
+    return struct.pack("<I", 4 + block_size) + block + samples
+
+
+def write_ktx2(path: Path, levels: Sequence[np.ndarray], pixel_format: str = "rgba16f",
+               key_values: Mapping[str, bytes] | None = None) -> None:
+    """A KTX 2.0 cube map (no supercompression) with these mip levels, atomically."""
+    vk_format, type_size = KTX2_FORMATS[pixel_format]
+    size = _check_levels(levels)
+    texel = 4 * type_size
+    alignment = math.lcm(texel, 4)
+    level_data = []
+    for level in levels:
+        rgba = np.concatenate([level[..., :3], np.ones(level.shape[:3] + (1,), np.float32)], axis=-1)
+        level_data.append(rgba.astype("<f2" if type_size == 2 else "<f4").tobytes())
+    dfd = _dfd(vk_format)
+    key_value_data = _key_value_bytes(dict(sorted((key_values or {}).items())))  # sorted by key (3.13)
+    index_end = 80 + 24 * len(levels)
+    dfd_offset = index_end
+    kvd_offset = dfd_offset + len(dfd)
+    position = kvd_offset + len(key_value_data)
+    offsets = [0] * len(levels)
+    body = b""
+    for k in reversed(range(len(levels))):  # smallest level first (3.15)
+        padding = (-position) % alignment
+        body += b"\0" * padding
+        position += padding
+        offsets[k] = position
+        body += level_data[k]
+        position += len(level_data[k])
+    header = struct.pack("<9I", vk_format, type_size, size, size, 0, 0, 6, len(levels), 0)
+    index = struct.pack("<4I2Q", dfd_offset, len(dfd), kvd_offset if key_value_data else 0, len(key_value_data), 0, 0)
+    level_index = b"".join(struct.pack("<3Q", offsets[k], len(level_data[k]), len(level_data[k]))
+                           for k in range(len(levels)))
+    _write_bytes(path, KTX2_IDENTIFIER + header + index + level_index + dfd + key_value_data + body)
+
+
+def read_ktx2(path: Path) -> KtxCube:
+    """A KTX 2.0 cube map in one of KTX2_FORMATS, uncompressed."""
+    data = _read(path)
+    if data[:12] != KTX2_IDENTIFIER or len(data) < 80:
+        raise InputError(f"{path}: not a KTX 2 file")
+    names = ("vkFormat", "typeSize", "pixelWidth", "pixelHeight", "pixelDepth", "layerCount", "faceCount",
+             "levelCount", "supercompressionScheme")
+    header = dict(zip(names, struct.unpack_from("<9I", data, 12)))
+    header.update(zip(("dfdByteOffset", "dfdByteLength", "kvdByteOffset", "kvdByteLength", "sgdByteOffset",
+                       "sgdByteLength"), struct.unpack_from("<4I2Q", data, 48)))
+    formats = {v[0]: v[1] for v in KTX2_FORMATS.values()}
+    if header["vkFormat"] not in formats or header["faceCount"] != 6 or header["supercompressionScheme"]:
+        raise InputError(f"{path}: not an uncompressed RGBA16F/RGBA32F cube map (vkFormat {header['vkFormat']})")
+    dtype = "<f2" if formats[header["vkFormat"]] == 2 else "<f4"
+    kvd = data[header["kvdByteOffset"] : header["kvdByteOffset"] + header["kvdByteLength"]]
+    cube = KtxCube(header, _parse_key_values(kvd))
+    for k in range(max(header["levelCount"], 1)):
+        offset, length, _ = struct.unpack_from("<3Q", data, 80 + 24 * k)
+        size = max(header["pixelWidth"] >> k, 1)
+        pixels = np.frombuffer(data[offset : offset + length], dtype)
+        cube.levels.append(pixels.reshape(6, size, size, 4).astype(np.float32))
+    return cube
