@@ -31,7 +31,8 @@ MAX_SIZE = 4096
               help="Also write an 8-bit picture of the table (values x 255, clipped to [0, 1]).")
 @click.option("--format", "output_format", type=click.Choice(DFG_FORMATS), default="exr",
               show_default=True, help="exr: OpenEXR image; header: a C/C++ header with the table as an array; "
-              "glsl: a GLSL const array, to embed in an engine or shader.")
+              "glsl: a GLSL const array, to embed in an engine or shader; cmgen: cmgen's --ibl-dfg=*.inc "
+              "(RG16F half bits in GL order, for Filament's sources).")
 @quiet_option
 def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_format, quiet):
     """Bake the split-sum DFG table (with the multiscatter term) for image-based lighting.
@@ -46,6 +47,7 @@ def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_for
       pbrtool bake-dfg -o dfg.exr --size 128 --cloth --png dfg.png
       pbrtool bake-dfg --format header -o dfg.h --half
       pbrtool bake-dfg --format glsl -o dfg.glsl --size 32
+      pbrtool bake-dfg --format cmgen -o dfg.inc
     """
     settings = DfgSettings(size=size, cloth=cloth, layout=layout, method=method, samples=samples, half=half,
                            output=output or default_output(output_format), output_format=output_format, png=png)

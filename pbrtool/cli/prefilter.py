@@ -8,8 +8,7 @@ from pathlib import Path
 import click
 
 from pbrtool.cli.options import progress_factory, quiet_option
-from pbrtool.io.ktx import KTX1_FORMATS, KTX2_FORMATS
-from pbrtool.jobs.prefilter import FORMATS, QUALITIES, PrefilterSettings
+from pbrtool.jobs.prefilter import FORMATS, PIXEL_FORMATS, QUALITIES, PrefilterSettings
 from pbrtool.jobs.prefilter import prefilter as prefilter_job
 
 
@@ -29,7 +28,7 @@ def _power_of_two(ctx, param, value):
                    "ktx: the folder cmgen -x DIR -f ktx writes for Filament (DIR_ibl.ktx, DIR_skybox.ktx, sh.txt); "
                    "ktx2: a KTX2 cube map for glTF viewers. Both KTX formats hold GPU texels, each the "
                    "prefiltered radiance through its center.")
-@click.option("--pixel-format", type=click.Choice(sorted(set(KTX1_FORMATS) | set(KTX2_FORMATS))), default=None,
+@click.option("--pixel-format", type=click.Choice(PIXEL_FORMATS), default=None,
               help="KTX texel format [default: r11f_g11f_b10f for ktx, as cmgen; rgba16f for ktx2]; ktx also "
                    "takes rgb16f, rgba16f, rgb32f, ktx2 rgba32f.")
 @click.option("--no-mirror", is_flag=True, help="KTX: flip the faces in x, as cmgen --no-mirror does (for maps "

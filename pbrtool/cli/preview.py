@@ -86,8 +86,9 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
 @click.option("--seed", type=click.IntRange(0, None), default=0, show_default=True,
               help="Reference mode: the same seed gives the same image.")
 @click.option("--compare", is_flag=True, help="Render both modes; write the error image and print RMSE, max, PSNR.")
-@click.option("--ibl", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
-              help="A prefiltered cube from pbrtool prefilter: the fast mode's specular (its levels) and "
+@click.option("--ibl", type=click.Path(exists=True, path_type=Path), default=None,
+              help="Prebaked light: a cube from pbrtool prefilter (OpenEXR, KTX2), or a Filament IBL folder "
+                   "(pbrtool prefilter --format ktx, or cmgen -x): the fast mode's specular (its levels) and "
                    "diffuse (its SH) light; without --env also the background (its level 0).")
 @click.option("--sun", callback=_direction, default=None, metavar="X,Y,Z", help="Add a directional sun from X,Y,Z.")
 @click.option("--sun-lux", type=click.FloatRange(0, None), default=100000.0, show_default=True,

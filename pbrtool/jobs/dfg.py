@@ -8,15 +8,16 @@ from pathlib import Path
 import numpy as np
 
 from pbrtool import __version__
+from pbrtool.errors import UsageError
 from pbrtool.ibl.dfg import DfgQuality, bake, default_samples, estimate_error, to_layout
-from pbrtool.io.dfg_files import write_dfg_exr, write_dfg_glsl, write_dfg_header, write_dfg_png
+from pbrtool.io.dfg_files import write_dfg_cmgen, write_dfg_exr, write_dfg_glsl, write_dfg_header, write_dfg_png
 from pbrtool.io.files import output_errors
 from pbrtool.jobs.progress import Progress, stage
 
 __all__ = ["DfgSettings", "DfgResult", "bake_dfg", "DFG_FORMATS", "default_output"]
 
-DFG_FORMATS = ("exr", "header", "glsl")
-_DEFAULT_NAMES = {"exr": "dfg.exr", "header": "dfg.h", "glsl": "dfg.glsl"}
+DFG_FORMATS = ("exr", "header", "glsl", "cmgen")
+_DEFAULT_NAMES = {"exr": "dfg.exr", "header": "dfg.h", "glsl": "dfg.glsl", "cmgen": "dfg.inc"}
 _CHANNELS = {"filament": "R=x G=y", "split-sum": "R=y-x G=x"}
 TEXELS = "column i: NoV=(i+0.5)/size; scanline j from top: perceptual roughness=(j+0.5)/size"
 
@@ -43,6 +44,11 @@ class DfgSettings:
     @property
     def sample_count(self) -> int:
         return self.samples or default_samples(self.method, self.cloth)
+
+    def check(self) -> None:
+        if self.output_format == "cmgen" and self.layout != "filament":
+            raise UsageError("--format cmgen holds Filament's multiscatter layout (x, y); drop --layout split-sum",
+                             option="--layout")
 
     def command_line(self) -> str:
         return self.command or (
@@ -86,6 +92,8 @@ def _write(settings: DfgSettings, image: np.ndarray, attributes: dict) -> list[P
             write_dfg_header(settings.output, image, attributes, half=settings.half)
         elif settings.output_format == "glsl":
             write_dfg_glsl(settings.output, image, attributes)
+        elif settings.output_format == "cmgen":
+            write_dfg_cmgen(settings.output, image, attributes["pbrtool:command"])
         else:
             write_dfg_exr(settings.output, image, attributes, half=settings.half)
         written.append(settings.output)
@@ -97,6 +105,7 @@ def _write(settings: DfgSettings, image: np.ndarray, attributes: dict) -> list[P
 
 def bake_dfg(settings: DfgSettings, progress: Progress | None = None) -> DfgResult:
     """Bake the table (progress in rows), measure its error, write the outputs."""
+    settings.check()
     quality = DfgQuality(settings.method, settings.sample_count)
     with stage(progress, "DFG", settings.size) as advance:
         table = bake(settings.size, cloth=settings.cloth, quality=quality, progress=advance)

@@ -9,17 +9,20 @@ from pathlib import Path
 import numpy as np
 
 from pbrtool.errors import InputError
-from pbrtool.ibl import envmap, procedural
+from pbrtool.ibl import envmap, gpu_cube, procedural
 from pbrtool.ibl.environment import Environment
 from pbrtool.ibl.irradiance import sh_irradiance
 from pbrtool.ibl.levels import DEFAULT_LEVELS, levels_read
-from pbrtool.ibl.prefilter import PrefilterQuality, prefilter_levels
+from pbrtool.ibl.prefilter import PrefilterQuality, level_roughness, prefilter_levels
 from pbrtool.ibl.presets import PRESET_NAMES, PRESET_WIDTH
 from pbrtool.io.environments import EnvironmentFileError, read_environment
+from pbrtool.io.filament_ibl import read_filament_ibl
+from pbrtool.io.ktx import read_ktx2
 from pbrtool.io.prefiltered import read_prefiltered, read_prefiltered_header
 from pbrtool.material.derived import environment_lobes
 from pbrtool.material.schema import Material
 from pbrtool.render.split_sum import IblLighting
+from pbrtool.shading.sh import from_shader, mirror_x
 
 __all__ = ["is_preset", "load_environment", "needed_levels", "prefilter_for_preview", "read_ibl",
            "PREVIEW_IBL_FACE", "PREVIEW_SAMPLES"]
@@ -64,10 +67,50 @@ def prefilter_for_preview(environment: Environment, cell: int, materials: list[M
     return IblLighting(result.levels, result.roughness, sh_irradiance(environment))
 
 
+def _engine_levels(faces: list[np.ndarray], wanted: set[int], mirror: bool, scale: float) -> list:
+    """GPU faces (texel centers) resampled to the renderer's edge-sampled internal cubes."""
+    levels = []
+    for k, level in enumerate(faces):
+        if k not in wanted:
+            levels.append(None)
+            continue
+        w = level.shape[1]
+        d = envmap.cube_directions(w).reshape(-1, 3)
+        d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        cube = gpu_cube.lookup(level[..., :3], d, mirror).reshape(6, w, w, 3)
+        levels.append((cube * scale).astype(np.float32))
+    return levels
+
+
+def _read_engine_ibl(path: Path, materials: list[Material], scale: float) -> IblLighting:
+    """Split-sum lighting from a Filament IBL folder (or its _ibl.ktx) or a KTX2 cube map."""
+    if path.suffix.lower() == ".ktx2":
+        cube = read_ktx2(path)
+        faces, prescaled = cube.levels, None
+        mirror = cube.key_values.get("pbrtool:mirror", b"1").rstrip(b"\0") != b"0"
+    else:
+        folder = read_filament_ibl(path)
+        faces, prescaled, mirror = folder.levels, folder.sh, folder.mirror
+    count = len(faces)
+    wanted = {0} | (needed_levels(materials, count) if materials else set(range(count)))
+    levels = _engine_levels(faces, wanted, mirror, scale)
+    if prescaled is not None:
+        coefficients = from_shader(prescaled)
+        sh = (coefficients if mirror else mirror_x(coefficients)) * scale
+    else:
+        sh = sh_irradiance(Environment("cube", levels[0]))
+    return IblLighting(levels, level_roughness(count), sh)
+
+
 def read_ibl(path: Path, materials: list[Material] = (), scale: float = 1.0) -> IblLighting:
-    """Split-sum lighting from a prefiltered cube file, times `scale`: level 0 (the environment
+    """Split-sum lighting from a prefiltered file, times `scale`: level 0 (the environment
     itself, for the background) and the levels the materials read (all with no materials; the
-    others stay None, unread), and the SH irradiance the file carries in pbrtool:sh."""
+    others stay None, unread), and the SH irradiance the file carries (pbrtool:sh, or the KTX
+    "sh" key). Reads pbrtool's OpenEXR files, Filament IBL folders (cmgen's or pbrtool's) and
+    KTX2 cube maps."""
+    path = Path(path)
+    if path.is_dir() or path.suffix.lower() in (".ktx", ".ktx2"):
+        return _read_engine_ibl(path, materials, scale)
     header = read_prefiltered_header(path)
     wanted = {0} | (needed_levels(materials, header.levels) if materials else set(range(header.levels)))
     try:

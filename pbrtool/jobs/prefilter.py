@@ -31,6 +31,7 @@ __all__ = ["PrefilterSettings", "PrefilterResult", "prefilter", "prefilter_envir
 QUALITIES = tuple(QUALITY_SAMPLES)
 FORMATS = ("exr", "ktx", "ktx2")
 DEFAULT_PIXEL_FORMAT = {"ktx": "r11f_g11f_b10f", "ktx2": "rgba16f"}
+PIXEL_FORMATS = tuple(sorted(set(KTX1_FORMATS) | set(KTX2_FORMATS)))
 IRRADIANCE_FACE = 32
 METHOD = "hybrid: exact light list + GGX-importance quadrature over a filtered pyramid"
 
