@@ -11,6 +11,8 @@ from pbrtool.jobs.show import show as show_job
 
 
 def _text(value) -> str:
+    if value is None:
+        return "- (not used: a pure metal's f0 is its base colour)"
     if isinstance(value, tuple):
         return "(" + ", ".join(f"{v:.6g}" for v in value) + ")"
     if isinstance(value, float):

@@ -48,6 +48,7 @@ __all__ = [
     "bake",
     "bake_rows",
     "estimate_error",
+    "from_layout",
     "to_layout",
 ]
 
@@ -364,5 +365,17 @@ def to_layout(table: NDArray, layout: str) -> NDArray:
         out = table.copy()
         out[..., 0] = table[..., 1] - table[..., 0]
         out[..., 1] = table[..., 0]
+        return out
+    raise ValueError(f"unknown DFG layout {layout!r}; use one of {', '.join(LAYOUTS)}")
+
+
+def from_layout(image: NDArray, layout: str) -> NDArray:
+    """The inverse of to_layout: Filament's (x, y[, cloth]) from a table in `layout`."""
+    if layout == "filament":
+        return image
+    if layout == "split-sum":
+        out = image.copy()
+        out[..., 0] = image[..., 1]
+        out[..., 1] = image[..., 0] + image[..., 1]
         return out
     raise ValueError(f"unknown DFG layout {layout!r}; use one of {', '.join(LAYOUTS)}")

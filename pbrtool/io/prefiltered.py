@@ -5,7 +5,7 @@ and incremental scene bakes: this module is the file's one home.
 Convention (OpenEXR's envmap: texels on the face edges, DESIGN.md): mip level k of a file with
 `pbrtool:levels` = L prefiltered levels holds perceptual roughness `pbrtool:roughness[k]`; levels
 from L on are box-filtered copies of level L - 1 (OpenEXR needs a complete chain) and are listed
-at roughness 1. `pbrtool:layout` is "cube" (6 faces as a 1:6 strip) or "latlong";
+at level L - 1's roughness (1 when L > 1, 0 for a file of one level). `pbrtool:layout` is "cube" (6 faces as a 1:6 strip) or "latlong";
 `pbrtool:sh` holds the 9 x RGB SH irradiance coefficients of the source (pbrtool.io.sh_json's
 convention), row-major.
 """
@@ -53,7 +53,8 @@ def write_prefiltered(path: Path, levels: Sequence[np.ndarray], layout: str, *, 
         **attributes,
         "pbrtool:levels": len(files),
         "pbrtool:layout": layout,
-        "pbrtool:roughness": roughness + [1.0] * (chain - len(roughness)),
+        # levels below the last are box-filtered copies of it: its roughness
+        "pbrtool:roughness": roughness + [roughness[-1]] * (chain - len(roughness)),
         "pbrtool:sh": np.asarray(sh, np.float64).ravel(),
     }
     write_environment_levels(path, files, layout, attributes=header, half=half, clamp=clamp)
@@ -80,11 +81,18 @@ def read_prefiltered_header(path: Path) -> PrefilteredHeader:
 
 def read_prefiltered(path: Path, wanted: set[int] | None = None,
                      header: PrefilteredHeader | None = None) -> PrefilteredFile:
-    """The levels in `wanted` (every level with None) of a prefiltered cube file, float32."""
+    """The levels in `wanted` (every level with None) of a prefiltered file as internal cubes,
+    float32 (lat-long levels 4w x 2w are resampled to cubes of face w)."""
     header = header or read_prefiltered_header(path)
-    if header.layout != "cube":
-        raise InputError(f"{path}: has lat-long levels; the preview reads cube files: "
-                         "pbrtool prefilter ENV --layout cube -o FILE")
     wanted = set(range(header.levels)) if wanted is None else wanted
     files = read_environment_levels(Path(path), wanted, header.levels)
-    return PrefilteredFile(header, [None if f is None else envmap.image_to_cube(f) for f in files])
+    return PrefilteredFile(header, [None if f is None else _to_cube(f, header.layout) for f in files])
+
+
+def _to_cube(image: np.ndarray, layout: str) -> np.ndarray:
+    if layout == "cube":
+        return envmap.image_to_cube(image)
+    face = image.shape[1] // 4
+    d = envmap.cube_directions(face).reshape(-1, 3)
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    return envmap.latlong_lookup(image, d).reshape(6, face, face, 3).astype(np.float32)

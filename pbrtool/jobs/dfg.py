@@ -9,7 +9,7 @@ import numpy as np
 
 from pbrtool import __version__
 from pbrtool.errors import UsageError
-from pbrtool.ibl.dfg import DfgQuality, bake, default_samples, estimate_error, to_layout
+from pbrtool.ibl.dfg import DfgQuality, bake, default_samples, estimate_error, from_layout, to_layout
 from pbrtool.io.dfg_files import write_dfg_cmgen, write_dfg_exr, write_dfg_glsl, write_dfg_header, write_dfg_png
 from pbrtool.io.files import output_errors
 from pbrtool.jobs.progress import Progress, stage
@@ -111,6 +111,10 @@ def bake_dfg(settings: DfgSettings, progress: Progress | None = None) -> DfgResu
         table = bake(settings.size, cloth=settings.cloth, quality=quality, progress=advance)
     error = estimate_error(settings.size, table, cloth=settings.cloth, quality=quality)
     image = to_layout(table, settings.layout)
+    if settings.half or settings.output_format == "cmgen":  # what the file holds: half floats
+        image = image.astype(np.float16).astype(np.float64)
+        stored = from_layout(image, settings.layout)
+        error = estimate_error(settings.size, stored, cloth=settings.cloth, quality=quality)
     attributes = _attributes(settings, error)
     with output_errors():
         files = _write(settings, image, attributes)

@@ -3,12 +3,13 @@ prefiltered for a preview, or read from a prefiltered file (`--ibl`)."""
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
-from pbrtool.errors import InputError
+from pbrtool.errors import InputError, UsageError
 from pbrtool.ibl import envmap, gpu_cube, procedural
 from pbrtool.ibl.environment import Environment
 from pbrtool.ibl.irradiance import sh_irradiance
@@ -41,6 +42,10 @@ def load_environment(env: str | Path, scale: float = 1.0) -> np.ndarray:
     resampled to lat-long 4S x 2S), times `scale`."""
     if is_preset(env):
         image = procedural.PRESETS[str(env)](PRESET_WIDTH)
+    elif not Path(env).exists():
+        close = difflib.get_close_matches(str(env), PRESET_NAMES, n=1)
+        hint = f"did you mean {close[0]!r}?" if close else f"the presets are {', '.join(PRESET_NAMES)}"
+        raise UsageError(f"{env!r} is neither a file nor a preset; {hint}", option="--env")
     else:
         try:
             source = read_environment(Path(env))

@@ -4,6 +4,7 @@ and write the linear EXR, the tone-mapped PNG and, where asked, the error images
 from __future__ import annotations
 
 import itertools
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -112,6 +113,17 @@ def load_materials(paths: Sequence[Path | str]) -> list[tuple[str, Material]]:
     return sources
 
 
+def _sweep_problem(material: Material, changes: dict) -> str:
+    """What is wrong with a swept value, in the words of the material schema's messages."""
+    document = {**material.model_dump(mode="json", exclude_unset=True), **changes}
+    try:
+        load_material(json.dumps(document))
+    except MaterialError as problem:
+        return "; ".join(f"{name}={value:g}: {issue.message}" for issue in problem.issues
+                         for name, value in changes.items() if issue.pointer == f"/{name}") or str(problem)
+    return f"{changes} is not a usable material"
+
+
 def sphere_materials(materials: list[Material], grid) -> tuple[list[Material], int]:
     """One material per sphere (each material times the sweeps' values, row-major) and the
     number of columns; no material: the neutral chart."""
@@ -128,8 +140,8 @@ def sphere_materials(materials: list[Material], grid) -> tuple[list[Material], i
             changes = dict(zip(names, values))
             try:
                 spheres.append(material.with_changes(**changes))
-            except ValueError as problem:  # a sweep value outside the parameter's domain
-                raise UsageError(f"{changes}: {problem}", option="--grid") from None
+            except ValueError:  # a sweep value outside the parameter's domain
+                raise UsageError(_sweep_problem(material, changes), option="--grid") from None
     return spheres, len(sweeps[0][1])
 
 

@@ -24,4 +24,8 @@ def show(path: str | Path, target: str = "desktop") -> dict:
         raise InputError("cannot load the material:\n" + "\n".join(lines)) from None
     except OSError as error:
         raise InputError(f"{path}: cannot read it: {error.strerror or error}") from None
-    return shading_inputs(loaded.material, ROUGHNESS_CLAMP[target]).to_dict()
+    inputs = shading_inputs(loaded.material, ROUGHNESS_CLAMP[target]).to_dict()
+    if loaded.material.metallic == 1:  # a pure metal: f0 is its base colour; no dielectric part, no IOR
+        inputs["dielectric_f0"] = None
+        inputs["ior"] = None
+    return inputs

@@ -2,7 +2,9 @@
 
 Camera at +Z looking towards -Z, +Y up, +X right. Orthographic by default: pixel (i, j) of a
 W x H cell is at x = -1.05 + 2.1 (i + 0.5)/W, y = 1.05 - 2.1 (j + 0.5)/H. With a field of view,
-a pinhole at distance 1.05/tan(fov/2) + ... frames the same square at the sphere's center plane.
+a pinhole frames the sphere as the orthographic camera does: at the distance D where the
+sphere's silhouette (half-angle asin(1/D)) fills 1/1.05 of the half field of view,
+tan(asin(1/D)) = tan(fov/2)/1.05, so the sphere is never cropped and has the same 5 % margin.
 Float64 geometry.
 """
 
@@ -30,9 +32,11 @@ def primary_rays(width: int, height: int, fov_deg: float | None = None,
         origins = np.stack([x, y, np.full_like(x, 10.0)], axis=-1)
         directions = np.broadcast_to(np.array([0.0, 0.0, -1.0]), origins.shape).copy()
         return origins, directions
-    distance = HALF_EXTENT / np.tan(np.radians(fov_deg) / 2)  # the image plane through the center
+    half = np.tan(np.radians(fov_deg) / 2)
+    distance = 1.0 / np.sin(np.arctan(half / HALF_EXTENT))
+    plane = distance * half / HALF_EXTENT  # scale of the image plane through the center
     eye = np.array([0.0, 0.0, distance])
-    target = np.stack([x, y, np.zeros_like(x)], axis=-1)
+    target = np.stack([x * plane, y * plane, np.zeros_like(x)], axis=-1)
     directions = target - eye
     directions /= np.linalg.norm(directions, axis=-1, keepdims=True)
     return np.broadcast_to(eye, directions.shape).copy(), directions

@@ -1,13 +1,15 @@
 """A directional sun: direction, illuminance in lux and a colour from a temperature.
 
-The colour is the chromaticity colour-science gives for the temperature (Kang 2002 up to
-25000 K, CIE daylight above), converted to linear Rec.709 without chromatic adaptation and
-scaled to unit luminance, so that radiance from the sun is `illuminance * color` per unit
-cosine (Filament.md, "Directional lights").
+The colour is a black body's: Planck's law at the temperature (colour-science's
+`sd_blackbody`), integrated against the CIE 1931 2-degree observer (`sd_to_XYZ`), converted to
+linear Rec.709 without chromatic adaptation and scaled to unit luminance, so that radiance from
+the sun is `illuminance * color` per unit cosine (Filament.md, "Directional lights"). The
+temperature must lie in KELVIN_RANGE; colour-science's warnings never reach the user.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -17,7 +19,7 @@ from numpy.typing import NDArray
 from pbrtool.colour_science import colour
 from pbrtool.errors import UsageError
 
-__all__ = ["Sun", "sun_color", "make_sun"]
+__all__ = ["Sun", "sun_color", "make_sun", "KELVIN_RANGE"]
 
 
 @dataclass(frozen=True)
@@ -27,15 +29,24 @@ class Sun:
     color: NDArray  # linear RGB of unit luminance
 
 
+KELVIN_RANGE = (1000.0, 40000.0)
+
+
 def sun_color(kelvin: float) -> NDArray:
-    """Linear Rec.709 colour of light at `kelvin`, scaled to unit luminance (colour-science)."""
+    """Linear Rec.709 colour of a black body at `kelvin`, scaled to unit luminance (Planck's law,
+    CIE 1931 2-degree observer; colour-science)."""
+    low, high = KELVIN_RANGE
+    if not (low <= kelvin <= high):  # also NaN
+        raise UsageError(f"the sun's temperature {kelvin:g} K is outside {low:g}-{high:g} K", option="--sun-kelvin")
     c = colour()
-    xy = c.temperature.CCT_to_xy(kelvin, method="Kang 2002" if kelvin <= 25000 else "CIE Illuminant D Series")
-    xyz = c.xy_to_XYZ(xy)
-    rgb = c.XYZ_to_RGB(xyz, c.RGB_COLOURSPACES["sRGB"], illuminant=xy, chromatic_adaptation_transform=None)
-    rgb = np.maximum(np.asarray(rgb, np.float64), 0.0)
-    space = c.RGB_COLOURSPACES["sRGB"]
-    return rgb / float(c.RGB_luminance(rgb, space.primaries, space.whitepoint))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        xyz = c.sd_to_XYZ(c.sd_blackbody(float(kelvin)))
+        xy = c.XYZ_to_xy(xyz)
+        space = c.RGB_COLOURSPACES["sRGB"]
+        rgb = c.XYZ_to_RGB(c.xy_to_XYZ(xy), space, illuminant=xy, chromatic_adaptation_transform=None)
+        rgb = np.maximum(np.asarray(rgb, np.float64), 0.0)
+        return rgb / float(c.RGB_luminance(rgb, space.primaries, space.whitepoint))
 
 
 def make_sun(direction: Sequence[float], lux: float, kelvin: float) -> Sun:

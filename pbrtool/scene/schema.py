@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from pbrtool.material.schema import Material
 
@@ -37,6 +37,14 @@ class EnvironmentRef(_Strict):
 
 class SunSpec(_Strict):
     direction: Annotated[list[Finite], Field(min_length=3, max_length=3)]
+
+    @field_validator("direction")
+    @classmethod
+    def _not_zero(cls, value: list[float]) -> list[float]:
+        if all(v == 0 for v in value):
+            raise ValueError("the sun direction cannot be zero; give a vector towards the sun, e.g. [0.3, 0.8, 0.5]")
+        return value
+
     lux: Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)] = 100000.0
     kelvin: Annotated[float, Field(strict=True, ge=1000, le=40000, allow_inf_nan=False)] = 5800.0
 
