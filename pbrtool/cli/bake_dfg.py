@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import progress_factory, quiet_option
+from pbrtool.cli.options import echo_json, json_option, progress_factory, quiet_option
 from pbrtool.jobs.dfg import DFG_FORMATS, DfgSettings, default_output
 from pbrtool.jobs.dfg import bake_dfg as bake_dfg_job
 
@@ -34,7 +35,8 @@ MAX_SIZE = 4096
               "glsl: a GLSL const array, to embed in an engine or shader; cmgen: cmgen's --ibl-dfg=*.inc "
               "(RG16F half bits in GL order, for Filament's sources).")
 @quiet_option
-def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_format, quiet):
+@json_option
+def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_format, quiet, as_json):
     """Bake the split-sum DFG table (with the multiscatter term) for image-based lighting.
 
     Column i holds NoV = (i + 0.5)/size, scanline j (from the top) perceptual roughness
@@ -51,7 +53,13 @@ def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_for
     """
     settings = DfgSettings(size=size, cloth=cloth, layout=layout, method=method, samples=samples, half=half,
                            output=output or default_output(output_format), output_format=output_format, png=png)
-    result = bake_dfg_job(settings, progress=progress_factory(quiet))
+    start = time.perf_counter()
+    result = bake_dfg_job(settings, progress=progress_factory(quiet or as_json))
+    if as_json:
+        echo_json({"command": "bake-dfg", "files": result.files, "seconds": round(time.perf_counter() - start, 3),
+                   "size": size, "layout": layout, "method": method, "samples": settings.sample_count,
+                   "estimated_max_error": dict(zip(result.channel_names, map(float, result.estimated_error)))})
+        return
     if quiet:
         return
     figures = ", ".join(f"{n} {e:.1e}" for n, e in zip(result.channel_names, result.estimated_error))

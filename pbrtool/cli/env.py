@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from pbrtool.cli.options import quiet_option
 from pbrtool.jobs.env import PRESET_NAMES, write_preset
 
 
@@ -15,7 +16,8 @@ from pbrtool.jobs.env import PRESET_NAMES, write_preset
               help="Output EXR [default: <preset>.exr].")
 @click.option("--width", type=click.IntRange(8, 16384), default=1024, show_default=True,
               help="Lat-long width (the height is half).")
-def env(preset, output, width):
+@quiet_option
+def env(preset, output, width, quiet):
     """Write a procedural HDR environment (linear radiance in nits, lat-long, OpenEXR envmap).
 
     \b
@@ -28,4 +30,5 @@ def env(preset, output, width):
     """
     output = output or Path(f"{preset}.exr")
     write_preset(preset, output, width)
-    click.echo(f"wrote {output} ({width}x{width // 2} lat-long, preset {preset!r})")
+    if not quiet:
+        click.echo(f"wrote {output} ({width}x{width // 2} lat-long, preset {preset!r})")

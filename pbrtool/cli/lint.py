@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from pbrtool.cli.options import quiet_option
 from pbrtool.errors import UsageError
 from pbrtool.jobs.lint import FORMATS, LintSettings, format_report, parse_rules, parse_severities, save_report
 from pbrtool.jobs.lint import lint as lint_job
@@ -44,9 +45,15 @@ def _severity_overrides(ctx, param, values):
 @click.option("--fail-on", type=click.Choice(["error", "warning", "info", "never"]), default=None,
               help="Exit 1 when a finding is at or above this severity (default error).")
 @click.option("--no-config", is_flag=True, help="Ignore [tool.pbrtool.lint] in pyproject.toml files.")
+@click.option("--exclude", multiple=True, metavar="GLOB",
+              help="Leave out files and folders found in folders that match (gitignore-style, relative to each "
+                   "folder given); repeatable.")
+@click.option("--no-gitignore", is_flag=True, help="Lint files in folders even where .gitignore leaves them out.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the report to this file instead of standard output.")
-def lint(paths, output_format, profile, target, select, ignore, severity, fail_on, no_config, output):
+@quiet_option
+def lint(paths, output_format, profile, target, select, ignore, severity, fail_on, no_config, exclude, no_gitignore,
+         output, quiet):
     """Check material files (or folders of *.json, or - for stdin) for physically plausible values.
 
     \b
@@ -55,16 +62,21 @@ def lint(paths, output_format, profile, target, select, ignore, severity, fail_o
       pbrtool lint --format sarif -o lint.sarif materials/
       pbrtool lint --profile tolerant --ignore metallic-not-binary wet_rock.json
 
+    In folders, files that pbrtool wrote (manifests, SH files, reports), files that .gitignore
+    leaves out and files matching --exclude (or `exclude` in [tool.pbrtool.lint]) are skipped.
+
     Exit status: 0 no finding at or above --fail-on, 1 findings at or above it (a file that
     cannot be parsed is an error finding), 2 usage error.
     """
     settings = LintSettings(profile=profile, target=target, select=select, ignore=ignore, severity=severity,
-                            fail_on=fail_on, use_config=not no_config)
+                            fail_on=fail_on, use_config=not no_config, exclude=tuple(exclude),
+                            respect_gitignore=not no_gitignore)
     result = lint_job(paths, settings)
     to_terminal = output is None and sys.stdout.isatty()
-    text = format_report(result, output_format, style=click.style if to_terminal else None)
+    text = format_report(result, output_format, style=click.style if to_terminal else None, summary=not quiet)
     if output is None:
-        click.echo(text)
+        if text:
+            click.echo(text)
     else:
         save_report(text, output)
     click.get_current_context().exit(1 if result.failed else 0)

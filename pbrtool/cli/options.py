@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from contextlib import contextmanager
 
@@ -9,7 +10,7 @@ import click
 
 from pbrtool.errors import PbrtoolError, UsageError
 
-__all__ = ["CommandError", "as_click_error", "progress_factory", "quiet_option"]
+__all__ = ["CommandError", "as_click_error", "progress_factory", "quiet_option", "json_option", "echo_json"]
 
 
 class CommandError(click.ClickException):
@@ -44,3 +45,10 @@ def progress_factory(quiet: bool):
 
 
 quiet_option = click.option("-q", "--quiet", is_flag=True, help="No progress bar, no summary.")
+json_option = click.option("--json", "as_json", is_flag=True,
+                           help="Print one JSON object (what was written, timings, measured errors) instead of text.")
+
+
+def echo_json(document: dict) -> None:
+    """One JSON object on standard output (paths as strings)."""
+    click.echo(json.dumps(document, indent=2, default=str))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import progress_factory, quiet_option
+from pbrtool.cli.options import echo_json, json_option, progress_factory, quiet_option
 from pbrtool.jobs.prefilter import FORMATS, PIXEL_FORMATS, QUALITIES, PrefilterSettings
 from pbrtool.jobs.prefilter import prefilter as prefilter_job
 
@@ -53,8 +53,9 @@ def _power_of_two(ctx, param, value):
 @click.option("--half", is_flag=True, help="Store half floats (values above 65504 are an error unless --clamp).")
 @click.option("--clamp", is_flag=True, help="With --half, clamp values above 65504.")
 @quiet_option
+@json_option
 def prefilter(environment, output, output_format, pixel_format, no_mirror, size, levels, quality, samples, layout,
-              rotate, sh_path, irradiance, sanitize, half, clamp, quiet):
+              rotate, sh_path, irradiance, sanitize, half, clamp, quiet, as_json):
     """Prefilter an HDR environment for split-sum image-based lighting.
 
     Reads a lat-long (2:1, OpenEXR convention) or cube (1:6 strip) EXR or Radiance .hdr map and
@@ -77,7 +78,14 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
                                  irradiance_path=irradiance, output_format=output_format, pixel_format=pixel_format,
                                  mirror=not no_mirror)
     start = time.perf_counter()
-    result = prefilter_job(environment, settings, progress=progress_factory(quiet))
+    result = prefilter_job(environment, settings, progress=progress_factory(quiet or as_json))
+    if as_json:
+        echo_json({"command": "prefilter", "files": result.files, "seconds": round(time.perf_counter() - start, 3),
+                   "format": output_format, "levels": settings.level_count,
+                   "roughness": [float(r) for r in result.roughness], "samples": settings.sample_count,
+                   "exact_lights": result.lights, "sanitized_pixels": result.replaced,
+                   "sh": [[float(v) for v in row] for row in result.sh]})
+        return
     if quiet:
         return
     if result.replaced:

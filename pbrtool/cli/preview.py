@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import progress_factory, quiet_option
+from pbrtool.cli.options import echo_json, json_option, progress_factory, quiet_option
 from pbrtool.jobs.preview import GRID_PARAMETERS, PreviewOptions, PreviewResult
 from pbrtool.jobs.preview import preview as preview_job
 
@@ -81,8 +81,8 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
               help="Sweep a parameter, one sphere a value (twice: columns, then rows).")
 @click.option("--mode", type=click.Choice(["fast", "reference"]), default="fast", show_default=True,
               help="fast: split-sum IBL as a real-time renderer; reference: Monte Carlo ground truth.")
-@click.option("--spp", type=click.IntRange(2, 1 << 16), default=64, show_default=True,
-              help="Reference mode: samples per pixel.")
+@click.option("--samples", "--spp", "spp", type=click.IntRange(2, 1 << 16), default=64, show_default=True,
+              help="Reference mode: samples per pixel (--spp is the same option).")
 @click.option("--seed", type=click.IntRange(0, None), default=0, show_default=True,
               help="Reference mode: the same seed gives the same image.")
 @click.option("--compare", is_flag=True, help="Render both modes; write the error image and print RMSE, max, PSNR.")
@@ -112,6 +112,7 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
     help="Diffuse model: Lambert, or Burley's (Disney) with retro-reflection.",
 )
 @quiet_option
+@json_option
 def preview(
     materials,
     env,
@@ -137,8 +138,7 @@ def preview(
     iso,
     no_energy_compensation,
     diffuse,
-    quiet,
-):
+    quiet, as_json):
     """Render material spheres under an environment, to a linear EXR and a tone-mapped PNG.
 
     With no material, renders a neutral chart swept over roughness and metallic.
@@ -176,6 +176,9 @@ def preview(
         write_png=not no_png,
     )
     start = time.perf_counter()
-    result = preview_job(options, progress=progress_factory(quiet))
-    if not quiet:
+    result = preview_job(options, progress=progress_factory(quiet or as_json))
+    if as_json:
+        echo_json({"command": "preview", "files": result.files, "seconds": round(time.perf_counter() - start, 3),
+                   "mode": mode, "spheres": result.spheres, "ev100": result.ev100, "compare": result.metrics})
+    elif not quiet:
         _report(options, result, time.perf_counter() - start)

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import CommandError, progress_factory, quiet_option
+from pbrtool.cli.options import CommandError, echo_json, json_option, progress_factory, quiet_option
 from pbrtool.jobs.scene import PlannedScene, bake_scenes, plan_scene
 
 ACCURACY = click.FloatRange(0, 1, min_open=True, max_open=True)
@@ -39,12 +40,15 @@ def _plan_text(scene: Path, planned: PlannedScene) -> list[str]:
               help="text: one line a step; json: one object.")
 @click.option("--accuracy", type=ACCURACY, default=None,
               help="Error target (overrides the scene's): sample counts come from the measured error curves.")
-def plan(scene, output_format, accuracy):
+@quiet_option
+def plan(scene, output_format, accuracy, quiet):
     """Print what `pbrtool bake` will compute for a scene, why, and what it skips.
 
     Example: pbrtool plan lookdev/sky.json
     """
     planned = plan_scene(scene, accuracy)
+    if quiet:  # the exit status says whether the scene can be baked
+        return
     if output_format == "json":
         click.echo(_plan_json(planned))
         return
@@ -62,7 +66,8 @@ def plan(scene, output_format, accuracy):
 @click.option("--accuracy", type=ACCURACY, default=None,
               help="Error target for every scene (overrides the scenes' own).")
 @quiet_option
-def bake(scenes, force, workers, scheduler, accuracy, quiet):
+@json_option
+def bake(scenes, force, workers, scheduler, accuracy, quiet, as_json):
     """Bake what each scene needs (DFG, prefiltered levels, SH) and render its previews, into the
     scene's output folder with a manifest.json; unchanged inputs are not recomputed. Folders bake
     every *.json scene in them; with --workers or --scheduler the scenes bake in parallel through
@@ -74,15 +79,23 @@ def bake(scenes, force, workers, scheduler, accuracy, quiet):
       pbrtool bake lookdev/ --workers 2
     """
 
+    silent = quiet or as_json
+
     def done(path, manifest, error):
         if error is not None:
             click.echo(f"error: {path}: {error}", err=True)
-        elif not quiet:
+        elif not silent:
             click.echo(f"{path}: {len(manifest['outputs'])} outputs, manifest in its output folder")
 
+    start = time.perf_counter()
     result = bake_scenes(scenes, force=force, accuracy=accuracy, workers=workers, scheduler=scheduler,
-                         log=(lambda message: None) if quiet else click.echo, progress=progress_factory(quiet),
+                         log=(lambda message: None) if silent else click.echo, progress=progress_factory(silent),
                          on_done=done)
+    if as_json:
+        echo_json({"command": "bake", "seconds": round(time.perf_counter() - start, 3),
+                   "scenes": [{"scene": str(path), "outputs": manifest["outputs"]}
+                              for path, manifest in result.manifests.items()],
+                   "failed": [{"scene": str(path), "error": error} for path, error in result.failures.items()]})
     if result.failures:
         total = len(result.failures) + len(result.manifests)
         raise CommandError(f"{len(result.failures)} of {total} scenes failed: {', '.join(map(str, result.failures))}")

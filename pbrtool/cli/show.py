@@ -6,6 +6,7 @@ import json
 
 import click
 
+from pbrtool.cli.options import quiet_option
 from pbrtool.jobs.show import TARGETS
 from pbrtool.jobs.show import show as show_job
 
@@ -26,12 +27,15 @@ def _text(value) -> str:
               help="Renderer whose roughness clamp applies.")
 @click.option("--format", "output_format", type=click.Choice(["text", "json"]), default="text",
               show_default=True, help="text: one line a value; json: one object.")
-def show(path, target, output_format):
+@quiet_option
+def show(path, target, output_format, quiet):
     """Print the linear shading inputs (diffuse color, f0, alpha, IOR, ...) of a material.
 
     Example: pbrtool show materials/gold.json
     """
     inputs = show_job(path, target)
+    if quiet:  # the exit status says whether the material loads
+        return
     if output_format == "json":
         click.echo(json.dumps(inputs, indent=2))
         return

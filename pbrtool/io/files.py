@@ -6,11 +6,14 @@ import os
 import sys
 import tempfile
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
+
+import pathspec
 
 from pbrtool.errors import OutputError
 
-__all__ = ["read_input", "collect_json_files", "atomic_path", "write_text_atomic", "output_errors"]
+__all__ = ["read_input", "collect_json_files", "Collected", "atomic_path", "write_text_atomic", "output_errors"]
 
 
 def read_input(path: str) -> bytes:
@@ -20,14 +23,85 @@ def read_input(path: str) -> bytes:
     return Path(path).read_bytes()
 
 
-def collect_json_files(paths: list[str]) -> list[str]:
-    """Files as given, directories expanded to their `*.json` files (recursively, sorted)."""
-    found: list[str] = []
+@dataclass(frozen=True)
+class Collected:
+    path: str
+    from_folder: bool  # found by expanding a folder (as opposed to named on the command line)
+
+
+def _repository_root(folder: Path) -> Path:
+    """The nearest folder at or above `folder` holding .git, else `folder` itself."""
+    for candidate in (folder, *folder.parents):
+        if (candidate / ".git").exists():
+            return candidate
+    return folder
+
+
+class _GitIgnore:
+    """The .gitignore files from a repository's root down to each folder (git's semantics: a
+    deeper file's patterns decide over a shallower one's; an ignored folder hides its contents)."""
+
+    def __init__(self, top: Path):
+        self.top = top.resolve()
+        self._specs: dict[Path, pathspec.GitIgnoreSpec | None] = {}
+
+    def _spec(self, folder: Path):
+        if folder not in self._specs:
+            try:
+                lines = (folder / ".gitignore").read_text(encoding="utf-8", errors="replace").splitlines()
+            except OSError:
+                lines = None
+            self._specs[folder] = pathspec.GitIgnoreSpec.from_lines(lines) if lines else None
+        return self._specs[folder]
+
+    def ignored(self, path: Path, is_dir: bool) -> bool:
+        path = path.resolve()
+        verdict = False
+        for folder in reversed(path.parents):
+            if folder != self.top and self.top not in folder.parents:
+                continue
+            spec = self._spec(folder)
+            if spec is None:
+                continue
+            relative = path.relative_to(folder).as_posix() + ("/" if is_dir else "")
+            include = spec.check_file(relative).include
+            if include is not None:
+                verdict = include
+        return verdict
+
+
+def _walk(folder: Path, gitignore: _GitIgnore | None, exclude) -> list[Path]:
+    found = []
+    for entry in sorted(folder.iterdir()):
+        if entry.name == ".git":
+            continue
+        is_dir = entry.is_dir()
+        relative = entry.relative_to(exclude[1]).as_posix() + ("/" if is_dir else "") if exclude else None
+        if exclude and exclude[0].match_file(relative):
+            continue
+        if gitignore is not None and gitignore.ignored(entry, is_dir):
+            continue
+        if is_dir:
+            found.extend(_walk(entry, gitignore, exclude))
+        elif entry.suffix == ".json" and entry.is_file():
+            found.append(entry)
+    return found
+
+
+def collect_json_files(paths: list[str], exclude: tuple[str, ...] = (),
+                       respect_gitignore: bool = True) -> list[Collected]:
+    """Files as given, folders expanded to their `*.json` files (recursively, sorted), leaving
+    out what `exclude` (gitignore-style patterns, relative to each folder given) and, with
+    `respect_gitignore`, the .gitignore files of the folder's repository leave out."""
+    found: list[Collected] = []
     for path in paths:
         if path != "-" and Path(path).is_dir():
-            found.extend(str(p) for p in sorted(Path(path).rglob("*.json")) if p.is_file())
+            folder = Path(path)
+            gitignore = _GitIgnore(_repository_root(folder.resolve())) if respect_gitignore else None
+            spec = (pathspec.GitIgnoreSpec.from_lines(exclude), folder) if exclude else None
+            found.extend(Collected(str(p), True) for p in _walk(folder, gitignore, spec))
         else:
-            found.append(path)
+            found.append(Collected(path, False))
     return found
 
 

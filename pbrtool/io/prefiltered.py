@@ -5,7 +5,8 @@ and incremental scene bakes: this module is the file's one home.
 Convention (OpenEXR's envmap: texels on the face edges, DESIGN.md): mip level k of a file with
 `pbrtool:levels` = L prefiltered levels holds perceptual roughness `pbrtool:roughness[k]`; levels
 from L on are box-filtered copies of level L - 1 (OpenEXR needs a complete chain) and are listed
-at level L - 1's roughness (1 when L > 1, 0 for a file of one level). `pbrtool:layout` is "cube" (6 faces as a 1:6 strip) or "latlong";
+at level L - 1's roughness (1 when L > 1, 0 for a file of one level). `pbrtool:layout` is "cube"
+(6 faces as a 1:6 strip) or "latlong";
 `pbrtool:sh` holds the 9 x RGB SH irradiance coefficients of the source (pbrtool.io.sh_json's
 convention), row-major.
 """

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+
+import pathspec
 
 from pbrtool.errors import InputError, OutputError, UsageError
 from pbrtool.io.files import collect_json_files, read_input, write_text_atomic
@@ -37,12 +40,42 @@ class LintSettings:
     severity: dict[str, str] | None = None  # rule id -> level
     fail_on: str | None = None  # error | warning | info | never
     use_config: bool = True  # read [tool.pbrtool.lint]
+    exclude: tuple[str, ...] = ()  # gitignore-style patterns for files found in folders
+    respect_gitignore: bool = True  # folders: leave out what their repository's .gitignore files do
 
 
 @dataclass
 class LintResult:
     reports: list[FileReport]
     failed: bool  # some finding at or above its file's fail-on level
+    skipped: list[tuple[str, str]] = field(default_factory=list)  # (path, why) of files left out
+
+
+def is_pbrtool_output(data: bytes) -> bool:
+    """Whether a JSON file is one pbrtool wrote (a manifest, SH coefficients, a lint report): such
+    files say so with a top-level "pbrtool" key (no material has one) or, for SARIF, their tool."""
+    try:
+        document = json.loads(data)
+    except (ValueError, UnicodeDecodeError, RecursionError):
+        return False
+    if not isinstance(document, dict):
+        return False
+    if "pbrtool" in document:
+        return True
+    try:
+        return document["runs"][0]["tool"]["driver"]["name"] == "pbrtool"
+    except (KeyError, IndexError, TypeError):
+        return False
+
+
+def _excluded_by_config(path: str, config: LintConfig) -> bool:
+    if not config.exclude or config.source is None:
+        return False
+    try:
+        relative = Path(path).resolve().relative_to(config.source.parent.resolve()).as_posix()
+    except ValueError:
+        return False
+    return pathspec.GitIgnoreSpec.from_lines(config.exclude).match_file(relative)
 
 
 def parse_rules(tokens: Sequence[str], option: str) -> frozenset[str]:
@@ -88,26 +121,35 @@ def _config_for(path: str, settings: LintSettings, cache: dict) -> LintConfig:
 
 def lint(paths: Sequence[str | Path], settings: LintSettings = LintSettings()) -> LintResult:
     """Lint files (folders: their *.json files, recursively; '-': standard input)."""
-    reports, failed, cache = [], False, {}
-    for path in collect_json_files([str(p) for p in paths]):
+    result, cache = LintResult([], False), {}
+    for found in collect_json_files([str(p) for p in paths], settings.exclude, settings.respect_gitignore):
+        path = found.path
         config = _config_for(path, settings, cache)
+        if found.from_folder and _excluded_by_config(path, config):
+            result.skipped.append((path, f"excluded by {config.source}"))
+            continue
         try:
             data = read_input(path)
         except OSError as error:
             raise InputError(f"{path}: cannot read it: {error.strerror}") from None
+        if found.from_folder and is_pbrtool_output(data):
+            result.skipped.append((path, "written by pbrtool"))
+            continue
         report = lint_bytes(path, data, config)
-        failed |= any(severity_at_least(f.severity, config.fail_on) for f in report.findings)
-        reports.append(report)
-    return LintResult(reports, failed)
+        result.failed |= any(severity_at_least(f.severity, config.fail_on) for f in report.findings)
+        result.reports.append(report)
+    return result
 
 
-def format_report(result: LintResult, output_format: str = "text", style: Callable[..., str] | None = None) -> str:
-    """The report as text (coloured by `style`, e.g. click.style), JSON or SARIF 2.1.0."""
+def format_report(result: LintResult, output_format: str = "text",
+                  style: Callable[..., str] | None = None, summary: bool = True) -> str:
+    """The report as text (coloured by `style`, e.g. click.style; `summary`: the counts line),
+    JSON or SARIF 2.1.0."""
     if output_format == "json":
-        return format_json(result.reports)
+        return format_json(result.reports, result.skipped)
     if output_format == "sarif":
         return format_sarif(result.reports)
-    return format_text(result.reports, style=style or (lambda text, **_: text))
+    return format_text(result.reports, style=style or (lambda text, **_: text), with_summary=summary)
 
 
 def save_report(text: str, path: Path) -> None:

@@ -10,6 +10,7 @@ from each linted file (as ruff does); command-line options override it.
     ignore = ["metallic-not-binary"]
     fail-on = "warning"             # error (default), warning, info, never
     severity = { PBR205 = "warning" }
+    exclude = ["out/", "*_sh.json"]  # gitignore-style, relative to this file's folder
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ __all__ = ["LintConfig", "ConfigError", "find_project_config", "parse_rule_token
 FAIL_ON = (*SEVERITIES, "never")
 PROFILES = ("strict", "tolerant")
 TARGETS = ("desktop", "mobile")
-_KEYS = {"profile", "target", "select", "ignore", "fail-on", "severity"}
+_KEYS = {"profile", "target", "select", "ignore", "fail-on", "severity", "exclude"}
 
 
 class ConfigError(UsageError):
@@ -61,6 +62,7 @@ class LintConfig:
     ignore: frozenset[str] = frozenset()
     fail_on: str = "error"
     severity: dict[str, str] = field(default_factory=dict)
+    exclude: tuple[str, ...] = ()  # gitignore-style patterns, relative to the pyproject.toml's folder
     source: Path | None = None  # the pyproject.toml it came from
 
     def enabled(self, item: Rule) -> bool:
@@ -99,7 +101,11 @@ class LintConfig:
         for token, level in dict(table.get("severity", {})).items():
             for rule_id in parse_rule_tokens([token], where):
                 severity[rule_id] = _severity(level, where)
+        exclude = table.get("exclude", [])
+        if not isinstance(exclude, list) or not all(isinstance(p, str) for p in exclude):
+            raise ConfigError(f"{where}: exclude must be a list of patterns, e.g. exclude = [\"out/\"]")
         return cls(
+            exclude=tuple(exclude),
             profile=profile,
             target=target,
             select=None if select is None else parse_rule_tokens(select, where),

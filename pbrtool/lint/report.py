@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
+from urllib.parse import quote
 
 from pbrtool import __version__
 from pbrtool.lint.engine import FileReport
@@ -21,7 +23,7 @@ def summary(reports: list[FileReport]) -> dict:
     return {"files": len(reports), "files_with_findings": sum(1 for r in reports if r.findings), **counts}
 
 
-def format_text(reports: list[FileReport], style=lambda text, **_: text) -> str:
+def format_text(reports: list[FileReport], style=lambda text, **_: text, with_summary: bool = True) -> str:
     """`file:line:col: severity RULE message (fix: ...)`, one line a finding, then a summary.
 
     `style` is click.style on a terminal (colours), identity otherwise.
@@ -32,6 +34,8 @@ def format_text(reports: list[FileReport], style=lambda text, **_: text) -> str:
             where = style(f"{report.path}:{f.line}:{f.column}:", bold=True)
             severity = style(f.severity, fg=_COLORS[f.severity], bold=True)
             lines.append(f"{where} {severity} {f.rule} {f.message} (fix: {f.fix})")
+    if not with_summary:
+        return "\n".join(lines)
     counts = summary(reports)
     tally = ", ".join(f"{counts[s]} {s}{'s' if counts[s] != 1 else ''}" for s in reversed(SEVERITIES))
     noun = "file" if counts["files"] == 1 else "files"
@@ -39,8 +43,10 @@ def format_text(reports: list[FileReport], style=lambda text, **_: text) -> str:
     return "\n".join(lines)
 
 
-def format_json(reports: list[FileReport]) -> str:
+def format_json(reports: list[FileReport], skipped: list[tuple[str, str]] = ()) -> str:
+    """The report as one JSON object; its "pbrtool" key marks it as pbrtool's (lint skips it)."""
     document = {
+        "pbrtool": {"version": __version__, "report": "lint"},
         "files": [
             {"path": r.path, "findings": [
                 {k: v for k, v in f.to_dict().items()} for f in r.findings
@@ -48,8 +54,21 @@ def format_json(reports: list[FileReport]) -> str:
             for r in reports
         ],
         "summary": summary(reports),
+        "skipped": [{"path": path, "why": why} for path, why in skipped],
     }
     return json.dumps(document, indent=2)
+
+
+def _artifact_location(path: str) -> dict:
+    """A file's SARIF location: a URI relative to %SRCROOT% (the folder lint ran in), so that
+    code scanning places findings whatever the working directory; an absolute file URI outside it."""
+    if path == "-":
+        return {"uri": "stdin"}
+    resolved = Path(path).resolve()
+    try:
+        return {"uri": quote(resolved.relative_to(Path.cwd().resolve()).as_posix()), "uriBaseId": "%SRCROOT%"}
+    except ValueError:
+        return {"uri": resolved.as_uri()}
 
 
 def format_sarif(reports: list[FileReport]) -> str:
@@ -57,7 +76,7 @@ def format_sarif(reports: list[FileReport]) -> str:
     index = {r.id: i for i, r in enumerate(rules)}
     results = []
     for report in reports:
-        uri = "stdin" if report.path == "-" else report.path.replace("\\", "/")
+        location = _artifact_location(report.path)
         for f in report.findings:
             results.append({
                 "ruleId": f.rule,
@@ -66,7 +85,7 @@ def format_sarif(reports: list[FileReport]) -> str:
                 "message": {"text": f"{f.message} (fix: {f.fix})"},
                 "locations": [{
                     "physicalLocation": {
-                        "artifactLocation": {"uri": uri},
+                        "artifactLocation": location,
                         "region": {"startLine": f.line, "startColumn": f.column},
                     },
                     "logicalLocations": [{"fullyQualifiedName": f.pointer or "/", "kind": "member"}],
@@ -76,6 +95,7 @@ def format_sarif(reports: list[FileReport]) -> str:
         "$schema": SARIF_SCHEMA,
         "version": "2.1.0",
         "runs": [{
+            "originalUriBaseIds": {"%SRCROOT%": {"uri": Path.cwd().resolve().as_uri() + "/"}},
             "tool": {"driver": {
                 "name": "pbrtool",
                 "version": __version__,
