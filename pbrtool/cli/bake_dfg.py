@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import echo_json, json_option, progress_factory, quiet_option
+from pbrtool.cli.options import echo_json, invocation, json_option, progress_factory, quiet_option
 from pbrtool.jobs.dfg import DFG_FORMATS, DfgSettings, default_output
 from pbrtool.jobs.dfg import bake_dfg as bake_dfg_job
 
@@ -52,7 +52,8 @@ def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_for
       pbrtool bake-dfg --format cmgen -o dfg.inc
     """
     settings = DfgSettings(size=size, cloth=cloth, layout=layout, method=method, samples=samples, half=half,
-                           output=output or default_output(output_format), output_format=output_format, png=png)
+                           output=output or default_output(output_format), output_format=output_format, png=png,
+                           command=invocation())
     start = time.perf_counter()
     result = bake_dfg_job(settings, progress=progress_factory(quiet or as_json))
     if as_json:

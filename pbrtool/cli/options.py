@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import json
+import shlex
 import sys
 from contextlib import contextmanager
+from pathlib import Path
 
 import click
 
 from pbrtool.errors import PbrtoolError, UsageError
 
-__all__ = ["CommandError", "as_click_error", "progress_factory", "quiet_option", "json_option", "echo_json"]
+__all__ = ["CommandError", "as_click_error", "progress_factory", "quiet_option", "json_option", "echo_json",
+           "invocation"]
 
 
 class CommandError(click.ClickException):
@@ -47,6 +50,15 @@ def progress_factory(quiet: bool):
 quiet_option = click.option("-q", "--quiet", is_flag=True, help="No progress bar, no summary.")
 json_option = click.option("--json", "as_json", is_flag=True,
                            help="Print one JSON object (what was written, timings, measured errors) instead of text.")
+
+
+def invocation() -> str | None:
+    """The command line as the user typed it (shell-quoted), for the outputs' provenance; None
+    when pbrtool runs inside another program (the jobs then write the equivalent command)."""
+    program = Path(sys.argv[0]) if sys.argv else Path()
+    if not (program.name == "pbrtool" or (program.name == "__main__.py" and program.parent.name == "pbrtool")):
+        return None
+    return shlex.join(["pbrtool", *sys.argv[1:]])
 
 
 def echo_json(document: dict) -> None:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import echo_json, json_option, progress_factory, quiet_option
+from pbrtool.cli.options import echo_json, invocation, json_option, progress_factory, quiet_option
 from pbrtool.jobs.prefilter import FORMATS, PIXEL_FORMATS, QUALITIES, PrefilterSettings
 from pbrtool.jobs.prefilter import prefilter as prefilter_job
 
@@ -76,7 +76,7 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
                                  rotate=rotate, sanitize=sanitize, half=half, clamp=clamp,
                                  output=output or Path(default[output_format]), sh_path=sh_path,
                                  irradiance_path=irradiance, output_format=output_format, pixel_format=pixel_format,
-                                 mirror=not no_mirror)
+                                 mirror=not no_mirror, command=invocation())
     start = time.perf_counter()
     result = prefilter_job(environment, settings, progress=progress_factory(quiet or as_json))
     if as_json:

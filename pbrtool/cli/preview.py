@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import echo_json, json_option, progress_factory, quiet_option
+from pbrtool.cli.options import echo_json, invocation, json_option, progress_factory, quiet_option
 from pbrtool.jobs.preview import GRID_PARAMETERS, PreviewOptions, PreviewResult
 from pbrtool.jobs.preview import preview as preview_job
 
@@ -174,6 +174,7 @@ def preview(
         output=output,
         png=png,
         write_png=not no_png,
+        command=invocation(),
     )
     start = time.perf_counter()
     result = preview_job(options, progress=progress_factory(quiet or as_json))

@@ -54,7 +54,8 @@ def sh_text(prescaled: np.ndarray) -> str:
 
 
 def write_filament_ibl(folder: Path, levels: Sequence[np.ndarray], prescaled_sh: np.ndarray, *, mirror: bool,
-                       pixel_format: str = "r11f_g11f_b10f", command: str = "") -> list[Path]:
+                       pixel_format: str = "r11f_g11f_b10f", command: str = "",
+                       inputs: str | None = None) -> list[Path]:
     """Write the three files (the skybox is level 0); return their paths."""
     folder = Path(folder)
     try:
@@ -64,6 +65,8 @@ def write_filament_ibl(folder: Path, levels: Sequence[np.ndarray], prescaled_sh:
     ibl, skybox, sh_path = folder_files(folder)
     keys = {"sh": sh_key(prescaled_sh), "pbrtool:mirror": b"1\0" if mirror else b"0\0",
             "pbrtool:version": __version__.encode() + b"\0", "pbrtool:command": command.encode() + b"\0"}
+    if inputs:
+        keys["pbrtool:inputs"] = inputs.encode() + b"\0"
     write_ktx1(ibl, levels, pixel_format, keys)
     write_ktx1(skybox, levels[:1], pixel_format, {k: v for k, v in keys.items() if k != "sh"})
     try:

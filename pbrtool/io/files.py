@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 import tempfile
@@ -13,7 +14,8 @@ import pathspec
 
 from pbrtool.errors import OutputError
 
-__all__ = ["read_input", "collect_json_files", "Collected", "atomic_path", "write_text_atomic", "output_errors"]
+__all__ = ["read_input", "collect_json_files", "Collected", "atomic_path", "write_text_atomic", "output_errors",
+           "content_hash", "inputs_record"]
 
 
 def read_input(path: str) -> bytes:
@@ -149,3 +151,29 @@ def output_errors():
     except OSError as error:
         where = f"{error.filename}: " if error.filename else ""
         raise OutputError(f"{where}cannot write: {error.strerror or error}") from None
+
+
+def content_hash(path: Path) -> str:
+    """sha256 of a file's bytes (of a folder: of its files' names and hashes, sorted)."""
+    path = Path(path)
+    digest = hashlib.sha256()
+    if path.is_dir():
+        for child in sorted(p for p in path.rglob("*") if p.is_file()):
+            digest.update(f"{child.relative_to(path).as_posix()} {content_hash(child)}\n".encode())
+        return digest.hexdigest()
+    with path.open("rb") as stream:
+        for block in iter(lambda: stream.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def inputs_record(inputs: list[tuple[str, str | Path]]) -> str:
+    """The `pbrtool:inputs` attribute: one line "role path sha256" per input file ('-' and
+    presets are named without a hash)."""
+    lines = []
+    for role, path in inputs:
+        if str(path) != "-" and Path(path).exists():
+            lines.append(f"{role} {path} sha256:{content_hash(Path(path))}")
+        else:
+            lines.append(f"{role} {path}")
+    return "\n".join(lines)

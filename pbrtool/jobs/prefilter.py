@@ -17,7 +17,7 @@ from pbrtool.ibl.levels import DEFAULT_LEVELS
 from pbrtool.ibl.prefilter import QUALITY_SAMPLES, PrefilterQuality, prefilter_levels
 from pbrtool.io.environments import read_environment
 from pbrtool.io.filament_ibl import write_filament_ibl
-from pbrtool.io.files import output_errors
+from pbrtool.io.files import inputs_record, output_errors
 from pbrtool.io.images import write_exr
 from pbrtool.io.ktx import KTX1_FORMATS, KTX2_FORMATS, format_limit, write_ktx1, write_ktx2
 from pbrtool.io.prefiltered import write_prefiltered
@@ -195,21 +195,23 @@ def _write_irradiance(settings: PrefilterSettings, env: Environment, attributes:
     result.files.append(path)
 
 
-def _write_engine(settings: PrefilterSettings, env: Environment, result: PrefilterResult, command: str) -> None:
+def _write_engine(settings: PrefilterSettings, env: Environment, result: PrefilterResult, command: str,
+                  inputs: str | None = None) -> None:
     output = settings.output
     if output is not None:
         result.levels = _within_limit(result.levels, settings, str(output))
         if settings.output_format == "ktx":
             frame = result.sh if settings.mirror else mirror_x(result.sh)
             result.files += write_filament_ibl(output, result.levels, to_shader(frame), mirror=settings.mirror,
-                                               pixel_format=settings.texel_format, command=command)
+                                               pixel_format=settings.texel_format, command=command, inputs=inputs)
         else:
-            write_ktx2(output, result.levels, settings.texel_format, _engine_keys(settings, command))
+            keys = _engine_keys(settings, command) | ({"pbrtool:inputs": inputs.encode() + b"\0"} if inputs else {})
+            write_ktx2(output, result.levels, settings.texel_format, keys)
             result.files.append(output)
 
 
 def _prefilter_engine(env: Environment, settings: PrefilterSettings, source_name: str, progress: Progress | None,
-                      sh: np.ndarray | None, replaced: int) -> PrefilterResult:
+                      sh: np.ndarray | None, replaced: int, inputs: str | None = None) -> PrefilterResult:
     """GPU cube maps at texel centers for Filament (KTX1 folder) or glTF viewers (KTX2)."""
     count = settings.level_count
     with stage(progress, "prefilter", count) as advance:
@@ -220,7 +222,7 @@ def _prefilter_engine(env: Environment, settings: PrefilterSettings, source_name
     command = settings.command_line(source_name)
     attributes = {"pbrtool:version": __version__, "pbrtool:command": command}
     with output_errors():
-        _write_engine(settings, env, result, command)
+        _write_engine(settings, env, result, command, inputs)
         if settings.sh_path is not None:
             write_sh_json(settings.sh_path, result.sh, command)
             result.files.append(settings.sh_path)
@@ -231,11 +233,11 @@ def _prefilter_engine(env: Environment, settings: PrefilterSettings, source_name
 
 def prefilter_environment(env: Environment, settings: PrefilterSettings, source_name: str = "environment",
                           progress: Progress | None = None, sh: np.ndarray | None = None,
-                          replaced: int = 0) -> PrefilterResult:
+                          replaced: int = 0, inputs: str | None = None) -> PrefilterResult:
     """Prefilter an Environment and write the settings' outputs (SH projected unless given)."""
     settings.check()
     if settings.output_format != "exr":
-        return _prefilter_engine(env, settings, source_name, progress, sh, replaced)
+        return _prefilter_engine(env, settings, source_name, progress, sh, replaced, inputs)
     count = settings.level_count
     if settings.computed is not None and settings.layout != "cube":
         raise UsageError("computing only some levels needs the cube layout")
@@ -249,6 +251,8 @@ def prefilter_environment(env: Environment, settings: PrefilterSettings, source_
     attributes = {"pbrtool:version": __version__, "pbrtool:command": settings.command_line(source_name),
                   "pbrtool:source": source_name, "pbrtool:method": METHOD,
                   "pbrtool:samples": settings.sample_count, "pbrtool:lights": raw.lights}
+    if inputs is not None:
+        attributes["pbrtool:inputs"] = inputs
     if settings.computed is not None:
         attributes["pbrtool:computedLevels"] = computed
     with output_errors():
@@ -264,7 +268,8 @@ def prefilter(source: Path, settings: PrefilterSettings,
     if not source.is_file():
         raise InputError(f"{source}: no such file")
     env, replaced = read_source(source, settings.rotate, settings.sanitize)
-    return prefilter_environment(env, settings, source.name, progress, replaced=replaced)
+    return prefilter_environment(env, settings, source.name, progress, replaced=replaced,
+                                 inputs=inputs_record([("environment", source)]))
 
 
 def measure(environment: Environment, result: PrefilterResult, directions: int = 200, seed: int = 0) -> LevelErrors:

@@ -16,7 +16,7 @@ from pbrtool.colour_science import rec709_luminance_weights, start_import
 from pbrtool.errors import InputError, UsageError
 from pbrtool.ibl.dfg import DfgQuality
 from pbrtool.ibl.environment import Environment
-from pbrtool.io.files import output_errors, read_input
+from pbrtool.io.files import inputs_record, output_errors, read_input
 from pbrtool.io.images import write_exr, write_png
 from pbrtool.jobs.lighting import load_environment, prefilter_for_preview, read_ibl
 from pbrtool.jobs.progress import Progress, stage
@@ -67,6 +67,7 @@ class PreviewOptions:
     output: Path | None = Path("preview.exr")  # None: render only
     png: Path | None = None  # None: the output name with .png
     write_png: bool = True
+    command: str | None = None  # recorded in the outputs; None: the equivalent pbrtool preview line
 
     def check(self) -> None:
         if self.ev100 is not None and self.camera is not None:
@@ -215,20 +216,29 @@ def _side_name(output: Path, suffix: str) -> Path:
 
 def _write_all(options: PreviewOptions, result: PreviewResult) -> None:
     main = result.image
-    command = f"pbrtool preview --mode {options.mode} --size {options.size} --spp {options.spp} --seed {options.seed}"
+    command = options.command or (f"pbrtool preview --mode {options.mode} --size {options.size} "
+                                  f"--samples {options.spp} --seed {options.seed}")
+    inputs = [("material", m) for m in options.materials]
+    inputs += [("environment", options.env)] if options.env is not None else []
+    inputs += [("ibl", options.ibl)] if options.ibl is not None else []
     attributes = {"pbrtool:version": __version__, "pbrtool:command": command, "pbrtool:mode": options.mode,
                   "pbrtool:ev100": float(result.ev100), "pbrtool:spheres": result.spheres,
-                  "pbrtool:units": RADIANCE_UNITS}
+                  "pbrtool:units": RADIANCE_UNITS, "pbrtool:inputs": inputs_record(inputs) or "none (built-in chart)",
+                  "pbrtool:content": f"the preview, {options.mode} mode"}
     output = options.output
     result.files += write_preview(output, main, result.ev100, attributes, png=options.png_path, alpha=options.alpha)
     if options.mode == "reference" and main.standard_error is not None:
         path = _side_name(output, "_stderr.exr")
-        write_exr(path, main.standard_error, channels=["R", "G", "B"], attributes=attributes)
+        write_exr(path, main.standard_error, channels=["R", "G", "B"], attributes={
+            **attributes, "pbrtool:content": "per-pixel standard error of the reference mode's estimate",
+            "pbrtool:units": "standard error of radiance, cd/m^2 (nits)"})
         result.files.append(path)
     if options.compare:
         path = _side_name(output, "_error.exr")
         difference = np.abs(result.images["fast"].radiance - result.images["reference"].radiance)
-        write_exr(path, difference, channels=["R", "G", "B"], attributes=attributes)
+        write_exr(path, difference, channels=["R", "G", "B"], attributes={
+            **attributes, "pbrtool:mode": "compare", "pbrtool:content": "|fast - reference| per channel",
+            "pbrtool:units": "absolute difference of radiance, cd/m^2 (nits)"})
         result.files.append(path)
 
 

@@ -108,13 +108,20 @@ def test_reference_and_compare_use_the_ibl_files_environment(here, white_ibl, tm
     assert np.allclose(reference, 1.0, atol=5e-3)
 
 
-def test_an_ibl_file_that_is_not_a_prefiltered_cube_exits_one(here):
+def test_an_ibl_file_that_is_not_a_prefiltered_file_exits_one(here):
     assert run("env", "white", "--width", "64", "-o", "white.exr").exit_code == 0
     result = run("preview", "--ibl", "white.exr", "--size", "16")
     assert result.exit_code == 1 and "pbrtool prefilter" in result.output
-    assert run("prefilter", "white.exr", "--layout", "latlong", "--size", "16", "-o", "ll.exr", "-q").exit_code == 0
-    result = run("preview", "--ibl", "ll.exr", "--size", "16")
-    assert result.exit_code == 1 and "--layout cube" in result.output
+
+
+def test_an_ibl_file_with_latlong_levels_lights_like_the_cube(here):
+    """prefilter's own --layout latlong output is read too (its levels resampled to cubes)."""
+    assert run("env", "sky", "--width", "128", "-o", "sky.exr").exit_code == 0
+    for layout in ("latlong", "cube"):
+        assert run("prefilter", "sky.exr", "--layout", layout, "--size", "16", "-o", f"{layout}.exr", "-q").exit_code == 0
+        assert run("preview", "--ibl", f"{layout}.exr", "--size", "16", "-o", f"p_{layout}.exr", "-q").exit_code == 0
+    latlong, cube = (read_image(here / f"p_{layout}.exr")[0] for layout in ("latlong", "cube"))
+    assert np.median(np.abs(latlong - cube) / np.maximum(cube, 1e-3)) < 0.05  # the sun aside
     (here / "broken.exr").write_bytes(b"not an image at all")
     result = run("preview", "--ibl", "broken.exr", "--size", "16")
     assert result.exit_code == 1 and "broken.exr" in result.output and "Traceback" not in result.output
