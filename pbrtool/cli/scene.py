@@ -18,7 +18,8 @@ def _plan_json(planned: PlannedScene) -> str:
     plan = planned.plan
     return json.dumps({
         "steps": [{"kind": s.kind, "output": s.output, "parameters": s.parameters, "reason": s.reason,
-                   "expected_error": s.expected_error} for s in plan.steps],
+                   "expected_error": s.expected_error, "status": planned.status[s.output][0],
+                   "why": planned.status[s.output][1]} for s in plan.steps],
         "skipped": [{"what": w, "why": y} for w, y in plan.skipped], "notes": plan.notes}, indent=2)
 
 
@@ -27,8 +28,10 @@ def _plan_text(scene: Path, planned: PlannedScene) -> list[str]:
     lines = [f"scene {scene} -> {loaded.output}/ ({len(loaded.materials)} materials: {', '.join(loaded.names)})"]
     for step in plan.steps:
         error = f", expected error {step.expected_error:.1e}" if step.expected_error is not None else ""
-        lines.append(f"  compute {step.output}: {step.kind} {step.parameters}{error}")
-        lines.append(f"          because {step.reason}")
+        state, why = planned.status[step.output]
+        label = "up to date" if state == "up to date" else f"compute (why: {why})"
+        lines.append(f"  {step.output}: {label}: {step.kind} {step.parameters}{error}")
+        lines.append(f"          needed for {step.reason}")
     lines += [f"  skip    {what}: {why}" for what, why in plan.skipped]
     lines += [f"  note    {note}" for note in plan.notes]
     return lines

@@ -14,7 +14,7 @@ from pbrtool.io.manifest import read_manifest, write_manifest
 from pbrtool.jobs.distributed import bake_distributed
 from pbrtool.jobs.progress import Progress
 from pbrtool.jobs.scene_steps import BakeState, reload_step, run_step
-from pbrtool.scene.cache import is_up_to_date, previous_outputs, step_keys
+from pbrtool.scene.cache import is_up_to_date, previous_outputs, step_inputs, step_keys, step_status
 from pbrtool.scene.loading import LoadedScene, SceneError, load_scene, sha256
 from pbrtool.scene.plan import Plan
 
@@ -26,6 +26,7 @@ __all__ = ["PlannedScene", "plan_scene", "bake_scene", "bake_one", "scene_files"
 class PlannedScene:
     loaded: LoadedScene
     plan: Plan
+    status: dict[str, tuple[str, str]] = field(default_factory=dict)  # output -> ("up to date" | "compute", why)
 
 
 def _load(path: Path, accuracy: float | None) -> LoadedScene:
@@ -38,7 +39,8 @@ def _load(path: Path, accuracy: float | None) -> LoadedScene:
 def plan_scene(path: Path, accuracy: float | None = None) -> PlannedScene:
     """What a bake of the scene computes, why, and what it skips (`accuracy` overrides the scene's)."""
     loaded = _load(path, accuracy)
-    return PlannedScene(loaded, loaded.plan())
+    plan = loaded.plan()
+    return PlannedScene(loaded, plan, step_status(loaded, plan))
 
 
 def bake_scene(loaded: LoadedScene, *, force: bool = False, log: Callable[[str], None] = lambda message: None) -> dict:
@@ -48,6 +50,7 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log: Callable[[str],
     previous = {} if force else previous_outputs(out)
     plan = loaded.plan()
     keys = step_keys(loaded, plan)
+    inputs = step_inputs(loaded, plan)
     if all(is_up_to_date(step, out, previous, keys) for step in plan.steps):
         log("up to date: nothing to do")
         return read_manifest(out)
@@ -63,9 +66,9 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log: Callable[[str],
         start = time.perf_counter()
         error = run_step(step, target, state)
         seconds = time.perf_counter() - start
-        entries.append({"file": step.output, "kind": step.kind, "parameters": step.parameters, "reason": step.reason,
-                        "key": keys[step.output], "sha256": sha256(target.read_bytes()), "seconds": round(seconds, 3),
-                        "error": error})
+        entries.append({"file": step.output, "kind": step.kind, "parameters": step.parameters,
+                        "reason": step.reason, "key": keys[step.output], "inputs": inputs[step.output],
+                        "sha256": sha256(target.read_bytes()), "seconds": round(seconds, 3), "error": error})
         log(f"wrote {target} ({seconds:.2f} s)")
     manifest = {"pbrtool": __version__, "scene": loaded.path.name, "outputs": entries,
                 "skipped": [{"what": w, "why": y} for w, y in plan.skipped], "notes": plan.notes}

@@ -155,7 +155,8 @@ def test_scene_lint_finds_a_stale_bake(scene, monkeypatch):
 def test_plan_and_bake_commands(scene, monkeypatch):
     monkeypatch.setattr("pbrtool.scene.plan.FACE", 16)
     result = CliRunner().invoke(main, ["plan", str(scene)])
-    assert result.exit_code == 0 and "compute dfg.exr" in result.output and "because" in result.output
+    assert result.exit_code == 0 and "dfg.exr: compute (why: no output yet)" in result.output
+    assert "needed for" in result.output
     data = json.loads(CliRunner().invoke(main, ["plan", "--format", "json", str(scene)]).output)
     assert [s["kind"] for s in data["steps"]] == ["dfg", "prefilter", "sh", "preview"]
     broken = scene.parent / "broken.json"
