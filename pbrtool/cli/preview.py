@@ -59,9 +59,17 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
         click.echo(f"wrote {output.with_name(output.stem + '_stderr.exr')} (per-pixel standard error)")
     if options.compare:
         metrics = result.metrics
-        click.echo(f"wrote {output.with_name(output.stem + '_error.exr')}")
+        for path in result.files:
+            if path.name.endswith(("_reference.exr", "_reference.png", "_error.exr", "_error.png")):
+                click.echo(f"wrote {path}")
+        noise = metrics["reference_noise"]
+        if metrics["noise_below_a_third"]:
+            quality = f"reference at {metrics['reference_spp']} spp, noise RMS {noise:.3g}, below a third of the error"
+        else:
+            quality = (f"reference at {metrics['reference_spp']} spp, noise RMS {noise:.3g}, NOT below a third of the "
+                       f"error: corrected for noise, RMSE {metrics['rmse_noise_corrected']:.4g}")
         click.echo(f"fast vs reference: RMSE {metrics['rmse']:.4g}, max error {metrics['max_error']:.4g}, "
-                   f"PSNR {metrics['psnr_db']:.1f} dB (reference noise RMS {metrics['reference_noise']:.3g})")
+                   f"PSNR {metrics['psnr_db']:.1f} dB ({quality})")
 
 
 @click.command("preview")

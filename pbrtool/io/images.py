@@ -16,7 +16,7 @@ import OpenImageIO as oiio
 from pbrtool.errors import OutputError
 from pbrtool.io.files import atomic_path
 
-__all__ = ["ImageWriteError", "write_exr", "write_png", "read_image", "read_attributes", "HALF_MAX"]
+__all__ = ["ImageWriteError", "write_exr", "write_png", "read_image", "read_attributes", "HALF_MAX", "draw_text"]
 
 HALF_MAX = 65504.0
 
@@ -118,3 +118,17 @@ def read_attributes(path: Path) -> dict:
         return {attribute.name: attribute.value for attribute in image_input.spec().extra_attribs}
     finally:
         image_input.close()
+
+
+def draw_text(image: np.ndarray, labels: Sequence[tuple[int, int, str]], size: int = 12,
+              color: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> np.ndarray:
+    """An 8-bit image [H, W, C] with text drawn at (x, y baseline) in OpenImageIO's built-in
+    sans-serif font; the pixels are otherwise unchanged."""
+    pixels = np.ascontiguousarray(image, np.uint8)
+    height, width, channels = pixels.shape
+    buffer = oiio.ImageBuf(oiio.ImageSpec(width, height, channels, oiio.FLOAT))
+    buffer.set_pixels(oiio.ROI(), pixels.astype(np.float32) / 255.0)
+    for x, y, text in labels:
+        oiio.ImageBufAlgo.render_text(buffer, int(x), int(y), text, size, "DroidSans", tuple(color)[:channels])
+    out = np.asarray(buffer.get_pixels(oiio.FLOAT)).reshape(height, width, channels)
+    return np.round(np.clip(out, 0.0, 1.0) * 255.0).astype(np.uint8)

@@ -17,12 +17,13 @@ from pbrtool.errors import InputError, UsageError
 from pbrtool.ibl.dfg import DfgQuality
 from pbrtool.ibl.environment import Environment
 from pbrtool.io.files import inputs_record, output_errors, read_input
-from pbrtool.io.images import write_exr, write_png
+from pbrtool.io.images import draw_text, write_exr, write_png
 from pbrtool.jobs.lighting import load_environment, prefilter_for_preview, read_ibl
 from pbrtool.jobs.progress import Progress, stage
 from pbrtool.material.derived import shading_inputs, uses_cloth_dfg
 from pbrtool.material.loading import MaterialError, load_material
 from pbrtool.material.schema import Material
+from pbrtool.render.heatmap import colour_bar, heatmap, nice_maximum
 from pbrtool.render.model import DfgTable
 from pbrtool.render.preview import PreviewImage, PreviewSettings, error_metrics, render_preview
 from pbrtool.render.split_sum import IblLighting
@@ -39,6 +40,9 @@ NEUTRAL = {"name": "neutral", "baseColor": [0.8, 0.8, 0.8]}
 RADIANCE_UNITS = "scene-referred radiance, cd/m^2 (nits), linear Rec.709"
 DFG_PREVIEW_SIZE = 64  # the DFG table a preview bakes (rows on demand)
 DFG_PREVIEW_QUALITY = DfgQuality("quadrature", 256)
+COMPARE_NOISE_RATIO = 1.0 / 3.0  # --compare: the reference's noise RMS at most this share of the RMSE
+COMPARE_MAX_FACTOR = 16  # ... reached with up to this many times the requested samples
+COMPARE_MAX_SPP = 4096
 
 
 @dataclass
@@ -176,7 +180,7 @@ def _environment(options: PreviewOptions, prebaked: IblLighting | None) -> Envir
 
 
 def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int,
-                  progress: Progress | None) -> dict[str, PreviewImage]:
+                  progress: Progress | None) -> tuple[dict[str, PreviewImage], int]:
     # colour-science (material colors, PNG) imports on a thread meanwhile: this first part
     # (files, prefiltering, DFG rows) converts no color
     start_import()
@@ -198,15 +202,47 @@ def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int
     images = {}
     for current in modes:
         settings.mode = current
-        with stage(progress, current, options.size) as advance:  # rows of the cells
+        with stage(progress, current, options.size * len(inputs)) as advance:  # rows of the cells
             images[current] = render_preview(inputs, settings, environment, dfg,
                                              lighting if current == "fast" else None, progress=advance)
-    return images
+    if options.compare:
+        images["reference"], settings.spp = _refine_reference(images, inputs, settings, environment, dfg, progress)
+    return images, settings.spp
 
 
-def _compare_metrics(images: dict[str, PreviewImage], mask: np.ndarray) -> dict:
+def _noise_and_error(images: dict[str, PreviewImage]) -> tuple[float, float]:
+    mask = images["fast"].sphere_mask
+    noise = float(np.sqrt(np.mean(images["reference"].standard_error[mask] ** 2))) if mask.any() else 0.0
+    error = float(np.sqrt(np.mean((images["fast"].radiance[mask] - images["reference"].radiance[mask]) ** 2))) \
+        if mask.any() else 0.0
+    return noise, error
+
+
+def _refine_reference(images, inputs, settings: PreviewSettings, environment, dfg, progress):
+    """The reference of --compare with enough samples that its noise is below a third of the
+    error it measures: 4x the samples at a time, up to COMPARE_MAX_FACTOR x the requested count
+    (and COMPARE_MAX_SPP); returns the image and the samples per pixel it used."""
+    spp = settings.spp
+    limit = min(settings.spp * COMPARE_MAX_FACTOR, COMPARE_MAX_SPP)
+    reference = images["reference"]
+    while True:
+        noise, error = _noise_and_error({**images, "reference": reference})
+        if noise <= COMPARE_NOISE_RATIO * error or spp * 4 > limit:
+            return reference, spp
+        spp *= 4
+        settings.mode, settings.spp = "reference", spp
+        with stage(progress, f"reference, {spp} spp", settings.cell * len(inputs)) as advance:
+            reference = render_preview(inputs, settings, environment, dfg, None, progress=advance)
+
+
+def _compare_metrics(images: dict[str, PreviewImage], mask: np.ndarray, spp: int) -> dict:
     metrics = error_metrics(images["fast"].radiance, images["reference"].radiance, mask)
-    metrics["reference_noise"] = float(np.sqrt(np.mean(images["reference"].standard_error[mask] ** 2)))
+    noise = float(np.sqrt(np.mean(images["reference"].standard_error[mask] ** 2))) if mask.any() else 0.0
+    metrics["reference_noise"] = noise
+    metrics["reference_spp"] = spp
+    metrics["noise_below_a_third"] = bool(noise <= COMPARE_NOISE_RATIO * metrics["rmse"])
+    # E[RMSE^2] = bias^2 + noise^2 (independent reference noise): the error the fast mode itself makes
+    metrics["rmse_noise_corrected"] = float(np.sqrt(max(metrics["rmse"] ** 2 - noise**2, 0.0)))
     return metrics
 
 
@@ -234,12 +270,50 @@ def _write_all(options: PreviewOptions, result: PreviewResult) -> None:
             "pbrtool:units": "standard error of radiance, cd/m^2 (nits)"})
         result.files.append(path)
     if options.compare:
-        path = _side_name(output, "_error.exr")
-        difference = np.abs(result.images["fast"].radiance - result.images["reference"].radiance)
-        write_exr(path, difference, channels=["R", "G", "B"], attributes={
-            **attributes, "pbrtool:mode": "compare", "pbrtool:content": "|fast - reference| per channel",
-            "pbrtool:units": "absolute difference of radiance, cd/m^2 (nits)"})
-        result.files.append(path)
+        _write_compare(options, result, attributes)
+
+
+def _write_compare(options: PreviewOptions, result: PreviewResult, attributes: dict) -> None:
+    """--compare's extra outputs: the reference (EXR, PNG at the same exposure, its standard
+    error), the absolute error (EXR) and a heatmap of the error's luminance with a colour bar."""
+    output, reference = options.output, result.images["reference"]
+    spp = result.metrics["reference_spp"]
+    path = _side_name(output, "_reference.exr")
+    result.files += write_preview(path, reference, result.ev100, {
+        **attributes, "pbrtool:mode": "reference", "pbrtool:spp": spp,
+        "pbrtool:content": f"the Monte Carlo reference of --compare, {spp} samples per pixel"},
+        png=path.with_suffix(".png") if options.png_path is not None else None, alpha=options.alpha)
+    path = _side_name(output, "_reference_stderr.exr")
+    write_exr(path, reference.standard_error, channels=["R", "G", "B"], attributes={
+        **attributes, "pbrtool:mode": "reference", "pbrtool:content": "per-pixel standard error of the reference",
+        "pbrtool:units": "standard error of radiance, cd/m^2 (nits)"})
+    path_error = _side_name(output, "_error.exr")
+    difference = np.abs(result.images["fast"].radiance - reference.radiance)
+    write_exr(path_error, difference, channels=["R", "G", "B"], attributes={
+        **attributes, "pbrtool:mode": "compare", "pbrtool:content": "|fast - reference| per channel",
+        "pbrtool:units": "absolute difference of radiance, cd/m^2 (nits)"})
+    result.files += [path, path_error]
+    if options.png_path is not None:
+        heat = _side_name(output, "_error.png")
+        write_png(heat, error_picture(difference @ rec709_luminance_weights(), result.images["fast"].sphere_mask))
+        result.files.append(heat)
+
+
+def error_picture(luminance: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """The error heatmap (spheres only; the background dark grey) above a colour bar whose ends
+    are labelled 0 and the scale's maximum (the 99th percentile of the spheres' error, rounded)."""
+    vmax = nice_maximum(luminance[mask]) if mask.any() else 1.0
+    picture = heatmap(luminance, vmax)
+    picture[~mask] = 40
+    width = picture.shape[1]
+    legend = np.full((40, width, 3), 20, np.uint8)
+    bar_width = max(width - 20, 1)
+    legend[4:16, 10 : 10 + bar_width] = colour_bar(bar_width, 12)
+    top = picture.shape[0] + 33  # the labels' baseline, under the bar
+    labels = [(10, top, "0"), (max(width - 90, 30), top, f"{vmax:.3g} nits")]
+    if width >= 300:
+        labels.append((width // 2 - 80, top, "|fast - reference|, luminance"))
+    return draw_text(np.concatenate([picture, legend], axis=0), labels, size=12)
 
 
 def preview(options: PreviewOptions, progress: Progress | None = None) -> PreviewResult:
@@ -247,10 +321,10 @@ def preview(options: PreviewOptions, progress: Progress | None = None) -> Previe
     options.check()
     materials = [m for _, m in load_materials(options.materials)]
     spheres, columns = sphere_materials(materials, options.grid)
-    images = _render_modes(options, spheres, columns, progress)
+    images, reference_spp = _render_modes(options, spheres, columns, progress)
     main = images[options.mode]
     ev100 = choose_ev100(main, options.ev100, options.camera)
-    metrics = _compare_metrics(images, main.sphere_mask) if options.compare else None
+    metrics = _compare_metrics(images, images["fast"].sphere_mask, reference_spp) if options.compare else None
     result = PreviewResult(images, options.mode, ev100, len(spheres), metrics=metrics)
     if options.output is not None:
         with output_errors():
