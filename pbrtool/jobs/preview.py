@@ -16,6 +16,7 @@ from pbrtool.colour_science import rec709_luminance_weights, start_import
 from pbrtool.errors import InputError, UsageError
 from pbrtool.ibl.dfg import DfgQuality
 from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.irradiance import sh_irradiance
 from pbrtool.io.files import inputs_record, output_errors, read_input
 from pbrtool.io.images import draw_text, write_exr, write_png
 from pbrtool.jobs.lighting import load_environment, prefilter_for_preview, read_ibl
@@ -28,7 +29,8 @@ from pbrtool.render.model import DfgTable
 from pbrtool.render.preview import PreviewImage, PreviewSettings, error_metrics, render_preview
 from pbrtool.render.split_sum import IblLighting
 from pbrtool.render.sun import Sun, make_sun
-from pbrtool.render.tonemap import auto_ev100, ev100_from_camera, exposure_from_ev100, to_srgb8
+from pbrtool.render.tonemap import ev100_from_camera, exposure_from_ev100, metered_ev100, to_srgb8
+from pbrtool.shading.sh import evaluate as sh_evaluate
 
 __all__ = ["PreviewOptions", "PreviewResult", "preview", "load_materials", "sphere_materials", "choose_ev100",
            "write_preview", "GRID_PARAMETERS", "DEFAULT_CHART", "NEUTRAL", "RADIANCE_UNITS"]
@@ -150,14 +152,28 @@ def sphere_materials(materials: list[Material], grid) -> tuple[list[Material], i
     return spheres, len(sweeps[0][1])
 
 
-def choose_ev100(image: PreviewImage, ev100: float | None = None,
+def light_ev100(sh: np.ndarray, sun: Sun | None) -> float:
+    """The automatic exposure of a light (SH irradiance, and a sun): metered on a white Lambertian
+    sphere (pbrtool.render.tonemap.metered_ev100), the same for every material under it."""
+    weights = rec709_luminance_weights()
+
+    def white(normals: np.ndarray) -> np.ndarray:
+        w = sh_evaluate(sh, normals) @ weights
+        if sun is not None:
+            w = w + sun.illuminance / np.pi * np.maximum(normals @ sun.direction, 0.0) * float(sun.color @ weights)
+        return w
+
+    return metered_ev100(white)
+
+
+def choose_ev100(sh: np.ndarray, sun: Sun | None, ev100: float | None = None,
                  camera: tuple[float, float, float] | None = None) -> float:
-    """The exposure: given, from the camera (aperture, shutter, ISO), or automatic over the spheres."""
+    """The exposure: given, from the camera (aperture, shutter, ISO), or metered from the light."""
     if ev100 is not None:
         return float(ev100)
     if camera is not None:
         return ev100_from_camera(*camera)
-    return auto_ev100(image.radiance[image.sphere_mask] @ rec709_luminance_weights())
+    return light_ev100(sh, sun)
 
 
 def write_preview(output: Path, image: PreviewImage, ev100: float, attributes: dict, *,
@@ -180,7 +196,7 @@ def _environment(options: PreviewOptions, prebaked: IblLighting | None) -> Envir
 
 
 def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int,
-                  progress: Progress | None) -> tuple[dict[str, PreviewImage], int]:
+                  progress: Progress | None) -> tuple[dict[str, PreviewImage], int, np.ndarray, Sun | None]:
     # colour-science (material colors, PNG) imports on a thread meanwhile: this first part
     # (files, prefiltering, DFG rows) converts no color
     start_import()
@@ -207,7 +223,8 @@ def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int
                                              lighting if current == "fast" else None, progress=advance)
     if options.compare:
         images["reference"], settings.spp = _refine_reference(images, inputs, settings, environment, dfg, progress)
-    return images, settings.spp
+    sh = lighting.sh_coefficients if lighting is not None else sh_irradiance(environment)
+    return images, settings.spp, sh, sun
 
 
 def _noise_and_error(images: dict[str, PreviewImage]) -> tuple[float, float]:
@@ -321,9 +338,8 @@ def preview(options: PreviewOptions, progress: Progress | None = None) -> Previe
     options.check()
     materials = [m for _, m in load_materials(options.materials)]
     spheres, columns = sphere_materials(materials, options.grid)
-    images, reference_spp = _render_modes(options, spheres, columns, progress)
-    main = images[options.mode]
-    ev100 = choose_ev100(main, options.ev100, options.camera)
+    images, reference_spp, sh, sun = _render_modes(options, spheres, columns, progress)
+    ev100 = choose_ev100(sh, sun, options.ev100, options.camera)
     metrics = _compare_metrics(images, images["fast"].sphere_mask, reference_spp) if options.compare else None
     result = PreviewResult(images, options.mode, ev100, len(spheres), metrics=metrics)
     if options.output is not None:

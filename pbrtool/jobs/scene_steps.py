@@ -47,7 +47,8 @@ class BakeState:
     def image(self) -> np.ndarray:
         """The lat-long radiance of the scene's environment (file or preset)."""
         env_path = self.loaded.environment_path()
-        return load_environment(env_path if env_path is not None else self.loaded.scene.environment.path)
+        environment = self.loaded.scene.environment
+        return load_environment(env_path if env_path is not None else environment.path, environment.scale)
 
     @functools.cached_property
     def environment(self) -> Environment:
@@ -117,7 +118,7 @@ def _preview(step: Step, target: Path, state: BakeState) -> None:
     sun = make_sun(scene.sun.direction, scene.sun.lux, scene.sun.kelvin) if scene.sun is not None else None
     settings = PreviewSettings(cell=scene.camera.size, columns=len(inputs), fov_deg=scene.camera.fov, sun=sun)
     picture = render_preview(inputs, settings, _background(state), table, lighting)
-    ev100 = choose_ev100(picture, scene.camera.ev100)
+    ev100 = choose_ev100(state.values.get("sh", state.sh), sun, scene.camera.ev100)
     write_preview(target, picture, ev100, {"pbrtool:version": __version__, "pbrtool:command": state.command,
                                            "pbrtool:ev100": float(ev100)}, png=target.with_suffix(".png"))
 

@@ -13,7 +13,8 @@ from numpy.typing import NDArray
 
 from pbrtool.colour_science import colour
 
-__all__ = ["ev100_from_camera", "exposure_from_ev100", "auto_ev100", "aces_filmic", "to_srgb8"]
+__all__ = ["ev100_from_camera", "exposure_from_ev100", "auto_ev100", "metered_ev100", "aces_filmic", "to_srgb8",
+           "INCIDENT_CALIBRATION", "HIGHLIGHT"]
 
 
 def ev100_from_camera(aperture: float, shutter: float, iso: float) -> float:
@@ -34,6 +35,35 @@ def auto_ev100(luminance: NDArray, key: float = 0.18) -> float:
         return 0.0
     mean = float(np.exp(np.mean(np.log(luminance))))
     return float(np.log2(mean / (1.2 * key)))
+
+
+INCIDENT_CALIBRATION = 250.0  # C of an incident-light meter, ISO 2720 (flat diffuser)
+HIGHLIGHT = 4.0  # exposed luminance of a white Lambertian's brightest point at most this (ACES: 0.93)
+
+
+def _disk_normals(count: int = 48) -> NDArray:
+    """Normals of a unit sphere's visible pixels seen from +Z (a count x count grid over its disk)."""
+    c = (np.arange(count) + 0.5) / count * 2.0 - 1.0
+    x, y = np.meshgrid(c, c)
+    inside = x * x + y * y < 1.0
+    return np.stack([x[inside], y[inside], np.sqrt(1.0 - x[inside] ** 2 - y[inside] ** 2)], axis=-1)
+
+
+def metered_ev100(white_luminance, highlight: float = HIGHLIGHT) -> float:
+    """EV100 from the light alone, so that every material under it gets the same exposure.
+
+    A white Lambertian sphere seen from +Z has luminance W(n) = Y(E(n))/pi at its normals n
+    (`white_luminance`, normals [n, 3] -> [n]); the light it averages, E = pi mean W, is metered as
+    an incident-light meter does (ISO 2720): EV100 = log2(E S / C), S = 100, C = 250. Where that
+    would expose the sphere's brightest point above `highlight`, the exposure is lowered so that
+    exposure * max W = highlight. exposure = 1 / (1.2 * 2^EV100) (Filament.md "Exposure")."""
+    w = np.asarray(white_luminance(_disk_normals()), np.float64)
+    w = w[np.isfinite(w)]
+    if w.size == 0 or w.max() <= 0:
+        return 0.0
+    incident = np.log2(np.pi * float(w.mean()) * 100.0 / INCIDENT_CALIBRATION)
+    highlight_limit = np.log2(float(w.max()) / (1.2 * highlight))  # exposure * max W = highlight
+    return float(max(incident, highlight_limit))
 
 
 def aces_filmic(x: NDArray) -> NDArray:

@@ -37,6 +37,8 @@ def step_inputs(loaded: LoadedScene, plan: Plan) -> dict[str, dict[str, str]]:
     """For each step's output, a digest of each input it reads, by name."""
     scene = loaded.scene
     environment = {"environment": _digest(_environment_key(loaded)), "rotation": _digest(scene.environment.rotation)}
+    if scene.environment.scale != 1.0:  # (absent at 1, so that bakes from before the setting stay valid)
+        environment["scale"] = _digest(scene.environment.scale)
     inputs: dict[str, dict[str, str]] = {}
     for step in plan.steps:
         part = {"pbrtool version": _digest(__version__), "parameters": _digest(step.parameters)}

@@ -33,6 +33,8 @@ class _Strict(BaseModel):
 class EnvironmentRef(_Strict):
     path: str = Field(min_length=1, description="File relative to the scene, or a preset name.")
     rotation: Finite = 0.0
+    scale: Annotated[float, Field(strict=False, ge=0, allow_inf_nan=False)] = Field(
+        1.0, description="Multiplies the radiance (the presets are about 1 nit: 5000 makes the sky real-world).")
 
 
 class SunSpec(_Strict):
