@@ -4,16 +4,18 @@ from __future__ import annotations
 
 import json
 import shlex
+import shutil
 import sys
 from contextlib import contextmanager
 from pathlib import Path
 
 import click
+from tqdm import tqdm
 
 from pbrtool.errors import PbrtoolError, UsageError
 
 __all__ = ["CommandError", "as_click_error", "progress_factory", "quiet_option", "json_option", "echo_json",
-           "invocation"]
+           "invocation", "say"]
 
 
 class CommandError(click.ClickException):
@@ -33,7 +35,9 @@ def as_click_error(error: PbrtoolError) -> click.ClickException:
 
 @contextmanager
 def _bar(label: str, total: int):
-    with click.progressbar(length=total, label=label, file=sys.stderr) as bar:
+    size = shutil.get_terminal_size((80, 24))  # a terminal that reports no size (0 x 0): 80 x 24
+    with tqdm(total=total, desc=label, file=sys.stderr, leave=False, ncols=size.columns or 80, nrows=size.lines or 24,
+              bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}") as bar:
         yield bar.update
 
 
@@ -43,8 +47,18 @@ def _silent(label: str, total: int):
 
 
 def progress_factory(quiet: bool):
-    """A job's progress reporter: a bar on stderr when it is a terminal and not --quiet."""
+    """A job's progress reporter: a tqdm bar on stderr when it is a terminal and not --quiet."""
     return _silent if quiet or not sys.stderr.isatty() else _bar
+
+
+def say(message: str, quiet: bool = False, err: bool = False) -> None:
+    """A line of output that does not run into a progress bar (tqdm.write while bars may show)."""
+    if quiet:
+        return
+    if sys.stderr.isatty():
+        tqdm.write(message, file=sys.stderr if err else sys.stdout)
+    else:
+        click.echo(message, err=err)
 
 
 quiet_option = click.option("-q", "--quiet", is_flag=True, help="No progress bar, no summary.")

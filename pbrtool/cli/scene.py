@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import CommandError, echo_json, json_option, progress_factory, quiet_option
+from pbrtool.cli.options import CommandError, echo_json, json_option, progress_factory, quiet_option, say
 from pbrtool.jobs.scene import PlannedScene, bake_scenes, plan_scene
 
 ACCURACY = click.FloatRange(0, 1, min_open=True, max_open=True)
@@ -86,13 +86,13 @@ def bake(scenes, force, workers, scheduler, accuracy, quiet, as_json):
 
     def done(path, manifest, error):
         if error is not None:
-            click.echo(f"error: {path}: {error}", err=True)
-        elif not silent:
-            click.echo(f"{path}: {len(manifest['outputs'])} outputs, manifest in its output folder")
+            say(f"error: {path}: {error}", err=True)
+        else:
+            say(f"{path}: {len(manifest['outputs'])} outputs, manifest in its output folder", silent)
 
     start = time.perf_counter()
     result = bake_scenes(scenes, force=force, accuracy=accuracy, workers=workers, scheduler=scheduler,
-                         log=(lambda message: None) if silent else click.echo, progress=progress_factory(silent),
+                         log=lambda message: say(message, silent), progress=progress_factory(silent),
                          on_done=done)
     if as_json:
         echo_json({"command": "bake", "seconds": round(time.perf_counter() - start, 3),

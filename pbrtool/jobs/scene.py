@@ -43,7 +43,8 @@ def plan_scene(path: Path, accuracy: float | None = None) -> PlannedScene:
     return PlannedScene(loaded, plan, step_status(loaded, plan))
 
 
-def bake_scene(loaded: LoadedScene, *, force: bool = False, log: Callable[[str], None] = lambda message: None) -> dict:
+def bake_scene(loaded: LoadedScene, *, force: bool = False, log: Callable[[str], None] = lambda message: None,
+               progress: Progress | None = None) -> dict:
     """Run the plan into the output folder; return the manifest (also written as manifest.json)."""
     out = loaded.output
     out.mkdir(parents=True, exist_ok=True)
@@ -54,7 +55,7 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log: Callable[[str],
     if all(is_up_to_date(step, out, previous, keys) for step in plan.steps):
         log("up to date: nothing to do")
         return read_manifest(out)
-    state = BakeState(loaded, f"pbrtool bake {loaded.path.name}")
+    state = BakeState(loaded, f"pbrtool bake {loaded.path.name}", progress=progress)
     entries = []
     for step in plan.steps:
         target = out / step.output
@@ -77,9 +78,9 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log: Callable[[str],
 
 
 def bake_one(path: str, force: bool = False, accuracy: float | None = None,
-             log: Callable[[str], None] = lambda message: None) -> dict:
+             log: Callable[[str], None] = lambda message: None, progress: Progress | None = None) -> dict:
     """One scene's bake from its file (a task for Dask workers too): the manifest, or SceneError."""
-    return bake_scene(_load(Path(path), accuracy), force=force, log=log)
+    return bake_scene(_load(Path(path), accuracy), force=force, log=log, progress=progress)
 
 
 def scene_files(paths: Sequence[Path]) -> list[Path]:
@@ -117,7 +118,7 @@ def bake_scenes(paths: Sequence[Path], *, force: bool = False, accuracy: float |
     if workers == 1 and scheduler is None:
         for path in files:
             try:
-                done(path, bake_one(str(path), force, accuracy, log), None)
+                done(path, bake_one(str(path), force, accuracy, log, progress), None)
             except PbrtoolError as problem:
                 done(path, None, str(problem))
     else:

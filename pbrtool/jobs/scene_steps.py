@@ -22,6 +22,7 @@ from pbrtool.jobs.dfg import DfgSettings, bake_dfg
 from pbrtool.jobs.lighting import load_environment, read_ibl
 from pbrtool.jobs.prefilter import PrefilterSettings, prefilter_environment
 from pbrtool.jobs.preview import choose_ev100, write_preview
+from pbrtool.jobs.progress import Progress, stage
 from pbrtool.render.model import DfgTable
 from pbrtool.render.preview import PreviewSettings, render_preview
 from pbrtool.render.split_sum import IblLighting
@@ -42,6 +43,7 @@ class BakeState:
     loaded: LoadedScene
     command: str
     values: dict = field(default_factory=dict)  # dfg, ibl, sh
+    progress: Progress | None = None
 
     @functools.cached_property
     def image(self) -> np.ndarray:
@@ -78,7 +80,7 @@ def _measure_prefilter(env: Environment, result, computed: set[int], expected: f
 def _dfg(step: Step, target: Path, state: BakeState) -> dict:
     p = step.parameters
     result = bake_dfg(DfgSettings(size=p["size"], cloth=p["cloth"], samples=p["samples"], output=target,
-                                  command=state.command))
+                                  command=state.command), progress=state.progress)
     state.values["dfg"] = result.table
     return {"max_abs": float(result.estimated_error.max()), "measured": True}
 
@@ -89,7 +91,8 @@ def _prefilter(step: Step, target: Path, state: BakeState) -> dict:
     computed = set(p["computed"])
     settings = PrefilterSettings(size=p["face"], levels=p["levels"], samples=p["samples"], computed=computed,
                                  half=half, clamp=half, output=target, command=state.command)
-    result = prefilter_environment(state.environment, settings, state.loaded.scene.environment.path, sh=state.sh)
+    result = prefilter_environment(state.environment, settings, state.loaded.scene.environment.path, sh=state.sh,
+                                   progress=state.progress)
     state.values["ibl"] = result.levels
     return _measure_prefilter(state.environment, result, computed, step.expected_error)
 
@@ -117,7 +120,8 @@ def _preview(step: Step, target: Path, state: BakeState) -> None:
     lighting = IblLighting(levels, level_roughness(len(levels)), state.values.get("sh", np.zeros((9, 3))))
     sun = make_sun(scene.sun.direction, scene.sun.lux, scene.sun.kelvin) if scene.sun is not None else None
     settings = PreviewSettings(cell=scene.camera.size, columns=len(inputs), fov_deg=scene.camera.fov, sun=sun)
-    picture = render_preview(inputs, settings, _background(state), table, lighting)
+    with stage(state.progress, "preview", settings.cell * len(inputs)) as advance:
+        picture = render_preview(inputs, settings, _background(state), table, lighting, progress=advance)
     ev100 = choose_ev100(state.values.get("sh", state.sh), sun, scene.camera.ev100)
     write_preview(target, picture, ev100, {"pbrtool:version": __version__, "pbrtool:command": state.command,
                                            "pbrtool:ev100": float(ev100)}, png=target.with_suffix(".png"))

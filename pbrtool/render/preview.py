@@ -61,13 +61,15 @@ def _reference_sampler(environment: Environment) -> EnvironmentSampler:
 
 
 def _shade_cell(model: SurfaceModel, hits, settings: PreviewSettings, ibl: IblLighting | None,
-                sampler: EnvironmentSampler | None, seed: tuple) -> tuple[NDArray, NDArray | None]:
-    """Radiance (and, in reference mode, standard error) of one sphere's visible pixels."""
+                sampler: EnvironmentSampler | None, seed: tuple,
+                progress: Callable[[float], None] | None = None) -> tuple[NDArray, NDArray | None]:
+    """Radiance (and, in reference mode, standard error) of one sphere's visible pixels;
+    `progress(share)` reports the share of those pixels done."""
     error = None
     if settings.mode == "fast":
         shaded = shade_split_sum(model, hits.normal, hits.view, ibl)
     else:  # a seed per sphere and block: no two blocks share their sample shifts
-        result = render_reference(model, hits.normal, hits.view, sampler, settings.spp, seed=seed)
+        result = render_reference(model, hits.normal, hits.view, sampler, settings.spp, seed=seed, progress=progress)
         shaded, error = result.radiance, result.standard_error
     if settings.sun is not None and model.inputs.shading_model != "unlit":
         shaded = shaded + _sun_light(model, hits.normal, hits.view, settings.sun)
@@ -102,19 +104,21 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
         for index, model in enumerate(models):
             tile = background.copy()
             tile_error = np.zeros_like(tile) if reference else None
+            rows = band.stop - band.start
+            report = None if progress is None else (lambda share, rows=rows: progress(rows * share))
             if hits.mask.any():
                 tile[hits.mask], cell_error = _shade_cell(model, hits, settings, ibl, sampler,
-                                                          (settings.seed, index, block))
+                                                          (settings.seed, index, block), report if reference else None)
                 if reference:
                     tile_error[hits.mask] = cell_error
+            if progress is not None and not (reference and hits.mask.any()):
+                progress(rows)  # rows of this sphere's cell done
             r, c = divmod(index, columns)
             place = (slice(r * cell + band.start, r * cell + band.stop), slice(c * cell, (c + 1) * cell))
             radiance[place] = tile
             alpha[place] = hits.mask
             if reference:
                 error[place] = tile_error
-        if progress is not None:
-            progress(band.stop - band.start)  # rows of the cells done
     covered = alpha if settings.alpha else np.ones_like(alpha)
     return PreviewImage(radiance, covered, error, alpha > 0)
 

@@ -16,6 +16,7 @@ spread of the per-sample estimates (conservative for stratified points). Float64
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -173,14 +174,18 @@ def render_reference(
     spp: int,
     seed: int | tuple[int, ...] = 0,
     chunk: int = 1 << 16,
+    progress: Callable[[float], None] | None = None,
 ) -> ReferenceResult:
     """Outgoing radiance and its standard error [n, 3] at pixels, spp samples a pixel (`seed`:
-    an int or a tuple of ints for NumPy's seed sequence)."""
+    an int or a tuple of ints for NumPy's seed sequence); `progress(share)` gets the share of the
+    pixels done as each chunk finishes."""
     count = len(n)
     out = np.zeros((count, 3))
     error = np.zeros((count, 3))
     if model.inputs.shading_model == "unlit":
         out[:] = np.asarray(model.inputs.base_color) + np.asarray(model.inputs.emissive)
+        if progress is not None:
+            progress(1.0)
         return ReferenceResult(out, error)
     n_env = int(round(environment_fraction(environment) * spp))
     n_brdf = max(spp - n_env, 1)
@@ -225,5 +230,7 @@ def render_reference(
                 variance += estimate.var(axis=1, ddof=1) / samples
         out[part] = total
         error[part] = np.sqrt(variance)
+        if progress is not None:
+            progress((part.stop - part.start) / count)
     out += np.asarray(model.inputs.emissive)
     return ReferenceResult(out, error)
