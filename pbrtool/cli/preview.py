@@ -82,6 +82,7 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
 @click.option("--png", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Tone-mapped PNG [default: the output name with .png].")
 @click.option("--no-png", is_flag=True, help="Do not write the PNG.")
+@click.option("--no-labels", is_flag=True, help="Do not name the spheres in the PNG (names and swept values).")
 @click.option("--size", type=click.IntRange(16, 4096), default=256, show_default=True, help="Pixels per sphere.")
 @click.option("--fov", type=click.FloatRange(1.0, 120.0), default=None, help="Perspective field of view (degrees).")
 @click.option("--alpha", is_flag=True, help="Transparent background (RGBA output).")
@@ -127,6 +128,7 @@ def preview(
     output,
     png,
     no_png,
+    no_labels,
     size,
     fov,
     alpha,
@@ -182,6 +184,7 @@ def preview(
         output=output,
         png=png,
         write_png=not no_png,
+        labels=not no_labels,
         command=invocation(),
     )
     start = time.perf_counter()

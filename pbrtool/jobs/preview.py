@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,6 +43,8 @@ NEUTRAL = {"name": "neutral", "baseColor": [0.8, 0.8, 0.8]}
 RADIANCE_UNITS = "scene-referred radiance, cd/m^2 (nits), linear Rec.709"
 DFG_PREVIEW_SIZE = 64  # the DFG table a preview bakes (rows on demand)
 DFG_PREVIEW_QUALITY = DfgQuality("quadrature", 256)
+MAX_COLUMNS = 8  # a contact sheet of many materials wraps into rows of at most this many
+LABEL_MIN_CELL = 64  # spheres smaller than this (pixels) are not labelled
 COMPARE_NOISE_RATIO = 1.0 / 3.0  # --compare: the reference's noise RMS at most this share of the RMSE
 COMPARE_MAX_FACTOR = 16  # ... reached with up to this many times the requested samples
 COMPARE_MAX_SPP = 4096
@@ -73,6 +76,7 @@ class PreviewOptions:
     output: Path | None = Path("preview.exr")  # None: render only
     png: Path | None = None  # None: the output name with .png
     write_png: bool = True
+    labels: bool = True  # name each sphere in the PNG (cells of LABEL_MIN_CELL pixels and more)
     command: str | None = None  # recorded in the outputs; None: the equivalent pbrtool preview line
 
     def check(self) -> None:
@@ -98,6 +102,8 @@ class PreviewResult:
     spheres: int
     files: list[Path] = field(default_factory=list)
     metrics: dict | None = None  # with compare: rmse, max_error, psnr_db, peak, reference_noise
+    labels: list[str] = field(default_factory=list)  # each sphere's name and swept values
+    columns: int = 1
 
     @property
     def image(self) -> PreviewImage:
@@ -131,25 +137,56 @@ def _sweep_problem(material: Material, changes: dict) -> str:
     return f"{changes} is not a usable material"
 
 
-def sphere_materials(materials: list[Material], grid) -> tuple[list[Material], int]:
-    """One material per sphere (each material times the sweeps' values, row-major) and the
-    number of columns; no material: the neutral chart."""
+def sheet_columns(count: int) -> int:
+    """Columns of a contact sheet of `count` spheres without sweeps: a near-square grid, at most
+    MAX_COLUMNS wide."""
+    return max(1, min(count, MAX_COLUMNS, math.ceil(math.sqrt(count))))
+
+
+def sphere_materials(materials: list[Material], grid, names: list[str] | None = None
+                     ) -> tuple[list[Material], int, list[str]]:
+    """One material per sphere (each material times the sweeps' values, row-major), the number
+    of columns, and each sphere's label (its name and swept values); no material: the neutral chart."""
     sweeps = list(grid)
-    if not materials:
-        materials = [Material.model_validate(NEUTRAL)]
+    chart = not materials
+    if chart:
+        materials, names = [Material.model_validate(NEUTRAL)], [""]
         sweeps = sweeps or list(DEFAULT_CHART)
+    names = list(names) if names is not None else [m.name or "" for m in materials]
     if not sweeps:
-        return list(materials), len(materials)
-    spheres = []
-    names = [n for n, _ in sweeps[::-1]]
-    for material in materials:
+        return list(materials), sheet_columns(len(materials)), names
+    spheres, labels = [], []
+    swept = [n for n, _ in sweeps[::-1]]
+    for material, name in zip(materials, names):
         for values in itertools.product(*[v for _, v in sweeps[::-1]]):
-            changes = dict(zip(names, values))
+            changes = dict(zip(swept, values))
             try:
                 spheres.append(material.with_changes(**changes))
             except ValueError:  # a sweep value outside the parameter's domain
                 raise UsageError(_sweep_problem(material, changes), option="--grid") from None
-    return spheres, len(sweeps[0][1])
+            lines = ([name] if name and len(materials) > 1 else []) + \
+                [f"{k} {v:g}" for k, v in reversed(list(changes.items()))]
+            labels.append("\n".join(lines))
+    return spheres, len(sweeps[0][1]), labels
+
+
+def sphere_labels(labels: list[str], columns: int, cell: int) -> list[tuple[int, int, str]]:
+    """Where each sphere's label goes on the sheet: the top left of its cell (cells of at least
+    LABEL_MIN_CELL pixels; smaller ones are not labelled)."""
+    if cell < LABEL_MIN_CELL:
+        return []
+    size = label_size(cell)
+    fits = max(int(cell / (0.55 * size)), 4)  # characters of DroidSans at this size across a cell
+    placed = []
+    for i, text in enumerate(labels):
+        for line, words in enumerate(text.split("\n") if text else []):
+            words = words if len(words) <= fits else words[: fits - 1] + "~"
+            placed.append(((i % columns) * cell + 3, (i // columns) * cell + (line + 1) * (size + 2), words))
+    return placed
+
+
+def label_size(cell: int) -> int:
+    return int(min(max(cell // 14, 9), 20))
 
 
 def light_ev100(sh: np.ndarray, sun: Sun | None) -> float:
@@ -177,14 +214,21 @@ def choose_ev100(sh: np.ndarray, sun: Sun | None, ev100: float | None = None,
 
 
 def write_preview(output: Path, image: PreviewImage, ev100: float, attributes: dict, *,
-                  png: Path | None, alpha: bool = False) -> list[Path]:
-    """The linear EXR (RGB, or RGBA with `alpha`) and the exposed, tone-mapped PNG."""
+                  png: Path | None, alpha: bool = False, labels: list[tuple[int, int, str]] = (),
+                  label_px: int = 12) -> list[Path]:
+    """The linear EXR (RGB, or RGBA with `alpha`) and the exposed, tone-mapped PNG (with the
+    spheres' labels, drawn with a dark outline so that they read on any background)."""
     rgb = image.radiance
     pixels = np.concatenate([rgb, image.alpha[..., None]], axis=-1) if alpha else rgb
     write_exr(output, pixels, channels=["R", "G", "B", "A"] if alpha else ["R", "G", "B"], attributes=attributes)
     written = [output]
     if png is not None:
-        write_png(png, to_srgb8(rgb, exposure_from_ev100(ev100), image.alpha if alpha else None))
+        picture = to_srgb8(rgb, exposure_from_ev100(ev100), image.alpha if alpha else None)
+        if labels:
+            shadow = [(x + dx, y + dy, t) for x, y, t in labels for dx, dy in ((1, 1), (-1, 1), (1, -1), (-1, -1))]
+            picture = draw_text(picture, shadow, size=label_px, color=(0.0, 0.0, 0.0, 1.0))
+            picture = draw_text(picture, labels, size=label_px, color=(1.0, 1.0, 1.0, 1.0))
+        write_png(png, picture)
         written.append(png)
     return written
 
@@ -279,7 +323,9 @@ def _write_all(options: PreviewOptions, result: PreviewResult) -> None:
                   "pbrtool:units": RADIANCE_UNITS, "pbrtool:inputs": inputs_record(inputs) or "none (built-in chart)",
                   "pbrtool:content": f"the preview, {options.mode} mode"}
     output = options.output
-    result.files += write_preview(output, main, result.ev100, attributes, png=options.png_path, alpha=options.alpha)
+    sheet = {"labels": sphere_labels(result.labels, result.columns, options.size), "label_px": label_size(options.size)}
+    result.files += write_preview(output, main, result.ev100, attributes, png=options.png_path, alpha=options.alpha,
+                                  **sheet)
     if options.mode == "reference" and main.standard_error is not None:
         path = _side_name(output, "_stderr.exr")
         write_exr(path, main.standard_error, channels=["R", "G", "B"], attributes={
@@ -299,7 +345,8 @@ def _write_compare(options: PreviewOptions, result: PreviewResult, attributes: d
     result.files += write_preview(path, reference, result.ev100, {
         **attributes, "pbrtool:mode": "reference", "pbrtool:spp": spp,
         "pbrtool:content": f"the Monte Carlo reference of --compare, {spp} samples per pixel"},
-        png=path.with_suffix(".png") if options.png_path is not None else None, alpha=options.alpha)
+        png=path.with_suffix(".png") if options.png_path is not None else None, alpha=options.alpha,
+        labels=sphere_labels(result.labels, result.columns, options.size), label_px=label_size(options.size))
     path = _side_name(output, "_reference_stderr.exr")
     write_exr(path, reference.standard_error, channels=["R", "G", "B"], attributes={
         **attributes, "pbrtool:mode": "reference", "pbrtool:content": "per-pixel standard error of the reference",
@@ -336,12 +383,14 @@ def error_picture(luminance: np.ndarray, mask: np.ndarray) -> np.ndarray:
 def preview(options: PreviewOptions, progress: Progress | None = None) -> PreviewResult:
     """Render, expose and write a preview (progress in rows of the cells, per mode)."""
     options.check()
-    materials = [m for _, m in load_materials(options.materials)]
-    spheres, columns = sphere_materials(materials, options.grid)
+    loaded = load_materials(options.materials)
+    spheres, columns, labels = sphere_materials([m for _, m in loaded], options.grid,
+                                                [m.name or name for name, m in loaded])
     images, reference_spp, sh, sun = _render_modes(options, spheres, columns, progress)
     ev100 = choose_ev100(sh, sun, options.ev100, options.camera)
     metrics = _compare_metrics(images, images["fast"].sphere_mask, reference_spp) if options.compare else None
-    result = PreviewResult(images, options.mode, ev100, len(spheres), metrics=metrics)
+    result = PreviewResult(images, options.mode, ev100, len(spheres), metrics=metrics,
+                           labels=labels if options.labels else [], columns=max(1, min(columns, len(spheres))))
     if options.output is not None:
         with output_errors():
             _write_all(options, result)

@@ -21,7 +21,7 @@ from pbrtool.io.sh_json import read_sh_json, write_sh_json
 from pbrtool.jobs.dfg import DfgSettings, bake_dfg
 from pbrtool.jobs.lighting import load_environment, read_ibl
 from pbrtool.jobs.prefilter import PrefilterSettings, prefilter_environment
-from pbrtool.jobs.preview import choose_ev100, write_preview
+from pbrtool.jobs.preview import choose_ev100, label_size, sheet_columns, sphere_labels, write_preview
 from pbrtool.jobs.progress import Progress, stage
 from pbrtool.render.model import DfgTable
 from pbrtool.render.preview import PreviewSettings, render_preview
@@ -119,12 +119,14 @@ def _preview(step: Step, target: Path, state: BakeState) -> None:
     levels = state.values.get("ibl") or [np.zeros((6, 4, 4, 3), np.float32)] * 5
     lighting = IblLighting(levels, level_roughness(len(levels)), state.values.get("sh", np.zeros((9, 3))))
     sun = make_sun(scene.sun.direction, scene.sun.lux, scene.sun.kelvin) if scene.sun is not None else None
-    settings = PreviewSettings(cell=scene.camera.size, columns=len(inputs), fov_deg=scene.camera.fov, sun=sun)
+    columns = sheet_columns(len(inputs))
+    settings = PreviewSettings(cell=scene.camera.size, columns=columns, fov_deg=scene.camera.fov, sun=sun)
     with stage(state.progress, "preview", settings.cell * len(inputs)) as advance:
         picture = render_preview(inputs, settings, _background(state), table, lighting, progress=advance)
     ev100 = choose_ev100(state.values.get("sh", state.sh), sun, scene.camera.ev100)
     write_preview(target, picture, ev100, {"pbrtool:version": __version__, "pbrtool:command": state.command,
-                                           "pbrtool:ev100": float(ev100)}, png=target.with_suffix(".png"))
+                                           "pbrtool:ev100": float(ev100)}, png=target.with_suffix(".png"),
+                  labels=sphere_labels(state.loaded.names, columns, settings.cell), label_px=label_size(settings.cell))
 
 
 _RUN = {"dfg": _dfg, "prefilter": _prefilter, "sh": _sh, "preview": _preview}
