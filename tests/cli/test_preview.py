@@ -118,7 +118,9 @@ def test_an_ibl_file_with_latlong_levels_lights_like_the_cube(here):
     """prefilter's own --layout latlong output is read too (its levels resampled to cubes)."""
     assert run("env", "sky", "--width", "128", "-o", "sky.exr").exit_code == 0
     for layout in ("latlong", "cube"):
-        assert run("prefilter", "sky.exr", "--layout", layout, "--size", "16", "-o", f"{layout}.exr", "-q").exit_code == 0
+        assert (
+            run("prefilter", "sky.exr", "--layout", layout, "--size", "16", "-o", f"{layout}.exr", "-q").exit_code == 0
+        )
         assert run("preview", "--ibl", f"{layout}.exr", "--size", "16", "-o", f"p_{layout}.exr", "-q").exit_code == 0
     latlong, cube = (read_image(here / f"p_{layout}.exr")[0] for layout in ("latlong", "cube"))
     assert np.median(np.abs(latlong - cube) / np.maximum(cube, 1e-3)) < 0.05  # the sun aside
@@ -127,9 +129,19 @@ def test_an_ibl_file_with_latlong_levels_lights_like_the_cube(here):
     assert result.exit_code == 1 and "broken.exr" in result.output and "Traceback" not in result.output
 
 
-@pytest.mark.parametrize("args", [["--grid", "shininess=1,2"], ["--grid", "roughness=a"],
-                                  ["--grid", "roughness=2"], ["--sun", "1,2"], ["--aperture", "2"],
-                                  ["--mode", "magic"], ["nothere.json"], ["--seed", "-1"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--grid", "shininess=1,2"],
+        ["--grid", "roughness=a"],
+        ["--grid", "roughness=2"],
+        ["--sun", "1,2"],
+        ["--aperture", "2"],
+        ["--mode", "magic"],
+        ["nothere.json"],
+        ["--seed", "-1"],
+    ],
+)
 def test_usage_errors(here, args):
     assert run("preview", "--env", "white", "--size", "16", *args).exit_code == 2
 
@@ -170,8 +182,12 @@ def test_read_ibl_without_pbrtool_sh_projects_level_zero(here):
     from pbrtool.shading import sh
 
     levels = [envmap.cube_to_image(np.full((6, 16 >> k, 16 >> k, 3), 0.75, np.float32)) for k in range(5)]
-    write_environment_levels(here / "old.exr", levels, "cube", attributes={
-        "pbrtool:levels": 5, "pbrtool:roughness": [0.0, 0.13, 0.29, 0.5, 1.0]})
+    write_environment_levels(
+        here / "old.exr",
+        levels,
+        "cube",
+        attributes={"pbrtool:levels": 5, "pbrtool:roughness": [0.0, 0.13, 0.29, 0.5, 1.0]},
+    )
     lighting = read_ibl(here / "old.exr", scale=2.0)
     d = np.random.default_rng(0).normal(size=(50, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)

@@ -48,7 +48,8 @@ def test_show_of_a_bad_material_is_exit_1_with_positions(tmp_path):
 
 def test_plan_lists_the_steps_as_text_and_json(scene):
     text = pbrtool("plan", scene.name, cwd=scene.parent)
-    assert text.returncode == 0 and "compute dfg.exr" in text.stdout and "compute environment_sh.json" in text.stdout
+    assert text.returncode == 0 and "dfg.exr: compute (why: no output yet)" in text.stdout
+    assert "environment_sh.json: compute" in text.stdout
     steps = json.loads(pbrtool("plan", "--format", "json", scene.name, cwd=scene.parent).stdout)["steps"]
     assert [s["kind"] for s in steps] == ["dfg", "prefilter", "sh", "preview"]
 

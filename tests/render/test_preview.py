@@ -192,4 +192,4 @@ def test_blocks_of_rows_change_nothing_in_fast_mode(monkeypatch):
     rows = []
     image = render_preview(materials, settings, env, DFG, lighting(env), progress=rows.append)
     assert np.array_equal(image.radiance, whole)
-    assert rows == [3] * 6 + [2]
+    assert rows == [3, 3] * 6 + [2, 2]  # rows of each sphere's cell, block by block
