@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import quiet_option
+from pbrtool.cli.options import invocation, quiet_option
 from pbrtool.jobs.env import PRESET_NAMES, write_preset
 
 
@@ -29,6 +29,6 @@ def env(preset, output, width, quiet):
     Example: pbrtool env studio -o studio.exr
     """
     output = output or Path(f"{preset}.exr")
-    write_preset(preset, output, width)
+    write_preset(preset, output, width, invocation())
     if not quiet:
         click.echo(f"wrote {output} ({width}x{width // 2} lat-long, preset {preset!r})")

@@ -167,13 +167,14 @@ def content_hash(path: Path) -> str:
     return digest.hexdigest()
 
 
-def inputs_record(inputs: list[tuple[str, str | Path]]) -> str:
-    """The `pbrtool:inputs` attribute: one line "role path sha256" per input file ('-' and
-    presets are named without a hash)."""
+def inputs_record(inputs: list[tuple]) -> str:
+    """The `pbrtool:inputs` attribute: one line "role name sha256" per input, from (role, path)
+    or (role, name, path) entries, the name as the user wrote it ('-' and presets without a hash)."""
     lines = []
-    for role, path in inputs:
+    for role, *where in inputs:
+        name, path = (where[0], where[-1])
         if str(path) != "-" and Path(path).exists():
-            lines.append(f"{role} {path} sha256:{content_hash(Path(path))}")
+            lines.append(f"{role} {name} sha256:{content_hash(Path(path))}")
         else:
-            lines.append(f"{role} {path}")
+            lines.append(f"{role} {name}")
     return "\n".join(lines)

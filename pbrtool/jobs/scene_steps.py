@@ -17,6 +17,7 @@ from pbrtool.ibl.environment import Environment
 from pbrtool.ibl.irradiance import sh_irradiance
 from pbrtool.ibl.prefilter import level_roughness
 from pbrtool.io.dfg_files import read_dfg_exr
+from pbrtool.io.files import inputs_record
 from pbrtool.io.sh_json import read_sh_json, write_sh_json
 from pbrtool.jobs.dfg import DfgSettings, bake_dfg
 from pbrtool.jobs.lighting import load_environment, read_ibl
@@ -44,6 +45,17 @@ class BakeState:
     command: str
     values: dict = field(default_factory=dict)  # dfg, ibl, sh
     progress: Progress | None = None
+
+    def inputs(self, *, materials: bool) -> str:
+        """pbrtool:inputs of a scene output: the scene file, the environment (and the materials)."""
+        loaded = self.loaded  # names as the scene writes them (relative to it): the same bytes anywhere
+        env = loaded.environment_path()
+        written = loaded.scene.environment.path
+        entries = [("scene", loaded.path.name, loaded.path),
+                   ("environment", written, env if env is not None else written)]
+        if materials:
+            entries += [("material", m, loaded.folder / m) for m in loaded.scene.materials if isinstance(m, str)]
+        return inputs_record(entries)
 
     @functools.cached_property
     def image(self) -> np.ndarray:
@@ -92,7 +104,7 @@ def _prefilter(step: Step, target: Path, state: BakeState) -> dict:
     settings = PrefilterSettings(size=p["face"], levels=p["levels"], samples=p["samples"], computed=computed,
                                  half=half, clamp=half, output=target, command=state.command)
     result = prefilter_environment(state.environment, settings, state.loaded.scene.environment.path, sh=state.sh,
-                                   progress=state.progress)
+                                   progress=state.progress, inputs=state.inputs(materials=False))
     state.values["ibl"] = result.levels
     return _measure_prefilter(state.environment, result, computed, step.expected_error)
 
@@ -124,8 +136,9 @@ def _preview(step: Step, target: Path, state: BakeState) -> None:
     with stage(state.progress, "preview", settings.cell * len(inputs)) as advance:
         picture = render_preview(inputs, settings, _background(state), table, lighting, progress=advance)
     ev100 = choose_ev100(state.values.get("sh", state.sh), sun, scene.camera.ev100)
-    write_preview(target, picture, ev100, {"pbrtool:version": __version__, "pbrtool:command": state.command,
-                                           "pbrtool:ev100": float(ev100)}, png=target.with_suffix(".png"),
+    attributes = {"pbrtool:version": __version__, "pbrtool:command": state.command, "pbrtool:ev100": float(ev100),
+                  "pbrtool:inputs": state.inputs(materials=True)}
+    write_preview(target, picture, ev100, attributes, png=target.with_suffix(".png"),
                   labels=sphere_labels(state.loaded.names, columns, settings.cell), label_px=label_size(settings.cell))
 
 
