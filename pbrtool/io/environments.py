@@ -18,7 +18,8 @@ import OpenImageIO as oiio
 
 from pbrtool.errors import InputError
 from pbrtool.io.files import atomic_path
-from pbrtool.io.images import HALF_MAX, ImageWriteError, _set_attribute
+from pbrtool.io.images import ImageWriteError, _set_attribute
+from pbrtool.io.limits import HALF_MAX
 
 __all__ = [
     "EnvironmentFileError",

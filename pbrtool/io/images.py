@@ -15,10 +15,10 @@ import OpenImageIO as oiio
 
 from pbrtool.errors import OutputError
 from pbrtool.io.files import atomic_path
+from pbrtool.io.limits import HALF_MAX
 
 __all__ = ["ImageWriteError", "write_exr", "write_png", "read_image", "read_attributes", "HALF_MAX", "draw_text"]
 
-HALF_MAX = 65504.0
 
 
 class ImageWriteError(OutputError):

@@ -36,6 +36,7 @@ import numpy as np
 
 from pbrtool.errors import InputError, OutputError
 from pbrtool.io.files import atomic_path
+from pbrtool.io.limits import B10F_MAX, HALF_MAX
 
 __all__ = ["KTX1_FORMATS", "KTX2_FORMATS", "KtxCube", "write_ktx1", "read_ktx1", "write_ktx2", "read_ktx2",
            "encode_r11g11b10f", "decode_r11g11b10f", "format_limit"]
@@ -68,15 +69,12 @@ KTX1_FORMATS = {
 # VkFormat values (vulkan_core.h): VK_FORMAT_R16G16B16A16_SFLOAT, VK_FORMAT_R32G32B32A32_SFLOAT
 KTX2_FORMATS = {"rgba16f": (97, 2), "rgba32f": (109, 4)}
 
-R11_MAX = 65024.0  # (2 - 2^-6) 2^15, the largest 11-bit unsigned float
-B10_MAX = 64512.0  # (2 - 2^-5) 2^15, the largest 10-bit unsigned float
-HALF_MAX = 65504.0
 
 
 def format_limit(name: str) -> float:
     """The largest value a pixel format holds (float32: the float32 maximum)."""
     if name == "r11f_g11f_b10f":
-        return B10_MAX  # the blue channel's limit binds first
+        return B10F_MAX  # the blue channel's limit binds first
     return HALF_MAX if name.endswith("16f") else float(np.finfo(np.float32).max)
 
 

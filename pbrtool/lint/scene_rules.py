@@ -10,6 +10,7 @@ from pydantic import ValidationError
 from pbrtool.errors import InputError
 from pbrtool.ibl.levels import levels_read
 from pbrtool.ibl.presets import PRESET_NAMES
+from pbrtool.io.limits import HALF_MAX
 from pbrtool.io.manifest import read_manifest
 from pbrtool.lazy import environment_reader
 from pbrtool.lint.registry import RULES, Hit, rule, schema_rule
@@ -20,7 +21,6 @@ from pbrtool.scene.schema import Scene
 
 __all__ = ["is_scene", "scene_hits", "SCENE_RULES"]
 
-HALF_MAX = 65504.0
 
 
 @rule(
