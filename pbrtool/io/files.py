@@ -58,17 +58,18 @@ class _GitIgnore:
 
     def ignored(self, path: Path, is_dir: bool) -> bool:
         path = path.resolve()
-        verdict = False
-        for folder in reversed(path.parents):
-            if folder != self.top and self.top not in folder.parents:
-                continue
+        try:
+            parts = path.relative_to(self.top).parts
+        except ValueError:
+            return False
+        verdict, folder = False, self.top
+        for depth in range(len(parts)):  # the folders from the top down to the path's own
             spec = self._spec(folder)
-            if spec is None:
-                continue
-            relative = path.relative_to(folder).as_posix() + ("/" if is_dir else "")
-            include = spec.check_file(relative).include
-            if include is not None:
-                verdict = include
+            if spec is not None:
+                include = spec.check_file("/".join(parts[depth:]) + ("/" if is_dir else "")).include
+                if include is not None:
+                    verdict = include
+            folder = folder / parts[depth]
         return verdict
 
 
