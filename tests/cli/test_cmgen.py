@@ -17,7 +17,8 @@ from tests.io import ktx_reference as ref
 
 CMGEN = shutil.which("cmgen")
 PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
-pytestmark = pytest.mark.skipif(CMGEN is None, reason="cmgen not installed (apt-get install libfilament-tools)")
+pytestmark = [pytest.mark.skipif(CMGEN is None, reason="cmgen not installed (apt-get install libfilament-tools)"),
+              pytest.mark.slow]
 
 # cmgen's own error on maps like these (1024 GGX samples, prefiltered importance sampling):
 # a few percent median on the prefiltered levels (README, "Accuracy and speed")

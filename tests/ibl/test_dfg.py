@@ -153,6 +153,7 @@ def test_sizes(size):
     assert table.shape == (size, size, 2) and np.all(np.isfinite(table))
 
 
+@pytest.mark.slow  # the scipy reference fixture takes ~20 s
 def test_estimated_error_tracks_the_true_error(references):
     """The estimate printed by bake-dfg is of the right size (it is measured, not assumed)."""
     coarse = dfg.DfgQuality("quadrature", 144)

@@ -206,6 +206,7 @@ def test_prefiltered_levels_at_texel_centers_match_brute_force(tmp_path, analyti
         assert np.abs(got - edge).max() / expected.max() > 2 * PREFILTER_GOAL, k
 
 
+@pytest.mark.slow
 def test_preview_reads_a_ktx2_cube_and_a_ktx_folder(tmp_path, analytic_map):
     """`preview --ibl` takes pbrtool's KTX outputs: the sphere matches the one lit by the OpenEXR file."""
     def run(*args):
