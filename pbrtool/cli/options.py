@@ -12,6 +12,7 @@ from pathlib import Path
 import click
 from tqdm import tqdm
 
+from pbrtool import __version__
 from pbrtool.errors import PbrtoolError, UsageError
 
 __all__ = ["CommandError", "as_click_error", "progress_factory", "quiet_option", "json_option", "echo_json",
@@ -76,5 +77,6 @@ def invocation() -> str | None:
 
 
 def echo_json(document: dict) -> None:
-    """One JSON object on standard output (paths as strings)."""
-    click.echo(json.dumps(document, indent=2, default=str))
+    """One JSON object on standard output (paths as strings), marked as pbrtool's by its
+    "pbrtool" key, so that `pbrtool lint` skips it if it is saved among materials."""
+    click.echo(json.dumps({"pbrtool": __version__, **document}, indent=2, default=str))
