@@ -62,11 +62,13 @@ def test_lint_of_a_folder_skips_what_pbrtool_wrote(tmp_path):
     write_scene(tmp_path)
     pbrtool("bake", "-q", "scene.json", cwd=tmp_path)
     pbrtool("lint", "--format", "json", "-o", "report.json", ".", cwd=tmp_path)
+    (tmp_path / "bake.json").write_text(pbrtool("bake-dfg", "--size", "4", "--json", "-o", "d.exr", cwd=tmp_path).stdout)
     result = pbrtool("lint", "--format", "json", ".", cwd=tmp_path)
     report = json.loads(result.stdout)
     linted = sorted(Path(f["path"]).name for f in report["files"])
     assert linted == ["red.json", "scene.json"]
-    assert {Path(s["path"]).name for s in report["skipped"]} == {"manifest.json", "environment_sh.json", "report.json"}
+    assert {Path(s["path"]).name for s in report["skipped"]} == {"manifest.json", "environment_sh.json", "report.json",
+                                                                 "bake.json"}
     assert all(s["why"] == "written by pbrtool" for s in report["skipped"])
 
 
