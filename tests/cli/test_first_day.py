@@ -62,7 +62,8 @@ def test_lint_of_a_folder_skips_what_pbrtool_wrote(tmp_path):
     write_scene(tmp_path)
     pbrtool("bake", "-q", "scene.json", cwd=tmp_path)
     pbrtool("lint", "--format", "json", "-o", "report.json", ".", cwd=tmp_path)
-    (tmp_path / "bake.json").write_text(pbrtool("bake-dfg", "--size", "4", "--json", "-o", "d.exr", cwd=tmp_path).stdout)
+    saved = pbrtool("bake-dfg", "--size", "4", "--json", "-o", "d.exr", cwd=tmp_path).stdout
+    (tmp_path / "bake.json").write_text(saved)
     result = pbrtool("lint", "--format", "json", ".", cwd=tmp_path)
     report = json.loads(result.stdout)
     linted = sorted(Path(f["path"]).name for f in report["files"])
