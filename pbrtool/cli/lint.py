@@ -9,7 +9,15 @@ import click
 
 from pbrtool.cli.options import quiet_option
 from pbrtool.errors import UsageError
-from pbrtool.jobs.lint import FORMATS, LintSettings, format_report, parse_rules, parse_severities, save_report
+from pbrtool.jobs.lint import (
+    FORMATS,
+    LintSettings,
+    check_report_path,
+    format_report,
+    parse_rules,
+    parse_severities,
+    save_report,
+)
 from pbrtool.jobs.lint import lint as lint_job
 
 
@@ -71,6 +79,8 @@ def lint(paths, output_format, profile, target, select, ignore, severity, fail_o
     settings = LintSettings(profile=profile, target=target, select=select, ignore=ignore, severity=severity,
                             fail_on=fail_on, use_config=not no_config, exclude=tuple(exclude),
                             respect_gitignore=not no_gitignore)
+    if output is not None:
+        check_report_path(output, paths)
     result = lint_job(paths, settings)
     to_terminal = output is None and sys.stdout.isatty()
     text = format_report(result, output_format, style=click.style if to_terminal else None, summary=not quiet)

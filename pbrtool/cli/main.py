@@ -69,6 +69,9 @@ class LazyGroup(click.Group):
             return super().invoke(ctx)
         except PbrtoolError as error:
             raise as_click_error(error) from None
+        except KeyboardInterrupt:  # Ctrl-C: no traceback, and 130 as shells expect (128 + SIGINT)
+            click.echo("interrupted", err=True)
+            ctx.exit(130)
 
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shlex
 import shutil
 import sys
@@ -16,7 +17,8 @@ from pbrtool import __version__
 from pbrtool.errors import PbrtoolError, UsageError
 
 __all__ = ["CommandError", "as_click_error", "progress_factory", "quiet_option", "json_option", "echo_json",
-           "invocation", "say"]
+           "invocation", "say",
+           "FiniteFloat", "finite"]
 
 
 class CommandError(click.ClickException):
@@ -60,6 +62,22 @@ def say(message: str, quiet: bool = False, err: bool = False) -> None:
         tqdm.write(message, file=sys.stderr if err else sys.stdout)
     else:
         click.echo(message, err=err)
+
+
+class FiniteFloat(click.FloatRange):
+    """A float option that refuses NaN and infinity (which compare as in range) at parse time."""
+
+    name = "finite float"
+
+    def convert(self, value, param, ctx):
+        number = super().convert(value, param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return number
+
+
+def finite(low: float | None = None, high: float | None = None, **open_ends) -> FiniteFloat:
+    return FiniteFloat(low, high, **open_ends)
 
 
 quiet_option = click.option("-q", "--quiet", is_flag=True, help="No progress bar, no summary.")

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import echo_json, invocation, json_option, progress_factory, quiet_option
+from pbrtool.cli.options import echo_json, finite, invocation, json_option, progress_factory, quiet_option
 from pbrtool.jobs.prefilter import FORMATS, PIXEL_FORMATS, QUALITIES, PrefilterSettings
 from pbrtool.jobs.prefilter import prefilter as prefilter_job
 
@@ -43,7 +43,7 @@ def _power_of_two(ctx, param, value):
               help="Quadrature nodes per texel (overrides --quality).")
 @click.option("--layout", type=click.Choice(["cube", "latlong"]), default="cube", show_default=True,
               help="cube: six faces as a 1:6 strip; latlong: 4 w x 2 w levels (both in OpenEXR's envmap convention).")
-@click.option("--rotate", type=float, default=0.0, show_default=True, metavar="DEGREES",
+@click.option("--rotate", type=finite(-1e6, 1e6), default=0.0, show_default=True, metavar="DEGREES",
               help="Turn the input environment about +Y first.")
 @click.option("--sh", "sh_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write 9 RGB SH irradiance coefficients (JSON).")

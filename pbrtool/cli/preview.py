@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import echo_json, invocation, json_option, progress_factory, quiet_option
+from pbrtool.cli.options import echo_json, finite, invocation, json_option, progress_factory, quiet_option
 from pbrtool.jobs.preview import GRID_PARAMETERS, PreviewOptions, PreviewResult
 from pbrtool.jobs.preview import preview as preview_job
 
@@ -19,7 +20,10 @@ def _grid(ctx, param, values):
         if not sep or name not in GRID_PARAMETERS:
             raise click.BadParameter(f"{value!r}: write NAME=v1,v2,... with NAME one of {', '.join(GRID_PARAMETERS)}")
         try:
-            sweeps.append((name, tuple(float(v) for v in numbers.split(","))))
+            values = tuple(float(v) for v in numbers.split(","))
+            if not all(math.isfinite(v) for v in values):
+                raise ValueError
+            sweeps.append((name, values))
         except ValueError:
             raise click.BadParameter(f"{value!r}: the values must be numbers separated by commas") from None
     if len(sweeps) > 2:
@@ -34,6 +38,8 @@ def _direction(ctx, param, value):
         x, y, z = (float(v) for v in value.split(","))
     except ValueError:
         raise click.BadParameter(f"{value!r}: write X,Y,Z towards the sun, e.g. 0.3,0.8,0.5") from None
+    if not all(math.isfinite(c) for c in (x, y, z)):
+        raise click.BadParameter(f"{value!r}: the components must be finite numbers")
     if x == y == z == 0:
         raise click.BadParameter("the sun direction cannot be zero")
     return (x, y, z)
@@ -84,7 +90,7 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
 @click.option("--no-png", is_flag=True, help="Do not write the PNG.")
 @click.option("--no-labels", is_flag=True, help="Do not name the spheres in the PNG (names and swept values).")
 @click.option("--size", type=click.IntRange(16, 4096), default=256, show_default=True, help="Pixels per sphere.")
-@click.option("--fov", type=click.FloatRange(1.0, 120.0), default=None, help="Perspective field of view (degrees).")
+@click.option("--fov", type=finite(1.0, 120.0), default=None, help="Perspective field of view (degrees).")
 @click.option("--alpha", is_flag=True, help="Transparent background (RGBA output).")
 @click.option("--grid", multiple=True, callback=_grid, metavar="NAME=v1,v2,...",
               help="Sweep a parameter, one sphere a value (twice: columns, then rows).")
@@ -100,17 +106,17 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
                    "(pbrtool prefilter --format ktx, or cmgen -x): the fast mode's specular (its levels) and "
                    "diffuse (its SH) light; without --env also the background (its level 0).")
 @click.option("--sun", callback=_direction, default=None, metavar="X,Y,Z", help="Add a directional sun from X,Y,Z.")
-@click.option("--sun-lux", type=click.FloatRange(0, None), default=100000.0, show_default=True,
+@click.option("--sun-lux", type=finite(0, None), default=100000.0, show_default=True,
               help="The sun's illuminance (lux) on a surface facing it.")
-@click.option("--sun-kelvin", type=click.FloatRange(1000, 40000), default=5800.0, show_default=True,
+@click.option("--sun-kelvin", type=finite(1000, 40000), default=5800.0, show_default=True,
               help="The sun's colour temperature (K).")
-@click.option("--env-scale", type=click.FloatRange(0, None), default=1.0, show_default=True,
+@click.option("--env-scale", type=finite(0, None), default=1.0, show_default=True,
               help="Multiply the environment's radiance (nits).")
-@click.option("--ev100", type=float, default=None, help="Exposure for the PNG [default: automatic].")
-@click.option("--aperture", type=click.FloatRange(0.5, 64), default=None, help="f-stop (with --shutter, --iso).")
-@click.option("--shutter", type=click.FloatRange(1e-6, 60), default=None, help="Seconds.")
+@click.option("--ev100", type=finite(-30, 40), default=None, help="Exposure for the PNG [default: automatic].")
+@click.option("--aperture", type=finite(0.5, 64), default=None, help="f-stop (with --shutter, --iso).")
+@click.option("--shutter", type=finite(1e-6, 60), default=None, help="Seconds.")
 @click.option(
-    "--iso", type=click.FloatRange(25, 409600), default=None, help="Sensitivity (with --aperture, --shutter)."
+    "--iso", type=finite(25, 409600), default=None, help="Sensitivity (with --aperture, --shutter)."
 )
 @click.option("--no-energy-compensation", is_flag=True, help="Single-scattering specular only.")
 @click.option(

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import CommandError, echo_json, json_option, progress_factory, quiet_option, say
+from pbrtool.cli.options import CommandError, echo_json, finite, json_option, progress_factory, quiet_option, say
 from pbrtool.jobs.scene import PlannedScene, bake_scenes, plan_scene
 
-ACCURACY = click.FloatRange(0, 1, min_open=True, max_open=True)
+ACCURACY = finite(0, 1, min_open=True, max_open=True)
 
 
 def _plan_json(planned: PlannedScene) -> str:

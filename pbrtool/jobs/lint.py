@@ -17,6 +17,7 @@ from pbrtool.lint.registry import SEVERITIES
 from pbrtool.lint.report import FORMATS, format_json, format_sarif, format_text
 
 __all__ = [
+    "check_report_path",
     "LintSettings",
     "LintResult",
     "lint",
@@ -150,6 +151,18 @@ def format_report(result: LintResult, output_format: str = "text",
     if output_format == "sarif":
         return format_sarif(result.reports)
     return format_text(result.reports, style=style or (lambda text, **_: text), with_summary=summary)
+
+
+def check_report_path(path: Path, paths: Sequence[str | Path]) -> None:
+    """UsageError if the report would replace a file being linted (named, or inside a folder named)."""
+    target = Path(path).resolve()
+    for given in paths:
+        if str(given) == "-":
+            continue
+        resolved = Path(given).resolve()
+        if target == resolved or (resolved.is_dir() and target.exists() and resolved in target.parents
+                                  and target.suffix == ".json" and not is_pbrtool_output(target.read_bytes())):
+            raise UsageError(f"{path} is one of the files being linted; write the report elsewhere", option="-o")
 
 
 def save_report(text: str, path: Path) -> None:

@@ -81,9 +81,12 @@ class PrefilterSettings:
             raise UsageError(f"{self.level_count} levels need a face of at least {2 ** (self.level_count - 1)}",
                              option="--levels")
         self._check_format()
-        for target in (self.output, self.sh_path, self.irradiance_path):
-            if source is not None and target is not None and Path(target).resolve() == Path(source).resolve():
+        targets = [t for t in (self.output, self.sh_path, self.irradiance_path) if t is not None]
+        for target in targets:
+            if source is not None and Path(target).resolve() == Path(source).resolve():
                 raise UsageError(f"{target} is the input; choose another output name")
+        if len({Path(t).resolve() for t in targets}) < len(targets):
+            raise UsageError("-o, --sh and --irradiance must be different files", option="--sh")
 
     def _check_format(self) -> None:
         if self.output_format not in FORMATS:

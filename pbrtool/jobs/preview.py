@@ -86,6 +86,30 @@ class PreviewOptions:
             raise UsageError("--ibl is for the fast mode", option="--ibl")
         if len(self.grid) > 2:
             raise UsageError("at most two --grid sweeps (columns, then rows)", option="--grid")
+        self._check_outputs()
+
+    def _outputs(self) -> list[Path]:
+        if self.output is None:
+            return []
+        side = ["_stderr.exr"] if self.mode == "reference" else []
+        side += ["_reference.exr", "_reference.png", "_reference_stderr.exr", "_error.exr", "_error.png"] \
+            if self.compare else []
+        return [self.output, *([self.png_path] if self.png_path else []),
+                *(self.output.with_name(self.output.stem + s) for s in side)]
+
+    def _check_outputs(self) -> None:
+        """No output may replace an input, and no two outputs may share a path."""
+        inputs = {Path(p).resolve(): str(p) for p in [*self.materials, self.env, self.ibl]
+                  if p is not None and str(p) != "-" and Path(p).exists()}
+        seen: dict[Path, Path] = {}
+        for path in self._outputs():
+            resolved = Path(path).resolve()
+            if resolved in inputs:
+                raise UsageError(f"{path} is the input {inputs[resolved]}; choose another output name", option="-o")
+            if resolved in seen:
+                raise UsageError(f"{seen[resolved]} and {path} would be the same file; give the PNG another name",
+                                 option="--png")
+            seen[resolved] = path
 
     @property
     def png_path(self) -> Path | None:

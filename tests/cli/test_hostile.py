@@ -1,0 +1,81 @@
+"""Hostile inputs that once went through (issue 18, first part): non-finite option values, outputs
+that would replace inputs or each other, and Ctrl-C. Each is a real process with a timeout: exit
+2 (or 130), a one-line message, no traceback, no input changed."""
+
+from __future__ import annotations
+
+import hashlib
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
+MATERIALS = Path(__file__).resolve().parents[2] / "materials"
+
+
+def pbrtool(*args, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([PBRTOOL, *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=120)
+
+
+def digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.mark.parametrize("args", [
+    ["--env-scale", "nan"], ["--env-scale", "inf"], ["--sun", "0,1,0", "--sun-lux", "nan"],
+    ["--sun", "nan,nan,nan"], ["--sun", "inf,0,0"], ["--sun", "0,1,0", "--sun-kelvin", "nan"],
+    ["--ev100", "nan"], ["--ev100", "1e308"], ["--aperture", "nan", "--shutter", "1", "--iso", "100"],
+    ["--fov", "nan"], ["--grid", "roughness=nan"], ["--grid", "roughness=inf"],
+])
+def test_non_finite_preview_options_are_usage_errors(tmp_path, args):
+    result = pbrtool("preview", "--size", "16", *args, cwd=tmp_path)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert not list(tmp_path.iterdir())  # nothing written
+
+
+@pytest.mark.parametrize("args", [["prefilter", "IN", "--rotate", "nan"], ["plan", "IN", "--accuracy", "nan"]])
+def test_non_finite_options_of_other_commands(tmp_path, args):
+    (tmp_path / "in.json").write_text("{}")
+    pbrtool("env", "white", "--width", "8", "-o", "w.exr", cwd=tmp_path)
+    args = [{"prefilter": "w.exr", "plan": "in.json"}[args[0]] if a == "IN" else a for a in args]
+    result = pbrtool(*args, cwd=tmp_path)
+    assert result.returncode == 2 and "finite" in result.stderr
+
+
+def test_outputs_never_replace_inputs_or_each_other(tmp_path):
+    pbrtool("env", "sky", "--width", "32", "-o", "env.exr", cwd=tmp_path)
+    pbrtool("prefilter", "env.exr", "--size", "8", "-o", "x_ibl.exr", "-q", cwd=tmp_path)
+    (tmp_path / "f.json").write_text('{"roughness": 0.5}')
+    before = {name: digest(tmp_path / name) for name in ("env.exr", "x_ibl.exr", "f.json")}
+    cases = [
+        ["preview", "--env", "env.exr", "-o", "env.exr"],
+        ["preview", "--env", "env.exr", "--png", "env.exr"],
+        ["preview", "--ibl", "x_ibl.exr", "-o", "x_ibl.exr"],
+        ["preview", "f.json", "-o", "f.json"],
+        ["preview", "-o", "x.exr", "--png", "x.exr"],
+        ["lint", "-o", "f.json", "f.json"],
+        ["lint", "-o", "f.json", "."],
+        ["prefilter", "env.exr", "-o", "same.exr", "--sh", "same.exr"],
+        ["prefilter", "env.exr", "-o", "env.exr"],
+    ]
+    for case in cases:
+        result = pbrtool(*case, "--size", "16", cwd=tmp_path) if case[0] != "lint" else pbrtool(*case, cwd=tmp_path)
+        assert result.returncode == 2, (case, result.stderr)
+        assert "Traceback" not in result.stderr and result.stderr.startswith(("Error", "Usage")), case
+    assert before == {name: digest(tmp_path / name) for name in before}
+    assert not (tmp_path / "x.exr").exists() and not (tmp_path / "same.exr").exists()
+
+
+def test_ctrl_c_exits_130_and_leaves_no_temporary(tmp_path):
+    process = subprocess.Popen([PBRTOOL, "preview", MATERIALS / "gold.json", "--mode", "reference", "--samples",
+                                "4096", "--size", "256", "-q", "-o", "r.exr"], cwd=tmp_path,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(3)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and "Traceback" not in err and "interrupted" in err
+    assert list(tmp_path.iterdir()) == []
