@@ -166,8 +166,7 @@ def _scatter(directions: NDArray, weights: NDArray, values: NDArray, size: int,
 def cube_texels(cube: NDArray) -> tuple[NDArray, NDArray, NDArray]:
     """(unit directions, solid angles, values) of every texel of an internal cube."""
     size = cube.shape[1]
-    d = envmap.cube_directions(size).reshape(-1, 3)
-    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    d = envmap.unit_cube_directions(size)
     omega = np.broadcast_to(envmap.cube_solid_angles(size), (6, size, size)).reshape(-1)
     return d, omega, cube.reshape(-1, cube.shape[-1])
 

@@ -27,6 +27,7 @@ __all__ = [
     "latlong_position",
     "latlong_lookup",
     "cube_directions",
+    "unit_cube_directions",
     "cube_solid_angles",
     "cube_position",
     "cube_lookup",
@@ -126,6 +127,12 @@ def cube_directions(size: int) -> NDArray:
         (a, b, one), (a, b, -one),
     ]
     return np.stack([np.stack(f, axis=-1) for f in faces])
+
+
+def unit_cube_directions(size: int) -> NDArray:
+    """Unit directions [6 S S, 3] of cube texels (cube_directions, normalized and flattened)."""
+    d = cube_directions(size).reshape(-1, 3)
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
 def _solid_angle_corner(x: NDArray, y: NDArray) -> NDArray:

@@ -84,8 +84,7 @@ def irradiance_in(environment: Environment, directions: NDArray, source_face: in
 
 def irradiance_cube(environment: Environment, face: int = 32, source_face: int = 32) -> NDArray:
     """An internal cube [6, face, face, 3] of E(n)/pi (OpenEXR's edge-sampled texels)."""
-    d = envmap.cube_directions(face).reshape(-1, 3)
-    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    d = envmap.unit_cube_directions(face)
     return irradiance_in(environment, d, source_face).reshape(6, face, face, 3).astype(np.float32)
 
 

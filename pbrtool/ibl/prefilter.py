@@ -225,8 +225,7 @@ def _level_directions(layout: str, w: int, mirror: bool) -> tuple[tuple[int, ...
     if layout == "gpu":
         return (6, w, w), face_directions(w, mirror).reshape(-1, 3)
     if layout == "cube":
-        d = envmap.cube_directions(w).reshape(-1, 3)
-        return (6, w, w), d / np.linalg.norm(d, axis=-1, keepdims=True)
+        return (6, w, w), envmap.unit_cube_directions(w)
     d = envmap.latlong_directions(4 * w, 2 * w).reshape(-1, 3)
     return (2 * w, 4 * w), d / np.linalg.norm(d, axis=-1, keepdims=True)
 

@@ -13,7 +13,7 @@ frame, as cmgen's default mirroring gives; "0": flipped in x, as cmgen --no-mirr
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +22,7 @@ import numpy as np
 from pbrtool import __version__
 from pbrtool.errors import InputError, OutputError
 from pbrtool.io.files import write_text_atomic
-from pbrtool.io.ktx import read_ktx1, write_ktx1
+from pbrtool.io.ktx import read_ktx1, text_value, write_ktx1
 from pbrtool.shading.sh import SHADER_NAMES
 
 __all__ = ["FilamentIbl", "folder_files", "write_filament_ibl", "read_filament_ibl", "sh_text", "sh_key"]
@@ -54,21 +54,19 @@ def sh_text(prescaled: np.ndarray) -> str:
 
 
 def write_filament_ibl(folder: Path, levels: Sequence[np.ndarray], prescaled_sh: np.ndarray, *, mirror: bool,
-                       pixel_format: str = "r11f_g11f_b10f", command: str = "",
-                       inputs: str | None = None) -> list[Path]:
-    """Write the three files (the skybox is level 0); return their paths."""
+                       pixel_format: str = "r11f_g11f_b10f", keys: Mapping[str, bytes] | None = None) -> list[Path]:
+    """Write the three files (the skybox is level 0); return their paths. `keys`: more KTX
+    key/values for both files (provenance)."""
     folder = Path(folder)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise OutputError(f"{folder}: cannot create the folder: {error.strerror or error}") from None
     ibl, skybox, sh_path = folder_files(folder)
-    keys = {"sh": sh_key(prescaled_sh), "pbrtool:mirror": b"1\0" if mirror else b"0\0",
-            "pbrtool:version": __version__.encode() + b"\0", "pbrtool:command": command.encode() + b"\0"}
-    if inputs:
-        keys["pbrtool:inputs"] = inputs.encode() + b"\0"
-    write_ktx1(ibl, levels, pixel_format, keys)
-    write_ktx1(skybox, levels[:1], pixel_format, {k: v for k, v in keys.items() if k != "sh"})
+    common = {"pbrtool:version": text_value(__version__), **(keys or {}),
+              "pbrtool:mirror": text_value(str(int(mirror)))}
+    write_ktx1(ibl, levels, pixel_format, {"sh": sh_key(prescaled_sh), **common})
+    write_ktx1(skybox, levels[:1], pixel_format, common)
     try:
         write_text_atomic(sh_path, sh_text(prescaled_sh))
     except OSError as error:

@@ -121,14 +121,19 @@ def read_attributes(path: Path) -> dict:
 
 
 def draw_text(image: np.ndarray, labels: Sequence[tuple[int, int, str]], size: int = 12,
-              color: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> np.ndarray:
+              color: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0),
+              outline: tuple[float, ...] | None = None) -> np.ndarray:
     """An 8-bit image [H, W, C] with text drawn at (x, y baseline) in OpenImageIO's built-in
-    sans-serif font; the pixels are otherwise unchanged."""
+    sans-serif font, over a one-pixel `outline` in another colour if given (so that it reads on
+    any background); the pixels are otherwise unchanged."""
     pixels = np.ascontiguousarray(image, np.uint8)
     height, width, channels = pixels.shape
     buffer = oiio.ImageBuf(oiio.ImageSpec(width, height, channels, oiio.FLOAT))
     buffer.set_pixels(oiio.ROI(), pixels.astype(np.float32) / 255.0)
-    for x, y, text in labels:
-        oiio.ImageBufAlgo.render_text(buffer, int(x), int(y), text, size, "DroidSans", tuple(color)[:channels])
+    offsets = [((dx, dy), outline) for dx, dy in ((1, 1), (-1, 1), (1, -1), (-1, -1))] if outline else []
+    for (dx, dy), paint in [*offsets, ((0, 0), color)]:
+        for x, y, text in labels:
+            oiio.ImageBufAlgo.render_text(buffer, int(x) + dx, int(y) + dy, text, size, "DroidSans",
+                                          tuple(paint)[:channels])
     out = np.asarray(buffer.get_pixels(oiio.FLOAT)).reshape(height, width, channels)
     return np.round(np.clip(out, 0.0, 1.0) * 255.0).astype(np.uint8)

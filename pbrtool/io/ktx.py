@@ -39,7 +39,7 @@ from pbrtool.io.files import atomic_path
 from pbrtool.io.limits import B10F_MAX, HALF_MAX
 
 __all__ = ["KTX1_FORMATS", "KTX2_FORMATS", "KtxCube", "write_ktx1", "read_ktx1", "write_ktx2", "read_ktx2",
-           "encode_r11g11b10f", "decode_r11g11b10f", "format_limit"]
+           "encode_r11g11b10f", "decode_r11g11b10f", "format_limit", "text_value"]
 
 KTX1_IDENTIFIER = b"\xabKTX 11\xbb\r\n\x1a\n"
 KTX2_IDENTIFIER = b"\xabKTX 20\xbb\r\n\x1a\n"
@@ -148,6 +148,11 @@ def _face_bytes(face: np.ndarray, fmt: _Ktx1Format) -> bytes:
     if pad:
         data = np.concatenate([data, np.zeros((size, pad), np.uint8)], axis=1)
     return data.tobytes()
+
+
+def text_value(text: str) -> bytes:
+    """A key/value string as the specifications recommend it: UTF-8, NUL-terminated."""
+    return text.encode("utf-8") + b"\0"
 
 
 def _key_value_bytes(key_values: Mapping[str, bytes]) -> bytes:

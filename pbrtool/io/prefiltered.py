@@ -94,6 +94,4 @@ def _to_cube(image: np.ndarray, layout: str) -> np.ndarray:
     if layout == "cube":
         return envmap.image_to_cube(image)
     face = image.shape[1] // 4
-    d = envmap.cube_directions(face).reshape(-1, 3)
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
-    return envmap.latlong_lookup(image, d).reshape(6, face, face, 3).astype(np.float32)
+    return envmap.latlong_lookup(image, envmap.unit_cube_directions(face)).reshape(6, face, face, 3).astype(np.float32)

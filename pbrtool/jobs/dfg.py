@@ -109,12 +109,12 @@ def bake_dfg(settings: DfgSettings, progress: Progress | None = None) -> DfgResu
     quality = DfgQuality(settings.method, settings.sample_count)
     with stage(progress, "DFG", settings.size) as advance:
         table = bake(settings.size, cloth=settings.cloth, quality=quality, progress=advance)
-    error = estimate_error(settings.size, table, cloth=settings.cloth, quality=quality)
     image = to_layout(table, settings.layout)
+    stored = table
     if settings.half or settings.output_format == "cmgen":  # what the file holds: half floats
         image = image.astype(np.float16).astype(np.float64)
         stored = from_layout(image, settings.layout)
-        error = estimate_error(settings.size, stored, cloth=settings.cloth, quality=quality)
+    error = estimate_error(settings.size, stored, cloth=settings.cloth, quality=quality)
     attributes = _attributes(settings, error)
     with output_errors():
         files = _write(settings, image, attributes)

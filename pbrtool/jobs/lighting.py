@@ -80,9 +80,7 @@ def _engine_levels(faces: list[np.ndarray], wanted: set[int], mirror: bool, scal
             levels.append(None)
             continue
         w = level.shape[1]
-        d = envmap.cube_directions(w).reshape(-1, 3)
-        d /= np.linalg.norm(d, axis=-1, keepdims=True)
-        cube = gpu_cube.lookup(level[..., :3], d, mirror).reshape(6, w, w, 3)
+        cube = gpu_cube.lookup(level[..., :3], envmap.unit_cube_directions(w), mirror).reshape(6, w, w, 3)
         levels.append((cube * scale).astype(np.float32))
     return levels
 

@@ -19,7 +19,7 @@ from pbrtool.io.environments import read_environment
 from pbrtool.io.filament_ibl import write_filament_ibl
 from pbrtool.io.files import inputs_record, output_errors
 from pbrtool.io.images import write_exr
-from pbrtool.io.ktx import KTX1_FORMATS, KTX2_FORMATS, format_limit, write_ktx1, write_ktx2
+from pbrtool.io.ktx import KTX1_FORMATS, KTX2_FORMATS, format_limit, text_value, write_ktx1, write_ktx2
 from pbrtool.io.prefiltered import write_prefiltered
 from pbrtool.io.sh_json import write_sh_json
 from pbrtool.jobs.progress import Progress, stage
@@ -140,22 +140,9 @@ def _fill_levels(result, computed: set[int], face: int) -> list[np.ndarray]:
         if level is None:
             nearest = min(computed, key=lambda c: abs(c - k))
             w = max(face >> k, 1)
-            d = envmap.cube_directions(w).reshape(-1, 3)
-            d /= np.linalg.norm(d, axis=-1, keepdims=True)
-            levels[k] = envmap.cube_lookup(result.levels[nearest], d).reshape(6, w, w, 3).astype(np.float32)
+            resampled = envmap.cube_lookup(result.levels[nearest], envmap.unit_cube_directions(w))
+            levels[k] = resampled.reshape(6, w, w, 3).astype(np.float32)
     return levels
-
-
-def _write(settings: PrefilterSettings, env: Environment, result: PrefilterResult, attributes: dict) -> None:
-    if settings.output is not None:
-        write_prefiltered(settings.output, result.levels, settings.layout, roughness=result.roughness,
-                          sh=result.sh, attributes=attributes, half=settings.half, clamp=settings.clamp)
-        result.files.append(settings.output)
-    if settings.sh_path is not None:
-        write_sh_json(settings.sh_path, result.sh, attributes["pbrtool:command"])
-        result.files.append(settings.sh_path)
-    if settings.irradiance_path is not None:
-        _write_irradiance(settings, env, attributes, result)
 
 
 def _within_limit(levels: list[np.ndarray], settings: PrefilterSettings, where: str,
@@ -173,9 +160,14 @@ def _within_limit(levels: list[np.ndarray], settings: PrefilterSettings, where: 
     return [np.minimum(level, np.float32(limit)) for level in levels]
 
 
-def _engine_keys(settings: PrefilterSettings, command: str) -> dict[str, bytes]:
-    return {"KTXwriter": f"pbrtool {__version__}".encode() + b"\0", "pbrtool:command": command.encode() + b"\0",
-            "pbrtool:mirror": b"1\0" if settings.mirror else b"0\0"}
+def _engine_keys(settings: PrefilterSettings, attributes: dict) -> dict[str, bytes]:
+    """KTX key/values: the writer, and the provenance the OpenEXR attributes carry."""
+    keys = {"KTXwriter": text_value(f"pbrtool {__version__}"),
+            "pbrtool:command": text_value(attributes["pbrtool:command"]),
+            "pbrtool:mirror": text_value(str(int(settings.mirror)))}
+    if "pbrtool:inputs" in attributes:
+        keys["pbrtool:inputs"] = text_value(attributes["pbrtool:inputs"])
+    return keys
 
 
 def _write_irradiance(settings: PrefilterSettings, env: Environment, attributes: dict, result) -> None:
@@ -187,8 +179,7 @@ def _write_irradiance(settings: PrefilterSettings, env: Environment, attributes:
         pixel_format = settings.texel_format if settings.output_format == kind else DEFAULT_PIXEL_FORMAT[kind]
         faces = _within_limit([irradiance_faces(env, IRRADIANCE_FACE, mirror=settings.mirror)], settings, str(path),
                               pixel_format)
-        keys = _engine_keys(settings, attributes["pbrtool:command"])
-        (write_ktx2 if kind == "ktx2" else write_ktx1)(path, faces, pixel_format, keys)
+        (write_ktx2 if kind == "ktx2" else write_ktx1)(path, faces, pixel_format, _engine_keys(settings, attributes))
     else:
         cube = envmap.cube_to_image(irradiance_cube(env))
         write_exr(path, cube, channels=["R", "G", "B"], half=settings.half,
@@ -198,55 +189,42 @@ def _write_irradiance(settings: PrefilterSettings, env: Environment, attributes:
     result.files.append(path)
 
 
-def _write_engine(settings: PrefilterSettings, env: Environment, result: PrefilterResult, command: str,
-                  inputs: str | None = None) -> None:
+def _write_levels(settings: PrefilterSettings, result: PrefilterResult, attributes: dict) -> None:
+    """The prefiltered levels: an OpenEXR envmap, a Filament IBL folder or a KTX2 cube."""
     output = settings.output
-    if output is not None:
-        result.levels = _within_limit(result.levels, settings, str(output))
-        if settings.output_format == "ktx":
-            frame = result.sh if settings.mirror else mirror_x(result.sh)
-            result.files += write_filament_ibl(output, result.levels, to_shader(frame), mirror=settings.mirror,
-                                               pixel_format=settings.texel_format, command=command, inputs=inputs)
-        else:
-            keys = _engine_keys(settings, command) | ({"pbrtool:inputs": inputs.encode() + b"\0"} if inputs else {})
-            write_ktx2(output, result.levels, settings.texel_format, keys)
-            result.files.append(output)
-
-
-def _prefilter_engine(env: Environment, settings: PrefilterSettings, source_name: str, progress: Progress | None,
-                      sh: np.ndarray | None, replaced: int, inputs: str | None = None) -> PrefilterResult:
-    """GPU cube maps at texel centers for Filament (KTX1 folder) or glTF viewers (KTX2)."""
-    count = settings.level_count
-    with stage(progress, "prefilter", count) as advance:
-        raw = prefilter_levels(env, settings.size, count, layout="gpu", mirror=settings.mirror,
-                               quality=PrefilterQuality(samples=settings.sample_count), progress=advance)
-    coefficients = sh if sh is not None else sh_irradiance(env)
-    result = PrefilterResult(raw.levels, raw.roughness, coefficients, raw.lights, list(range(count)), replaced)
-    command = settings.command_line(source_name)
-    attributes = {"pbrtool:version": __version__, "pbrtool:command": command}
-    with output_errors():
-        _write_engine(settings, env, result, command, inputs)
-        if settings.sh_path is not None:
-            write_sh_json(settings.sh_path, result.sh, command)
-            result.files.append(settings.sh_path)
-        if settings.irradiance_path is not None:
-            _write_irradiance(settings, env, attributes, result)
-    return result
+    if output is None:
+        return
+    if settings.output_format == "exr":
+        write_prefiltered(output, result.levels, settings.layout, roughness=result.roughness, sh=result.sh,
+                          attributes=attributes, half=settings.half, clamp=settings.clamp)
+        result.files.append(output)
+        return
+    result.levels = _within_limit(result.levels, settings, str(output))
+    keys = _engine_keys(settings, attributes)
+    if settings.output_format == "ktx":
+        frame = result.sh if settings.mirror else mirror_x(result.sh)
+        keys.pop("pbrtool:mirror")  # the folder's writer records it
+        result.files += write_filament_ibl(output, result.levels, to_shader(frame), mirror=settings.mirror,
+                                           pixel_format=settings.texel_format, keys=keys)
+    else:
+        write_ktx2(output, result.levels, settings.texel_format, keys)
+        result.files.append(output)
 
 
 def prefilter_environment(env: Environment, settings: PrefilterSettings, source_name: str = "environment",
                           progress: Progress | None = None, sh: np.ndarray | None = None,
                           replaced: int = 0, inputs: str | None = None) -> PrefilterResult:
-    """Prefilter an Environment and write the settings' outputs (SH projected unless given)."""
+    """Prefilter an Environment and write the settings' outputs (SH projected unless given).
+    OpenEXR levels are OpenEXR envmaps; KTX and KTX2 levels GPU faces at texel centers."""
     settings.check()
-    if settings.output_format != "exr":
-        return _prefilter_engine(env, settings, source_name, progress, sh, replaced, inputs)
     count = settings.level_count
     if settings.computed is not None and settings.layout != "cube":
         raise UsageError("computing only some levels needs the cube layout")
+    layout = settings.layout if settings.output_format == "exr" else "gpu"
     with stage(progress, "prefilter", count) as advance:
-        raw = prefilter_levels(env, settings.size, count, layout=settings.layout, needed=settings.computed,
-                               quality=PrefilterQuality(samples=settings.sample_count), progress=advance)
+        raw = prefilter_levels(env, settings.size, count, layout=layout, needed=settings.computed,
+                               mirror=settings.mirror, quality=PrefilterQuality(samples=settings.sample_count),
+                               progress=advance)
     computed = sorted(settings.computed) if settings.computed is not None else list(range(count))
     levels = _fill_levels(raw, set(computed), settings.size) if settings.computed is not None else raw.levels
     coefficients = sh if sh is not None else sh_irradiance(env)  # every source texel
@@ -259,7 +237,12 @@ def prefilter_environment(env: Environment, settings: PrefilterSettings, source_
     if settings.computed is not None:
         attributes["pbrtool:computedLevels"] = computed
     with output_errors():
-        _write(settings, env, result, attributes)
+        _write_levels(settings, result, attributes)
+        if settings.sh_path is not None:
+            write_sh_json(settings.sh_path, result.sh, attributes["pbrtool:command"])
+            result.files.append(settings.sh_path)
+        if settings.irradiance_path is not None:
+            _write_irradiance(settings, env, attributes, result)
     return result
 
 

@@ -249,9 +249,7 @@ def write_preview(output: Path, image: PreviewImage, ev100: float, attributes: d
     if png is not None:
         picture = to_srgb8(rgb, exposure_from_ev100(ev100), image.alpha if alpha else None)
         if labels:
-            shadow = [(x + dx, y + dy, t) for x, y, t in labels for dx, dy in ((1, 1), (-1, 1), (1, -1), (-1, -1))]
-            picture = draw_text(picture, shadow, size=label_px, color=(0.0, 0.0, 0.0, 1.0))
-            picture = draw_text(picture, labels, size=label_px, color=(1.0, 1.0, 1.0, 1.0))
+            picture = draw_text(picture, labels, size=label_px, outline=(0.0, 0.0, 0.0, 1.0))
         write_png(png, picture)
         written.append(png)
     return written

@@ -266,16 +266,12 @@ def test_sun_temperatures_leak_no_library_warning(tmp_path, kelvin):
 
 
 def test_sun_colour_follows_the_black_body():
-    """Planck's law written here: at 1000 K red >> blue, at 40000 K blue > red, and the colour of
-    a black body near D65's temperature is close to white."""
+    """A black body at 1000 K is red (red >> blue), at 40000 K blue (blue > red), and near D65's
+    temperature close to white (tests/render/test_physics.py checks illuminant A's chromaticity)."""
     from pbrtool.render.sun import sun_color
 
     low, mid, high = sun_color(1000), sun_color(6504), sun_color(40000)
     assert low[0] > 3 * low[2] and high[2] > high[0] and np.allclose(mid, 1.0, atol=0.08)
-    # Planck's law ratio of spectral radiance at 450 and 650 nm decides which end is brighter
-    h, c, k = 6.62607015e-34, 2.99792458e8, 1.380649e-23
-    planck = lambda wavelength, t: 1 / wavelength**5 / np.expm1(h * c / (wavelength * k * t))
-    assert (planck(450e-9, 1000) < planck(650e-9, 1000)) and (planck(450e-9, 40000) > planck(650e-9, 40000))
 
 
 # 9. messages ------------------------------------------------------------------------------------
