@@ -38,9 +38,8 @@ def _power_of_two(ctx, param, value):
 @click.option("--levels", type=click.IntRange(1, 12), default=None,
               help="Prefiltered levels, level k at roughness 1 - sqrt(1 - k/(L-1)) [default: 5, down to size/16].")
 @click.option("--quality", type=click.Choice(QUALITIES), default="default", show_default=True,
-              help="Quadrature nodes per texel: draft 24, default 64, high 256.")
-@click.option("--samples", type=click.IntRange(4, 4096), default=None,
-              help="Quadrature nodes per texel (overrides --quality).")
+              help="Speed against accuracy: default median <= 0.5 %, 90th percentile <= 2 % on captured maps; "
+                   "high <= 0.1 % / 0.5 %; draft about 4x faster.")
 @click.option("--layout", type=click.Choice(["cube", "latlong"]), default="cube", show_default=True,
               help="cube: six faces as a 1:6 strip; latlong: 4 w x 2 w levels (both in OpenEXR's envmap convention).")
 @click.option("--rotate", type=finite(-1e6, 1e6), default=0.0, show_default=True, metavar="DEGREES",
@@ -54,7 +53,7 @@ def _power_of_two(ctx, param, value):
 @click.option("--clamp", is_flag=True, help="With --half, clamp values above 65504.")
 @quiet_option
 @json_option
-def prefilter(environment, output, output_format, pixel_format, no_mirror, size, levels, quality, samples, layout,
+def prefilter(environment, output, output_format, pixel_format, no_mirror, size, levels, quality, layout,
               rotate, sh_path, irradiance, sanitize, half, clamp, quiet, as_json):
     """Prefilter an HDR environment for split-sum image-based lighting.
 
@@ -72,7 +71,7 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
       pbrtool prefilter sky.exr --format ktx2 --irradiance sky_lambertian.ktx2
     """
     default = {"exr": f"{environment.stem}_ibl.exr", "ktx": environment.stem, "ktx2": f"{environment.stem}_ibl.ktx2"}
-    settings = PrefilterSettings(size=size, levels=levels, quality=quality, samples=samples, layout=layout,
+    settings = PrefilterSettings(size=size, levels=levels, quality=quality, layout=layout,
                                  rotate=rotate, sanitize=sanitize, half=half, clamp=clamp,
                                  output=output or Path(default[output_format]), sh_path=sh_path,
                                  irradiance_path=irradiance, output_format=output_format, pixel_format=pixel_format,
@@ -82,8 +81,8 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
     if as_json:
         echo_json({"command": "prefilter", "files": result.files, "seconds": round(time.perf_counter() - start, 3),
                    "format": output_format, "levels": settings.level_count,
-                   "roughness": [float(r) for r in result.roughness], "samples": settings.sample_count,
-                   "exact_lights": result.lights, "sanitized_pixels": result.replaced,
+                   "roughness": [float(r) for r in result.roughness], "quality": quality,
+                   "clusters": result.clusters, "sanitized_pixels": result.replaced,
                    "sh": [[float(v) for v in row] for row in result.sh]})
         return
     if quiet:
@@ -96,7 +95,7 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
     else:
         what = f"{output_format} {settings.texel_format} cube, level 0 faces {shape[1]}x{shape[1]}, texel centers"
     click.echo(f"wrote {result.files[0]} ({what}, {settings.level_count} levels, "
-               f"roughness {', '.join(f'{r:.3f}' for r in result.roughness)}; {result.lights} texels as exact "
-               f"lights; {settings.sample_count} nodes/texel; {time.perf_counter() - start:.1f} s)")
+               f"roughness {', '.join(f'{r:.3f}' for r in result.roughness)}; {quality} quality; "
+               f"{time.perf_counter() - start:.1f} s)")
     for extra in result.files[1:]:
         click.echo(f"wrote {extra}")

@@ -26,10 +26,9 @@ from pbrtool.render.split_sum import IblLighting
 from pbrtool.shading.sh import from_shader, mirror_x
 
 __all__ = ["is_preset", "load_environment", "needed_levels", "prefilter_for_preview", "read_ibl",
-           "PREVIEW_IBL_FACE", "PREVIEW_SAMPLES"]
+           "PREVIEW_IBL_FACE"]
 
 PREVIEW_IBL_FACE = 256  # largest face a preview prefilters
-PREVIEW_SAMPLES = 48  # quadrature nodes per texel of level 1 for a preview's own prefilter
 
 
 def is_preset(env: str | Path) -> bool:
@@ -64,11 +63,11 @@ def needed_levels(materials: Iterable[Material], levels: int = DEFAULT_LEVELS) -
 
 def prefilter_for_preview(environment: Environment, cell: int, materials: list[Material] = ()) -> IblLighting:
     """Split-sum lighting prefiltered now (only the levels the materials read), for spheres of
-    `cell` pixels: a face of about half the sphere's size keeps reflections sharp; the pyramid's
-    base is the face itself (pbrtool prefilter goes up to twice as fine, for its accuracy)."""
+    `cell` pixels: a face of about half the sphere's size keeps reflections sharp; the finest
+    clusters are twice as fine as the face (pbrtool prefilter goes down to the source's texels)."""
     size = int(np.clip(1 << max(cell - 1, 1).bit_length() - 1, 16, PREVIEW_IBL_FACE))
-    result = prefilter_levels(environment, size, DEFAULT_LEVELS, quality=PrefilterQuality(samples=PREVIEW_SAMPLES),
-                              source_face=size, needed=needed_levels(materials) if materials else None)
+    result = prefilter_levels(environment, size, DEFAULT_LEVELS, quality=PrefilterQuality("draft", finest=2 * size),
+                              needed=needed_levels(materials) if materials else None)
     return IblLighting(result.levels, result.roughness, sh_irradiance(environment))
 
 

@@ -14,7 +14,8 @@ from pbrtool.ibl.accuracy import LevelErrors, prefilter_errors, random_direction
 from pbrtool.ibl.environment import Environment
 from pbrtool.ibl.irradiance import irradiance_cube, irradiance_faces, sh_irradiance
 from pbrtool.ibl.levels import DEFAULT_LEVELS
-from pbrtool.ibl.prefilter import QUALITY_SAMPLES, PrefilterQuality, prefilter_levels
+from pbrtool.ibl.prefilter import QUALITIES as QUALITY_PRESETS
+from pbrtool.ibl.prefilter import PrefilterQuality, prefilter_levels
 from pbrtool.io.environments import read_environment
 from pbrtool.io.filament_ibl import write_filament_ibl
 from pbrtool.io.files import inputs_record, output_errors
@@ -28,12 +29,12 @@ from pbrtool.shading.sh import mirror_x, to_shader
 __all__ = ["PrefilterSettings", "PrefilterResult", "prefilter", "prefilter_environment", "read_source", "measure",
            "METHOD", "QUALITIES"]
 
-QUALITIES = tuple(QUALITY_SAMPLES)
+QUALITIES = tuple(QUALITY_PRESETS)
 FORMATS = ("exr", "ktx", "ktx2")
 DEFAULT_PIXEL_FORMAT = {"ktx": "r11f_g11f_b10f", "ktx2": "rgba16f"}
 PIXEL_FORMATS = tuple(sorted(set(KTX1_FORMATS) | set(KTX2_FORMATS)))
 IRRADIANCE_FACE = 32
-METHOD = "hybrid: exact light list + GGX-importance quadrature over a filtered pyramid"
+METHOD = "convolution: GGX lobe summed over source texels and first-moment clusters, band by band in distance"
 
 
 @dataclass
@@ -42,8 +43,7 @@ class PrefilterSettings:
 
     size: int = 256  # face size of level 0 (lat-long levels are 4 w x 2 w)
     levels: int | None = None  # None: 5, or fewer for small faces
-    quality: str = "default"
-    samples: int | None = None  # quadrature nodes per texel at level 1 (overrides quality)
+    quality: str = "default"  # draft, default or high (pbrtool.ibl.prefilter.QUALITIES)
     layout: str = "cube"  # or "latlong"
     rotate: float = 0.0  # degrees about +Y
     sanitize: bool = False
@@ -69,12 +69,11 @@ class PrefilterSettings:
     def level_count(self) -> int:
         return self.levels if self.levels is not None else min(DEFAULT_LEVELS, self.size.bit_length())
 
-    @property
-    def sample_count(self) -> int:
-        return self.samples or QUALITY_SAMPLES[self.quality]
-
     def check(self, source: Path | None = None) -> None:
         """UsageError for settings that cannot work together."""
+        if self.quality not in QUALITIES:
+            raise UsageError(f"unknown quality {self.quality!r}; choose one of {', '.join(QUALITIES)}",
+                             option="--quality")
         if self.size < 1 or self.size & (self.size - 1):
             raise UsageError(f"{self.size} is not a power of two", option="--size")
         if self.level_count > self.size.bit_length():
@@ -108,7 +107,7 @@ class PrefilterSettings:
     def command_line(self, source_name: str) -> str:
         return self.command or (
             f"pbrtool prefilter {source_name} --size {self.size} --levels {self.level_count} "
-            f"--samples {self.sample_count} --layout {self.layout} --rotate {self.rotate:g}"
+            f"--quality {self.quality} --layout {self.layout} --rotate {self.rotate:g}"
             + (" --sanitize" if self.sanitize else "") + (" --half" if self.half else "")
             + (" --clamp" if self.clamp else "")
             + (f" --format {self.output_format} --pixel-format {self.texel_format}" if self.texel_format else "")
@@ -120,7 +119,7 @@ class PrefilterResult:
     levels: list[np.ndarray]  # cube [6, w, w, 3] or lat-long [2w, 4w, 3] float32 per level
     roughness: np.ndarray  # perceptual roughness per level
     sh: np.ndarray  # [9, 3] SH irradiance coefficients (pbrtool.io.sh_json's convention)
-    lights: int  # source texels integrated exactly
+    clusters: int  # clusters of the finest level the texels were merged into (about the source's texels)
     computed: list[int]  # levels computed (the others are resampled copies)
     replaced: int = 0  # input pixels sanitized
     files: list[Path] = field(default_factory=list)
@@ -223,15 +222,15 @@ def prefilter_environment(env: Environment, settings: PrefilterSettings, source_
     layout = settings.layout if settings.output_format == "exr" else "gpu"
     with stage(progress, "prefilter", count) as advance:
         raw = prefilter_levels(env, settings.size, count, layout=layout, needed=settings.computed,
-                               mirror=settings.mirror, quality=PrefilterQuality(samples=settings.sample_count),
+                               mirror=settings.mirror, quality=PrefilterQuality(settings.quality),
                                progress=advance)
     computed = sorted(settings.computed) if settings.computed is not None else list(range(count))
     levels = _fill_levels(raw, set(computed), settings.size) if settings.computed is not None else raw.levels
     coefficients = sh if sh is not None else sh_irradiance(env)  # every source texel
-    result = PrefilterResult(levels, raw.roughness, coefficients, raw.lights, computed, replaced)
+    result = PrefilterResult(levels, raw.roughness, coefficients, raw.clusters, computed, replaced)
     attributes = {"pbrtool:version": __version__, "pbrtool:command": settings.command_line(source_name),
                   "pbrtool:source": source_name, "pbrtool:method": METHOD,
-                  "pbrtool:samples": settings.sample_count, "pbrtool:lights": raw.lights}
+                  "pbrtool:quality": settings.quality}
     if inputs is not None:
         attributes["pbrtool:inputs"] = inputs
     if settings.computed is not None:

@@ -101,7 +101,7 @@ def _prefilter(step: Step, target: Path, state: BakeState) -> dict:
     p = step.parameters
     half = state.loaded.scene.half
     computed = set(p["computed"])
-    settings = PrefilterSettings(size=p["face"], levels=p["levels"], samples=p["samples"], computed=computed,
+    settings = PrefilterSettings(size=p["face"], levels=p["levels"], quality=p["quality"], computed=computed,
                                  half=half, clamp=half, output=target, command=state.command)
     result = prefilter_environment(state.environment, settings, state.loaded.scene.environment.path, sh=state.sh,
                                    progress=state.progress, inputs=state.inputs(materials=False))

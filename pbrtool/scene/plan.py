@@ -1,5 +1,5 @@
 """What a scene needs: the bakes and renders its materials require, each with its reason, and
-what is skipped and why. Sample counts come from quality presets or from an accuracy target
+what is skipped and why. Sample counts and the prefilter's quality come from quality presets or from an accuracy target
 through error curves measured by the benchmarks (benchmarks/dfg_accuracy.py,
 benchmarks/prefilter_accuracy.py).
 """
@@ -21,9 +21,10 @@ DFG_SIZE = 128
 # measured max abs error of a 128^2 table by samples/texel (x, y worst), and of the cloth channel
 DFG_CURVE = {64: 2.9e-3, 144: 3.6e-4, 256: 6.5e-5, 400: 2.4e-5, 576: 1.3e-5, 1024: 4.9e-6, 2304: 1.2e-6}
 DFG_CLOTH_CURVE = {256: 7.1e-4, 400: 2.0e-4, 576: 6.9e-5, 1024: 1.3e-5, 2304: 4.8e-7}
-# measured worst-level median relative error on the sky-plus-sun map by nodes/texel at level 1
-PREFILTER_CURVE = {24: 6.2e-3, 48: 2.6e-3, 64: 2.4e-3, 128: 1.5e-3, 256: 9e-4}
-QUALITY = {"draft": (64, 24), "default": (256, 64), "high": (1024, 256)}
+# measured worst-level median relative error by prefilter quality, cheapest first: the worst of
+# the captured OpenEXR maps (StageEnv, KernerEnv) at 200 directions (benchmarks/prefilter_accuracy.py)
+PREFILTER_CURVE = {"draft": 1.2e-2, "default": 2.5e-3, "high": 1.0e-3}
+QUALITY = {"draft": (64, "draft"), "default": (256, "default"), "high": (1024, "high")}
 
 
 @dataclass
@@ -45,17 +46,18 @@ class Plan:
         return next((s for s in self.steps if s.kind == kind), None)
 
 
-def _from_curve(curve: dict[int, float], target: float) -> tuple[int, float, bool]:
-    """Smallest samples whose measured error meets the target (else the largest, and False)."""
-    for samples, error in sorted(curve.items()):
+def _from_curve(curve: dict, target: float) -> tuple:
+    """The cheapest setting (curves are listed cheapest first) whose measured error meets the
+    target (else the best, and False)."""
+    for setting, error in curve.items():
         if error <= target:
-            return samples, error, True
-    samples = max(curve)
-    return samples, curve[samples], False
+            return setting, error, True
+    setting = list(curve)[-1]
+    return setting, curve[setting], False
 
 
 def _sample_counts(quality: str, accuracy: float | None, cloth: bool, notes: list[str]):
-    """(DFG samples, its expected error, prefilter nodes, its expected error)."""
+    """(DFG samples, its expected error, prefilter quality, its expected error)."""
     dfg_curve = DFG_CLOTH_CURVE if cloth else DFG_CURVE
     dfg_samples, prefilter_samples = QUALITY[quality]
     if quality == "default" and cloth:
@@ -72,7 +74,7 @@ def _sample_counts(quality: str, accuracy: float | None, cloth: bool, notes: lis
     if not ok:
         notes.append(
             f"prefilter: {accuracy:g} is below the best measured median error; using "
-            f"{prefilter_samples} nodes ({prefilter_error:.1e})"
+            f"quality {prefilter_samples} ({prefilter_error:.1e})"
         )
     return dfg_samples, dfg_error, prefilter_samples, prefilter_error
 
@@ -86,7 +88,7 @@ def _levels_by_user(names: list[str], materials: list[Material]) -> dict[int, li
     return users
 
 
-def _prefilter_step(names, materials, samples: int, error, skipped: list) -> Step:
+def _prefilter_step(names, materials, quality: str, error, skipped: list) -> Step:
     users = _levels_by_user(names, materials)
     low, high = max(min(users) - 1, 0), min(max(users) + 1, LEVELS - 1)
     levels = list(range(low, high + 1))
@@ -107,7 +109,7 @@ def _prefilter_step(names, materials, samples: int, error, skipped: list) -> Ste
     return Step(
         "prefilter",
         "environment_ibl.exr",
-        {"face": FACE, "levels": LEVELS, "computed": levels, "samples": samples},
+        {"face": FACE, "levels": LEVELS, "computed": levels, "quality": quality},
         reason,
         error,
     )

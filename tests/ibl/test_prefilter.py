@@ -6,6 +6,7 @@ from scipy import integrate
 
 from pbrtool.ibl import envmap, prefilter, procedural
 from pbrtool.ibl.brute_force import prefiltered_reference
+from pbrtool.ibl.convolution import ClusterPyramid
 from pbrtool.ibl.environment import Environment, resample_to_cube, split_bright
 from pbrtool.shading.brdf import d_ggx
 
@@ -43,67 +44,70 @@ def test_constant_environment_stays_constant(layout):
         assert np.allclose(level, [0.5, 1.0, 2.0], rtol=1e-6, atol=0)
 
 
+def ggx_kernel(cos_gamma, alpha):
+    """K = D(h) <d.l> with n = v = d, from d_ggx (Walter et al. 2007), not from the prefilter."""
+    cos_h = np.sqrt(np.clip(0.5 * (1 + cos_gamma), 0, 1))
+    return d_ggx(cos_h, alpha) * np.maximum(cos_gamma, 0)
+
+
 def test_one_bright_texel_gives_the_ggx_lobe():
-    """A single bright texel over black: P(d) is proportional to D(h) <d.l> for the texel's
-    direction l, written here from d_ggx (not from the prefilter's kernel)."""
+    """A single bright texel over black: P(d) = L w K(d . l) / sum_j w_j K(d . l_j), the lobe of
+    the texel's direction l normalized as the texel sum normalizes it."""
     image = np.zeros((32, 64, 3), np.float32)
     image[10, 20] = 1e4
     env = Environment("latlong", image)
     light = envmap.latlong_directions(64, 32)[10, 20]
+    omega = envmap.latlong_solid_angles(64, 32)
+    texels = envmap.latlong_directions(64, 32).reshape(-1, 3)
     out = prefilter.prefilter_levels(env, 16, LEVELS)
-    assert out.lights == 1
     d = envmap.cube_directions(16 >> 2).reshape(-1, 3)
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     alpha = out.roughness[2] ** 2
-    cos_gamma = d @ light
-    h = d + light
-    h /= np.linalg.norm(h, axis=1, keepdims=True)
-    shape = d_ggx(np.sum(h * d, axis=1), alpha) * np.maximum(cos_gamma, 0)  # n = v = d
+    expected = 1e4 * omega[10, 20] * ggx_kernel(d @ light, alpha) / (ggx_kernel(d @ texels.T, alpha) @ omega.ravel())
     value = out.levels[2].reshape(-1, 3)[:, 0]
-    lit = shape > 0
-    ratio = value[lit] / shape[lit]
-    assert np.allclose(ratio, ratio[0], rtol=1e-6)  # float32 output
-    assert np.all(value[~lit] == 0)
+    lit = expected > 1e-3 * expected.max()
+    assert np.allclose(value[lit], expected[lit], rtol=2e-3)
+    assert np.all(value[expected == 0] == 0)
 
 
 def sky_environment(width=256):
     return Environment("latlong", procedural.sky_with_sun(width))
 
 
-@pytest.fixture(scope="module")
-def sky_errors():
-    """Relative errors (max over RGB / max reference channel) at 300 random directions, per level."""
-    env = sky_environment()
-    smooth, lights = split_bright(env)
-    pyramid = prefilter.SmoothPyramid.build(smooth, prefilter._source_size(env, 128))
-    d = random_directions(300)
+def level_errors(env, face, quality, directions):
+    """Relative errors (max over RGB / max reference channel) at the directions, per level 1..L-1,
+    of the prefilter's values there (computed as for the level's texels)."""
+    pyramid = ClusterPyramid.build(env)
     errors = {}
     for k, r in enumerate(prefilter.level_roughness(LEVELS)[1:], start=1):
-        reference = prefiltered_reference(d, env, r * r)
-        value = prefilter.prefilter_directions(d, r * r, pyramid, lights, prefilter.QUALITY_SAMPLES["default"])
+        reference = prefiltered_reference(directions, env, r * r)
+        spacing = prefilter.level_spacing("cube", face >> k)
+        value = prefilter.prefilter_directions(directions, r * r, pyramid, prefilter.PrefilterQuality(quality),
+                                               spacing)
         errors[k] = np.abs(value - reference).max(axis=1) / reference.max(axis=1)
     return errors
 
 
+@pytest.fixture(scope="module")
+def sky_errors():
+    return level_errors(sky_environment(), 128, "default", random_directions(300))
+
+
 @pytest.mark.parametrize("level", range(1, LEVELS))
 def test_sky_with_sun_meets_the_accuracy_goal(sky_errors, level):
-    """Goal: median <= 1 %, 90th percentile <= 5 % at every level (cmgen: 5-7 % and 26-37 %)."""
+    """Goal: median <= 0.5 %, 90th percentile <= 2 % at every level (the real maps: test_real_maps.py)."""
     errors = sky_errors[level]
-    assert np.median(errors) <= 0.01
-    assert np.percentile(errors, 90) <= 0.05
+    assert np.median(errors) <= 0.005
+    assert np.percentile(errors, 90) <= 0.02
 
 
-def test_more_samples_reduce_the_error():
+def test_higher_quality_reduces_the_error():
     env = sky_environment(128)
-    smooth, lights = split_bright(env)
-    pyramid = prefilter.SmoothPyramid.build(smooth, 64)
     d = random_directions(200, seed=3)
-    alpha = prefilter.level_roughness(LEVELS)[2] ** 2
-    reference = prefiltered_reference(d, env, alpha)
     rms = []
-    for samples in (16, 64, 256):
-        value = prefilter.prefilter_directions(d, alpha, pyramid, lights, samples)
-        rms.append(np.sqrt(np.mean(((value - reference) / reference) ** 2)))
+    for quality in ("draft", "default", "high"):
+        errors = np.concatenate(list(level_errors(env, 64, quality, d).values()))
+        rms.append(np.sqrt(np.mean(errors ** 2)))
     assert rms[0] > rms[1] > rms[2]
 
 

@@ -47,10 +47,11 @@ def test_unlit_only_needs_no_bakes():
 def test_accuracy_target_picks_samples_from_the_measured_curves():
     plan = make_plan(["a"], [material(baseColor=[0.5] * 3)], accuracy=1e-4)
     assert plan.step("dfg").parameters["samples"] == 256 and plan.step("dfg").expected_error <= 1e-4
-    assert plan.step("prefilter").parameters["samples"] == 256  # 1e-4 is below every measured figure
+    assert plan.step("prefilter").parameters["quality"] == "high"  # 1e-4 is below every measured figure
     assert any("below the best measured" in note for note in plan.notes)
     coarse = make_plan(["a"], [material(baseColor=[0.5] * 3)], accuracy=5e-3)
-    assert coarse.step("dfg").parameters["samples"] == 64 and coarse.step("prefilter").parameters["samples"] == 48
+    assert coarse.step("dfg").parameters["samples"] == 64
+    assert coarse.step("prefilter").parameters["quality"] == "default"
 
 
 @pytest.fixture

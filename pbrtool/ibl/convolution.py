@@ -1,0 +1,418 @@
+"""The GGX prefilter as a spherical convolution, summed texel by texel at several resolutions.
+
+With n = v = d the prefilter is P(d) = int L(l) K(d . l) dl / int K dl (DESIGN.md "Prefiltered
+environment"), a zonal kernel K(gamma) = D(cos(gamma/2)) <cos gamma>. In the squared chord
+u = |d - l|^2 = 2 (1 - cos gamma), where cos^2 theta_h = 1 - u/4, the GGX NDF (Walter et al. 2007,
+eq. 33) makes it a rational function, with no square root or arc cosine per texel pair:
+
+    K(u) = (alpha^2 / pi) (1 - u/2) / (alpha^2 + (1 - alpha^2) u/4)^2,   0 <= u <= 2 (0 beyond).
+
+Texels are merged into clusters on cube grids (face F, F/2, ... 4): a cluster has the summed
+power (radiance x solid angle) of its texels, placed at their brightness-weighted centroid, so
+it has the same first moment as its parts and replacing them by it is an error of second order
+in the cluster's size (the monopole of a Barnes-Hut sum).
+
+The kernel is split by distance with a smooth partition of unity, phi_R(u) = 1 for chords up to
+R/2, a cubic smoothstep in u down to 0 at chord R:
+    K = K phi_R0 + K (phi_R1 - phi_R0) + K (phi_R2 - phi_R1) + ...,   R_s = 2^s R_0.
+Band s is summed over clusters at most R_s / rho wide: a band's kernel varies on the scale of
+its inner radius, so every band is summed to about the same relative accuracy, and coarse
+bands carry a small share of the lobe (GGX's mass beyond tan theta_h = T is
+alpha^2 / (alpha^2 + T^2)). A band's result is as smooth as its kernel, so bands whose inner
+radius spans many output texels are evaluated on a coarser cube and read bilinearly.
+
+Every band sums clusters near each direction only: clusters are sorted into cube-grid buckets,
+directions into tiles, and each tile gathers the buckets within reach and sums them with one
+matrix product. The denominator, int K dl, is summed the same way over the clusters' solid angles.
+"""
+
+from __future__ import annotations
+
+import functools
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pbrtool.ibl import envmap
+from pbrtool.ibl.environment import Environment, resample_to_cube
+
+__all__ = ["ConvolutionQuality", "ClusterPyramid", "Band", "plan_bands", "band_mass", "band_sum", "convolve",
+           "kernel_weights"]
+
+MIN_TEXELS = 6 * 16 * 16  # smaller sources are resampled (area-correctly) to a 16-face cube first
+PAIRS_PER_CHUNK = 1 << 21  # texel pairs per matrix product (8 MB of float32 weights)
+
+
+@dataclass(frozen=True)
+class ConvolutionQuality:
+    core: float = 4.0  # the first band reaches core x alpha (chord), or 4 of the finest clusters
+    ratio: float = 2.0  # clusters at most 1/ratio of the kernel's scale in their band
+    oversample: float = 2.0  # evaluation points across a band's inner taper (half its inner radius)
+    tile_factor: float = 0.5  # tile width / band reach
+    pair_budget: float = 2e7  # a band uses finer clusters than it needs while it sums fewer pairs than this
+
+
+# A cluster's error is of second order in its width over the kernel's scale, and a band's error
+# counts in proportion to its share of the lobe: bands with less than SHARE of it may use clusters
+# and evaluation grids coarser by sqrt(SHARE / share), at most COARSER times.
+SHARE = 0.1
+COARSER = 4.0
+
+
+# The kernel's kink at the horizon (<cos gamma>) is a scale of its own for the band that holds it.
+HORIZON_SCALE = 0.25
+
+
+def _coarsening(mass: float) -> float:
+    return float(np.clip(np.sqrt(SHARE / max(mass, 1e-12)), 1.0, COARSER))
+
+
+def _cells(directions: NDArray, grid: int) -> NDArray:
+    """Cube-grid cell (face, row, column; flattened) of each direction, grid x grid cells a face."""
+    face, i, j = envmap.cube_position(directions, grid + 1)  # positions in [0, grid]
+    column = np.minimum(i.astype(np.int64), grid - 1)
+    row = np.minimum(j.astype(np.int64), grid - 1)
+    return (face * grid + row) * grid + column
+
+
+def _cell_centers(grid: int) -> NDArray:
+    c = (np.arange(grid) + 0.5) / grid * 2.0 - 1.0
+    a, b = np.meshgrid(c, c)
+    one = np.ones_like(a)
+    faces = [(one, a, b), (-one, a, b), (a, one, b), (a, -one, b), (a, b, one), (a, b, -one)]
+    d = np.stack([np.stack(f, axis=-1) for f in faces]).reshape(-1, 3)
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def _cell_radius(grid: int) -> float:
+    """An upper bound of the angle from a cell's center to its corners (largest at face centers)."""
+    return float(np.arctan(np.sqrt(2.0) / grid) * 1.02)
+
+
+def _chord_angle(chord: float) -> float:
+    return 2.0 * float(np.arcsin(min(chord, 2.0) / 2.0))
+
+
+@dataclass
+class ClusterLevel:
+    """The clusters of one cube grid, sorted by bucket: directions [n, 3] and power [n, 4]
+    (radiance x solid angle, and solid angle; float32), a bucket grid and each bucket's first index."""
+
+    face: int
+    directions: NDArray
+    power: NDArray
+    bucket_grid: int
+    starts: NDArray  # [6 bucket_grid^2 + 1]
+
+    @property
+    def width(self) -> float:
+        """A cluster's width (chord) at a face center."""
+        return 2.0 / self.face
+
+
+def _merge(cell: NDArray, moment: NDArray, power: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Rows with the same cell summed: (cells, first moments [n, 3], (power, solid angle) [n, 4]),
+    for the non-empty cells only (memory in proportion to the texels, not to the grid)."""
+    cells, inverse = np.unique(cell, return_inverse=True)
+    m = np.stack([np.bincount(inverse, weights=moment[:, k], minlength=len(cells)) for k in range(3)], 1)
+    p = np.stack([np.bincount(inverse, weights=power[:, k], minlength=len(cells)) for k in range(power.shape[1])], 1)
+    return cells, m, p
+
+
+def _parent_cells(cells: NDArray, face: int) -> NDArray:
+    """The cell of grid face/2 that holds each of the given cells of grid `face`."""
+    f, rest = np.divmod(cells, face * face)
+    row, column = np.divmod(rest, face)
+    half = face // 2
+    return (f * half + row // 2) * half + column // 2
+
+
+@dataclass
+class ClusterPyramid:
+    """Cluster levels, finest first (see the module docstring)."""
+
+    levels: list[ClusterLevel]
+
+    @classmethod
+    def build(cls, environment: Environment, finest: int | None = None, bucket_ratio: float = 4.0) -> ClusterPyramid:
+        """Clusters of the environment's texels on cube grids of face `finest` (default: the power of
+        two whose cells are no larger than the source's texels) down to 4."""
+        if environment.texel_count < MIN_TEXELS:  # a texel is a point only when it is small
+            environment = Environment("cube", resample_to_cube(environment, 16))
+        if finest is None:
+            finest = 4
+            while 6 * finest * finest < environment.texel_count:
+                finest *= 2
+        parts = []
+        for directions, omega, radiance in environment.texels():
+            radiance = radiance.astype(np.float64)
+            brightness = np.maximum(radiance.max(axis=1), 0.0) * omega + 1e-30 * omega
+            weighted = np.concatenate([radiance * omega[:, None], omega[:, None]], axis=1)
+            parts.append(_merge(_cells(directions, finest), directions * brightness[:, None], weighted))
+        cells, moment, power = (np.concatenate(column) for column in zip(*parts, strict=True))
+        if len(parts) > 1:
+            cells, moment, power = _merge(cells, moment, power)
+        levels = []
+        face = finest
+        while True:
+            levels.append(_level(face, moment, power, bucket_ratio))
+            if face <= 4:
+                break
+            cells, moment, power = _merge(_parent_cells(cells, face), moment, power)
+            face //= 2
+        return cls(levels)
+
+    def level_for(self, width: float) -> ClusterLevel:
+        """The coarsest level whose clusters are at most `width` wide (the finest if none is)."""
+        choice = self.levels[0]
+        for level in self.levels:
+            if level.width <= width * 1.0001:
+                choice = level
+        return choice
+
+
+def _level(face: int, moment: NDArray, power: NDArray, bucket_ratio: float) -> ClusterLevel:
+    """Non-empty cells as clusters at their centroids, sorted into buckets ~bucket_ratio cells wide."""
+    norm = np.linalg.norm(moment, axis=1)
+    used = norm > 0
+    directions = moment[used] / norm[used, None]
+    grid = max(1, int(round(face / bucket_ratio)))
+    bucket = _cells(directions, grid)
+    order = np.argsort(bucket, kind="stable")
+    starts = np.concatenate([[0], np.cumsum(np.bincount(bucket, minlength=6 * grid * grid))])
+    return ClusterLevel(face, directions[order].astype(np.float32), power[used][order].astype(np.float32),
+                        grid, starts)
+
+
+@dataclass(frozen=True)
+class Band:
+    """One distance band: chords from inner / 2 (weight rising) to outer (falling to 0)."""
+
+    clusters: ClusterLevel
+    inner: float  # 0 for the first band
+    outer: float  # 2 for the last band (no outer taper: the kernel ends at 90 degrees)
+    coarsening: float = 1.0  # how much coarser than a band with a large share its clusters may be
+    face: int = 0  # the edge-sampled cube it is evaluated on (0: the output's directions)
+
+
+@functools.cache
+def _gauss_legendre(nodes: int) -> tuple[NDArray, NDArray]:
+    return np.polynomial.legendre.leggauss(nodes)
+
+
+def band_mass(alpha: float, inner: float, outer: float, nodes: int = 256) -> float:
+    """The band's share of the lobe, int K (phi_outer - phi_inner) / int K, by Gauss-Legendre in
+    GGX's importance variable z (tan theta_h = alpha tan z; the chord is 2 sin theta_h)."""
+    z_max = np.arctan2(1.0, alpha)
+    x, w = _gauss_legendre(nodes)
+    z = 0.5 * z_max * (x + 1.0)
+    theta = np.arctan2(alpha * np.sin(z), np.cos(z))
+    density = w * np.cos(2.0 * theta) * np.sin(2.0 * z)
+    cosine = np.cos(2.0 * theta)  # d . l
+    weight = np.ones_like(cosine) if outer >= 2.0 else _taper(cosine, outer)
+    if inner > 0:
+        weight = weight - _taper(cosine, inner)
+    return float(np.sum(density * weight) / np.sum(density))
+
+
+def plan_bands(alpha: float, pyramid: ClusterPyramid, quality: ConvolutionQuality, spacing: float) -> list[Band]:
+    """Bands from R_0 = max(core x alpha, 4 finest cluster widths) doubling up to chord 2, for an
+    output whose texels are `spacing` apart. Each band's clusters are 1/ratio of its kernel's
+    scale, coarser for small shares of the lobe (SHARE), and finer while that costs fewer than
+    pair_budget texel pairs (then it is nearly free)."""
+    outer = max(quality.core * alpha, 4.0 * pyramid.levels[0].width)
+    inner = 0.0
+    bands = []
+    output_points = 6.0 * (2.0 / spacing + 1.0) ** 2
+    while True:
+        last = outer >= np.sqrt(2.0)  # the kernel is 0 beyond 90 degrees (chord sqrt 2)
+        band_outer = 2.0 if last else outer
+        scale = 0.5 * inner if inner > 0 else min(alpha, 0.5 * outer)
+        if last:
+            scale = min(scale, HORIZON_SCALE)
+        coarsening = _coarsening(band_mass(alpha, inner, band_outer))
+        face = _evaluation_face(inner, quality, spacing)
+        points = 6.0 * face * face if face else output_points
+        level = pyramid.level_for(scale / quality.ratio * coarsening)
+        for finer in pyramid.levels[:pyramid.levels.index(level)][::-1]:
+            if points * len(finer.power) * min(band_outer, 2.0) ** 2 / 4.0 > quality.pair_budget:
+                break
+            level = finer
+        bands.append(Band(level, inner, band_outer, coarsening, face))
+        if last:
+            return bands
+        inner, outer = outer, 2.0 * outer
+
+
+def _taper(cosines: NDArray, radius: float) -> NDArray:
+    """phi_R: 1 for chord <= R/2, a cubic smoothstep in u = 2 - 2 cos down to 0 at chord R."""
+    u0, u1 = 0.25 * radius * radius, radius * radius
+    scale = 2.0 / (u1 - u0)
+    t = cosines * np.float32(scale)
+    t += np.float32((u1 - 2.0) / (u1 - u0))
+    np.clip(t, 0.0, 1.0, out=t)
+    smooth = t * t
+    t *= -2.0
+    t += 3.0
+    smooth *= t
+    return smooth
+
+
+def kernel_weights(cosines: NDArray, alpha: float, inner: float = 0.0, outer: float = 2.0) -> NDArray:
+    """K (phi_outer - phi_inner) / (alpha^2 / pi) for the cosines of pairs (the array is overwritten).
+    With u = 2 - 2c: alpha^2 + (1 - alpha^2) u/4 = A - B c, A = (1 + alpha^2)/2, B = (1 - alpha^2)/2."""
+    a2 = alpha * alpha
+    taper = None
+    if outer < 2.0:
+        taper = _taper(cosines, outer)
+        if inner > 0:
+            taper -= _taper(cosines, inner)
+    elif inner > 0:
+        taper = _taper(cosines, inner)
+        taper -= 1.0
+        taper *= -1.0
+    denominator = cosines * np.float32(-0.5 * (1.0 - a2))
+    denominator += np.float32(0.5 * (1.0 + a2))
+    denominator *= denominator
+    weight = np.maximum(cosines, 0.0, out=cosines)
+    weight /= denominator
+    if taper is not None:
+        weight *= taper
+    return weight
+
+
+def _gather(clusters: ClusterLevel, buckets: NDArray) -> NDArray:
+    """Indices of the clusters in the given buckets, in one vectorized step."""
+    starts = clusters.starts[buckets]
+    counts = clusters.starts[buckets + 1] - starts
+    total = int(counts.sum())
+    shift = np.repeat(starts - (np.cumsum(counts) - counts), counts)
+    return np.arange(total) + shift
+
+
+TABLE_ENTRIES = 1 << 12
+
+
+@dataclass(frozen=True)
+class KernelTable:
+    """K (phi_outer - phi_inner) / (alpha^2 / pi) tabulated in the cosine over [low, 1], each entry
+    the value at its bin's middle. The bins, 1/4096 of the band's range (16 kB, so the table stays
+    in the first-level cache), are far finer than any scale of the kernel. The lookup's index
+    (c - low) x scale comes out of the matrix product itself, with directions (d, 1) and
+    (scale l, -low scale): a lookup is then 3 array passes where the formula takes ~20."""
+
+    low: float
+    scale: float
+    values: NDArray  # float32 [TABLE_ENTRIES + 2]: entry N repeats N - 1 (c = 1), entry N + 1 is 0 (c < low)
+
+    @classmethod
+    def build(cls, alpha: float, inner: float, outer: float) -> KernelTable:
+        low = max(1.0 - 0.5 * min(outer, 2.0) ** 2, 0.0)  # the kernel is 0 below the horizon
+        scale = TABLE_ENTRIES / (1.0 - low)
+        middles = (low + (np.arange(TABLE_ENTRIES) + 0.5) / scale).astype(np.float32)
+        values = kernel_weights(middles, alpha, inner, outer)
+        return cls(low, scale, np.concatenate([values, values[-1:], [0.0]]).astype(np.float32))
+
+    def scaled(self, directions: NDArray) -> NDArray:
+        """(scale l, -low scale) [n, 4] float32 for cluster directions l."""
+        return np.concatenate([directions * self.scale, np.full((len(directions), 1), -self.low * self.scale)],
+                              axis=1).astype(np.float32)
+
+    def lookup(self, positions: NDArray) -> NDArray:
+        """Weights at table positions (c - low) x scale (the array is overwritten)."""
+        np.clip(positions, -1.0, TABLE_ENTRIES, out=positions)
+        return np.take(self.values, positions.astype(np.int32))  # -1 reads the last entry, 0
+
+
+def _tile_sum(directions: NDArray, rows: NDArray, index: NDArray, table: KernelTable, scaled: NDArray,
+              power: NDArray) -> NDArray:
+    total = np.zeros((len(rows), power.shape[1]))
+    step = max(1, PAIRS_PER_CHUNK // len(rows))
+    for start in range(0, index.size, step):
+        part = index[start:start + step]
+        weights = table.lookup(np.take(directions, rows, axis=0) @ np.take(scaled, part, axis=0).T)
+        total += weights @ np.take(power, part, axis=0)
+    return total
+
+
+def _near_buckets(tile_grid: int, bucket_grid: int, reach: float) -> list[NDArray]:
+    """For each tile, the buckets whose centers are within `reach` (radians) of its center."""
+    tiles = _cell_centers(tile_grid).astype(np.float32)
+    buckets = _cell_centers(bucket_grid).astype(np.float32)
+    threshold = np.float32(np.cos(min(reach, np.pi)))
+    near: list[NDArray] = []
+    step = max(1, (1 << 22) // len(buckets))
+    for start in range(0, len(tiles), step):
+        rows, columns = np.nonzero(tiles[start:start + step] @ buckets.T >= threshold)
+        near.extend(np.split(columns, np.searchsorted(rows, np.arange(1, min(step, len(tiles) - start)))))
+    return near
+
+
+def band_sum(directions: NDArray, alpha: float, band: Band, tile_grid: int, workers: int = 1) -> NDArray:
+    """sum over the band's clusters of (power, solid angle) x K (phi_outer - phi_inner) / (alpha^2 / pi): [n, 4].
+    Tiles are summed by `workers` threads (NumPy releases the GIL in its loops)."""
+    clusters = band.clusters
+    out = np.zeros((len(directions), 4))
+    tiles = _cells(directions, tile_grid)
+    order = np.argsort(tiles, kind="stable")
+    tile_starts = np.concatenate([[0], np.cumsum(np.bincount(tiles, minlength=6 * tile_grid ** 2))])
+    reach = _chord_angle(band.outer) + _cell_radius(tile_grid) + _cell_radius(clusters.bucket_grid)
+    near = _near_buckets(tile_grid, clusters.bucket_grid, reach)
+    d32 = np.concatenate([directions, np.ones((len(directions), 1))], axis=1).astype(np.float32)
+    table = KernelTable.build(alpha, band.inner, band.outer)
+    scaled = table.scaled(clusters.directions)
+
+    def one(tile: int) -> None:
+        rows = order[tile_starts[tile]:tile_starts[tile + 1]]
+        index = _gather(clusters, near[tile])
+        if index.size:
+            out[rows] = _tile_sum(d32, rows, index, table, scaled, clusters.power)
+
+    used = np.flatnonzero(tile_starts[1:] > tile_starts[:-1])
+    if workers > 1 and len(used) > 1:
+        with ThreadPoolExecutor(workers) as pool:
+            list(pool.map(one, used))
+    else:
+        for tile in used:
+            one(tile)
+    return out
+
+
+def _tile_grid(band: Band, spacing: float, tile_factor: float) -> int:
+    """Tiles about tile_factor x the band's reach wide (and a few evaluation points)."""
+    width = max(tile_factor * _chord_angle(band.outer), 3.0 * spacing)
+    return int(np.clip(round(np.sqrt(2.0) / width), 1, 256))
+
+
+def _evaluation_face(inner: float, quality: ConvolutionQuality, spacing: float) -> int:
+    """Face of the edge-sampled cube a band is evaluated on, or 0 for the output's own directions.
+    A grid is used when its spacing may be at least twice the output's (the band's inner taper,
+    half its inner radius, spans `oversample` grid steps or more); it is then the finest such
+    grid: a quarter of the output's points or fewer, as accurate as that allows."""
+    if inner <= 0 or 0.5 * inner / quality.oversample < 1.9 * spacing:
+        return 0
+    face = 4
+    while 2.0 / (2 * face) >= 1.9 * spacing and face < 4096:
+        face *= 2
+    return face + 1
+
+
+def convolve(directions: NDArray, alpha: float, pyramid: ClusterPyramid, quality: ConvolutionQuality,
+             spacing: float, workers: int = 1) -> NDArray:
+    """P(d) [n, 3] at unit directions, for an output whose texels are `spacing` apart (chord):
+    bands smoother than that are evaluated on coarser cubes and read bilinearly, the same way
+    whether the directions are the output's texels or any others. The denominator is the same
+    sum over solid angles, so a constant map stays constant to rounding and lobes narrower than
+    a texel stay normalized, as in the reference."""
+    total = np.zeros((len(directions), 4))
+    for band in plan_bands(alpha, pyramid, quality, spacing):
+        if band.face:
+            points = envmap.unit_cube_directions(band.face)
+            grid = _tile_grid(band, 2.0 / (band.face - 1), quality.tile_factor)
+            values = band_sum(points, alpha, band, grid, workers).reshape(6, band.face, band.face, 4)
+            total += envmap.cube_lookup(values, directions)
+        else:
+            total += band_sum(directions, alpha, band, _tile_grid(band, spacing, quality.tile_factor), workers)
+    return total[:, :3] / np.maximum(total[:, 3:], 1e-300)
