@@ -48,13 +48,16 @@ def _power_of_two(ctx, param, value):
               help="Write 9 RGB SH irradiance coefficients (JSON).")
 @click.option("--irradiance", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the diffuse irradiance E/pi as a 32 x 32 cube map.")
-@click.option("--sanitize", is_flag=True, help="Replace NaN, infinite and negative input pixels with 0.")
+@click.option("--sanitize", is_flag=True, help="Replace NaN, infinite and negative input pixels with 0 (negatives "
+              "within 1/16 of the map's mean are compression noise and are clamped to 0 anyway).")
+@click.option("--ldr", is_flag=True, help="Accept an 8-bit image (PNG, JPEG), decoding sRGB to linear; its range "
+              "is clipped, so lights come out far too dim.")
 @click.option("--half", is_flag=True, help="Store half floats (values above 65504 are an error unless --clamp).")
 @click.option("--clamp", is_flag=True, help="With --half, clamp values above 65504.")
 @quiet_option
 @json_option
 def prefilter(environment, output, output_format, pixel_format, no_mirror, size, levels, quality, layout,
-              rotate, sh_path, irradiance, sanitize, half, clamp, quiet, as_json):
+              rotate, sh_path, irradiance, sanitize, ldr, half, clamp, quiet, as_json):
     """Prefilter an HDR environment for split-sum image-based lighting.
 
     Reads a lat-long (2:1, OpenEXR convention) or cube (1:6 strip) EXR or Radiance .hdr map and
@@ -72,7 +75,7 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
     """
     default = {"exr": f"{environment.stem}_ibl.exr", "ktx": environment.stem, "ktx2": f"{environment.stem}_ibl.ktx2"}
     settings = PrefilterSettings(size=size, levels=levels, quality=quality, layout=layout,
-                                 rotate=rotate, sanitize=sanitize, half=half, clamp=clamp,
+                                 rotate=rotate, sanitize=sanitize, ldr=ldr, half=half, clamp=clamp,
                                  output=output or Path(default[output_format]), sh_path=sh_path,
                                  irradiance_path=irradiance, output_format=output_format, pixel_format=pixel_format,
                                  mirror=not no_mirror, command=invocation())
@@ -82,9 +85,11 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
         echo_json({"command": "prefilter", "files": result.files, "seconds": round(time.perf_counter() - start, 3),
                    "format": output_format, "levels": settings.level_count,
                    "roughness": [float(r) for r in result.roughness], "quality": quality,
-                   "clusters": result.clusters, "sanitized_pixels": result.replaced,
+                   "clusters": result.clusters, "sanitized_pixels": result.replaced, "note": result.note,
                    "sh": [[float(v) for v in row] for row in result.sh]})
         return
+    if result.note:
+        click.echo(result.note, err=True)
     if quiet:
         return
     if result.replaced:

@@ -5,6 +5,13 @@ Reading checks, before and after allocating: the file opens as an image; it has 
 channels (alpha is ignored) or 1 (grey); its pixels fit in the memory limit; its shape is a
 2:1 lat-long or a 1:6 cube strip (or what its `envmap` attribute says); all pixels are finite
 and non-negative (or, with `sanitize`, such pixels are replaced by 0 and counted).
+
+Negative values no deeper than NOISE_FRACTION of the map's mean radiance are compression noise
+(lossy codecs such as DWAB leave a few hundred of them around dark detail, a few thousandths deep
+against means of 0.1 to 10) and are clamped to 0, counted, with the most negative value kept for
+the report. Deeper negatives, NaN and infinity stay an error unless `sanitize`. 8-bit files (PNG,
+JPEG, ...) are display images, not radiance: they are refused unless `ldr`, which decodes their
+sRGB encoding to linear (colour-science) and records that the dynamic range is clipped to [0, 1].
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ from pbrtool.errors import InputError
 from pbrtool.io.files import atomic_path
 from pbrtool.io.images import ImageWriteError, _set_attribute
 from pbrtool.io.limits import HALF_MAX
+from pbrtool.material.color import srgb_to_linear
 
 __all__ = [
     "EnvironmentFileError",
@@ -30,6 +38,7 @@ __all__ = [
     "DEFAULT_MEMORY_LIMIT",
 ]
 
+NOISE_FRACTION = 1.0 / 16.0  # negatives down to -mean/16 are compression noise
 DEFAULT_MEMORY_LIMIT = 3 << 30  # bytes of float32 RGB pixels an input may take (an 8K map is 0.4 GB)
 TEXTUREFORMAT = {"latlong": "LatLong Environment", "cube": "CubeFace Environment"}
 
@@ -43,7 +52,21 @@ class EnvironmentFile:
     layout: str  # "latlong" or "cube"
     image: np.ndarray  # float32 [H, W, 3] in the file's own layout (cube: the 1:6 strip)
     replaced: int = 0  # pixels replaced by 0 with sanitize
+    clamped: int = 0  # pixels with compression-noise negatives clamped to 0
+    most_negative: float = 0.0  # the deepest of those values
+    mean: float = 0.0  # the map's mean radiance (pixels and channels; negatives as 0)
+    ldr: bool = False  # decoded from an 8-bit sRGB file (dynamic range clipped to [0, 1])
 
+    def note(self, path: Path | str) -> str | None:
+        """The line a reader prints about what was changed, or None."""
+        notes = []
+        if self.ldr:
+            notes.append(f"{path}: decoded from 8-bit sRGB to linear with --ldr; its dynamic range is clipped to "
+                         "[0, 1], so lights and the sun are far too dim")
+        if self.clamped:
+            notes.append(f"{path}: clamped {self.clamped} negative pixels to 0 (most negative "
+                         f"{self.most_negative:.3g}, against a mean of {self.mean:.3g}: compression noise)")
+        return "\n".join(notes) or None
 
 def _first(mask: np.ndarray) -> str:
     y, x = np.unravel_index(int(np.flatnonzero(mask)[0]), mask.shape)
@@ -81,8 +104,13 @@ def _check_size(path: Path, spec, memory_limit: int) -> None:
         raise EnvironmentFileError(f"{path}: {channels} channels; an environment is RGB, RGBA or grey")
 
 
-def _read_pixels(path: Path, memory_limit: int) -> tuple[str, np.ndarray]:
-    """(layout, float32 RGB pixels) of a checked environment file."""
+def _is_display_image(spec) -> bool:
+    """8- and 16-bit integer pixels: an encoded display image (PNG, JPEG, TIFF), not radiance."""
+    return spec.format.basetype in (oiio.UINT8, oiio.INT8, oiio.UINT16, oiio.INT16)
+
+
+def _read_pixels(path: Path, memory_limit: int, ldr: bool = False) -> tuple[str, np.ndarray, bool]:
+    """(layout, float32 RGB pixels, decoded from sRGB) of a checked environment file."""
     image_input = oiio.ImageInput.open(str(path))
     if image_input is None:
         message = oiio.geterror().strip() or "unknown format"
@@ -90,6 +118,13 @@ def _read_pixels(path: Path, memory_limit: int) -> tuple[str, np.ndarray]:
     try:
         spec = image_input.spec()
         _check_size(path, spec, memory_limit)
+        display = _is_display_image(spec)
+        if display and not ldr:
+            raise EnvironmentFileError(
+                f"{path}: {8 if spec.format.basetype in (oiio.UINT8, oiio.INT8) else 16}-bit pixels "
+                f"({image_input.format_name()}) are a display image, not radiance: they stop at white, so the sky, "
+                "lights and sun are clipped. Use an HDR capture (OpenEXR or Radiance .hdr), or pass --ldr to "
+                "decode its sRGB encoding to linear anyway")
         layout = _layout(path, spec, spec.width, spec.height)
         last = min(spec.nchannels, 3)
         pixels = image_input.read_image(0, 0, 0, last, oiio.FLOAT)
@@ -99,35 +134,49 @@ def _read_pixels(path: Path, memory_limit: int) -> tuple[str, np.ndarray]:
     finally:
         image_input.close()
     image = np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, last)
-    return layout, (np.repeat(image, 3, axis=-1) if last == 1 else image)
+    if display:
+        image = np.asarray(srgb_to_linear(image), dtype=np.float32)
+    return layout, (np.repeat(image, 3, axis=-1) if last == 1 else image), display
 
 
-def _unusable_pixels(path: Path, image: np.ndarray, sanitize: bool) -> int:
-    """Pixels that are not finite and non-negative: an error, or with `sanitize` set to 0 and counted."""
+def _check_pixels(path: Path, image: np.ndarray, sanitize: bool, result: EnvironmentFile) -> None:
+    """Compression-noise negatives clamped; NaN, infinity and deeper negatives an error, or with
+    `sanitize` set to 0 and counted (see the module docstring)."""
     bad = ~np.isfinite(image).all(axis=-1)
     negative = ~bad & (image < 0).any(axis=-1)
     if not (bad.any() or negative.any()):
-        return 0
+        return
+    finite = image[~bad]
+    result.mean = float(np.maximum(finite, 0.0).mean()) if finite.size else 0.0
+    deepest = float(image[negative].min()) if negative.any() else 0.0
+    noise = negative.any() and -deepest <= NOISE_FRACTION * result.mean
+    if noise and not bad.any():
+        np.maximum(image, 0.0, out=image)
+        result.clamped, result.most_negative = int(negative.sum()), deepest
+        return
     if not sanitize:
         problems = []
         if bad.any():
             problems.append(f"{int(bad.sum())} NaN or infinite pixels (first at {_first(bad)})")
-        if negative.any():
-            problems.append(f"{int(negative.sum())} negative pixels (first at {_first(negative)})")
+        if negative.any() and not noise:
+            problems.append(f"{int(negative.sum())} negative pixels down to {deepest:.3g} (first at "
+                            f"{_first(negative)}), deeper than 1/16 of the map's mean {result.mean:.3g}, "
+                            "so not compression noise")
         raise EnvironmentFileError(f"{path}: {' and '.join(problems)}; pass --sanitize to replace them with 0")
     image[bad | negative] = 0.0
-    return int(bad.sum() + negative.sum())
+    result.replaced = int(bad.sum() + negative.sum())
 
 
-def read_environment(path: Path, *, sanitize: bool = False,
+def read_environment(path: Path, *, sanitize: bool = False, ldr: bool = False,
                      memory_limit: int = DEFAULT_MEMORY_LIMIT) -> EnvironmentFile:
     """Read and check one environment map; raise EnvironmentFileError with a useful message."""
     path = Path(path)
     if not path.is_file():
         raise EnvironmentFileError(f"{path}: no such file")
-    layout, image = _read_pixels(path, memory_limit)
-    replaced = _unusable_pixels(path, image, sanitize)
-    return EnvironmentFile(layout, image, replaced)
+    layout, image, ldr_file = _read_pixels(path, memory_limit, ldr)
+    result = EnvironmentFile(layout, image, ldr=ldr_file)
+    _check_pixels(path, image, sanitize, result)
+    return result
 
 
 def read_environment_levels(path: Path, wanted: set[int], count: int) -> list[np.ndarray | None]:

@@ -16,7 +16,7 @@ from pbrtool.ibl.irradiance import irradiance_cube, irradiance_faces, sh_irradia
 from pbrtool.ibl.levels import DEFAULT_LEVELS
 from pbrtool.ibl.prefilter import QUALITIES as QUALITY_PRESETS
 from pbrtool.ibl.prefilter import PrefilterQuality, prefilter_levels
-from pbrtool.io.environments import read_environment
+from pbrtool.io.environments import EnvironmentFile, read_environment
 from pbrtool.io.filament_ibl import write_filament_ibl
 from pbrtool.io.files import inputs_record, output_errors
 from pbrtool.io.images import write_exr
@@ -26,7 +26,8 @@ from pbrtool.io.sh_json import write_sh_json
 from pbrtool.jobs.progress import Progress, stage
 from pbrtool.shading.sh import mirror_x, to_shader
 
-__all__ = ["PrefilterSettings", "PrefilterResult", "prefilter", "prefilter_environment", "read_source", "measure",
+__all__ = ["PrefilterSettings", "PrefilterResult", "prefilter", "prefilter_environment", "read_source",
+           "read_source_file", "measure",
            "METHOD", "QUALITIES"]
 
 QUALITIES = tuple(QUALITY_PRESETS)
@@ -47,6 +48,7 @@ class PrefilterSettings:
     layout: str = "cube"  # or "latlong"
     rotate: float = 0.0  # degrees about +Y
     sanitize: bool = False
+    ldr: bool = False  # accept an 8-bit display image, decoded from sRGB (its range is clipped)
     half: bool = False
     clamp: bool = False
     output: Path | None = None
@@ -108,7 +110,8 @@ class PrefilterSettings:
         return self.command or (
             f"pbrtool prefilter {source_name} --size {self.size} --levels {self.level_count} "
             f"--quality {self.quality} --layout {self.layout} --rotate {self.rotate:g}"
-            + (" --sanitize" if self.sanitize else "") + (" --half" if self.half else "")
+            + (" --sanitize" if self.sanitize else "") + (" --ldr" if self.ldr else "")
+            + (" --half" if self.half else "")
             + (" --clamp" if self.clamp else "")
             + (f" --format {self.output_format} --pixel-format {self.texel_format}" if self.texel_format else "")
             + ("" if self.mirror else " --no-mirror"))
@@ -123,13 +126,21 @@ class PrefilterResult:
     computed: list[int]  # levels computed (the others are resampled copies)
     replaced: int = 0  # input pixels sanitized
     files: list[Path] = field(default_factory=list)
+    note: str | None = None  # what the reader changed (compression noise clamped, --ldr decoding)
 
 
 def read_source(path: Path, rotate: float = 0.0, sanitize: bool = False) -> tuple[Environment, int]:
     """An environment file as an Environment, and how many pixels `sanitize` replaced."""
-    source = read_environment(Path(path), sanitize=sanitize)
+    environment, source = read_source_file(path, rotate, sanitize)
+    return environment, source.replaced
+
+
+def read_source_file(path: Path, rotate: float = 0.0, sanitize: bool = False,
+                     ldr: bool = False) -> tuple[Environment, EnvironmentFile]:
+    """An environment file as an Environment, and what reading it found (pbrtool.io.environments)."""
+    source = read_environment(Path(path), sanitize=sanitize, ldr=ldr)
     image = source.image if source.layout == "latlong" else envmap.image_to_cube(source.image)
-    return Environment(source.layout, image, rotation=rotate), source.replaced
+    return Environment(source.layout, image, rotation=rotate), source
 
 
 def _fill_levels(result, computed: set[int], face: int) -> list[np.ndarray]:
@@ -252,9 +263,11 @@ def prefilter(source: Path, settings: PrefilterSettings,
     settings.check(source)
     if not source.is_file():
         raise InputError(f"{source}: no such file")
-    env, replaced = read_source(source, settings.rotate, settings.sanitize)
-    return prefilter_environment(env, settings, source.name, progress, replaced=replaced,
-                                 inputs=inputs_record([("environment", source)]))
+    env, found = read_source_file(source, settings.rotate, settings.sanitize, settings.ldr)
+    result = prefilter_environment(env, settings, source.name, progress, replaced=found.replaced,
+                                   inputs=inputs_record([("environment", source)]))
+    result.note = found.note(source)
+    return result
 
 
 def measure(environment: Environment, result: PrefilterResult, directions: int = 200, seed: int = 0) -> LevelErrors:

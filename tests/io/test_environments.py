@@ -44,7 +44,7 @@ def test_nan_and_negative_pixels_are_reported_with_place(tmp_path):
         read_environment(path)
     message = str(caught.value)
     assert "2 NaN or infinite pixels (first at x=5, y=2)" in message
-    assert "1 negative pixels (first at x=7, y=6)" in message and "--sanitize" in message
+    assert "1 negative pixels down to -1 (first at x=7, y=6)" in message and "--sanitize" in message
     cleaned = read_environment(path, sanitize=True)
     assert cleaned.replaced == 3 and np.all(np.isfinite(cleaned.image)) and cleaned.image.min() == 0
 

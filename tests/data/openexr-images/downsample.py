@@ -3,13 +3,20 @@
 the two layouts of one scene still agree: each texel of a copy averages bilinear samples of the
 original spread over its cell (8 x 8 for cubes, 4 x 4 for lat-long maps).
 
+StageEnvDwabWindow.exr is real compression noise: StageEnvLatLong.exr written with OpenEXR's lossy
+DWAB compression (level 45, as captured HDRIs are often shipped), read back, and the 256 x 128
+window that holds all 87 of the negative pixels DWAB left, stored losslessly (a 2:1 image, so it
+reads as a lat-long map).
+
 Run from the repository root with the workplace's ../shared/data present:
     python tests/data/openexr-images/downsample.py
 """
 
+import tempfile
 from pathlib import Path
 
 import numpy as np
+import OpenImageIO as oiio
 
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment, _cube_cell_directions
@@ -36,7 +43,25 @@ def latlong_copy(environment: Environment, width: int, samples: int = 4) -> np.n
     return (total / samples).astype(np.float32)
 
 
+def dwab_window(name: str = "StageEnvLatLong") -> np.ndarray:
+    image = read_environment(SOURCE / f"{name}.exr").image
+    with tempfile.TemporaryDirectory() as folder:
+        path = str(Path(folder) / "dwab.exr")
+        spec = oiio.ImageSpec(image.shape[1], image.shape[0], 3, oiio.HALF)
+        spec.attribute("compression", "dwab:45")
+        output = oiio.ImageOutput.create(path)
+        output.open(path, spec)
+        output.write_image(image)
+        output.close()
+        reader = oiio.ImageInput.open(path)
+        decoded = reader.read_image(0, 0, 0, 3, oiio.FLOAT)
+        reader.close()
+    return np.ascontiguousarray(decoded[16:144, 112:368])
+
+
 def main() -> None:
+    write_environment_levels(Path(__file__).parent / "StageEnvDwabWindow.exr", [dwab_window()], "latlong", half=True,
+                             attributes={"pbrtool:source": "OpenEXR sample StageEnvLatLong.exr through DWAB, a window"})
     for name, size in COPIES.items():
         source = read_environment(SOURCE / f"{name}.exr")
         if source.layout == "cube":
