@@ -41,7 +41,7 @@ def main() -> None:
                  for m in args.materials.split(",")]
     env = Environment("latlong", env_image)
     start = time.perf_counter()
-    result = prefilter_levels(env, 128, 5, quality=PrefilterQuality(samples=48), source_face=128)
+    result = prefilter_levels(env, 128, 5, quality=PrefilterQuality("draft", finest=256))
     ibl = IblLighting(result.levels, result.roughness, sh_irradiance(env))
     prefilter_time = time.perf_counter() - start
     settings = PreviewSettings(cell=args.size, columns=len(materials), mode="fast")

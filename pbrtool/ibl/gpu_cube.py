@@ -64,10 +64,11 @@ def texel_index(directions: NDArray, size: int, mirror: bool = True) -> NDArray:
     return (face * size + j) * size + i
 
 
-def area_average(environment: Environment, size: int, mirror: bool = True, samples: int = 4) -> NDArray:
+def area_average(environment: Environment, size: int, mirror: bool = True, samples: int | None = None) -> NDArray:
     """Faces [6, S, S, 3] (float32) whose texels are the environment's mean over their cells:
     source texels summed into cells, weighted by solid angle, where the source is at least twice
-    as fine; supersampled lookups (samples^2 per texel) elsewhere."""
+    as fine; supersampled lookups elsewhere, samples^2 per texel (default: 2 x 2 to 4 x 4, about
+    1.5 lookups across each source texel, as resample_to_cube)."""
     channels = environment.image.shape[-1]
     cells = 6 * size * size
     if 4.0 * np.pi / environment.texel_count * 4.0 <= 4.0 * np.pi / cells:
@@ -83,6 +84,8 @@ def area_average(environment: Environment, size: int, mirror: bool = True, sampl
         if empty.any():
             out[empty] = environment.lookup(face_directions(size, mirror).reshape(-1, 3)[empty])
         return out.reshape(6, size, size, channels).astype(np.float32)
+    if samples is None:
+        samples = int(np.clip(np.ceil(1.5 * np.sqrt(environment.texel_count / cells)), 2, 4))
     offsets = ((np.arange(samples) + 0.5) / samples - 0.5) * (2.0 / size)
     centers = 2.0 * (np.arange(size) + 0.5) / size - 1.0
     out = np.empty((6, size, size, channels), np.float32)
