@@ -67,14 +67,15 @@ def run_measured(command: list[str]) -> tuple[float, float] | str:
     """(wall seconds, peak resident MiB) of one run of a command, memory polled every 20 ms; or
     the first line of its error output if it fails."""
     start = time.perf_counter()
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     peak = 0
     while process.poll() is None:
         peak = max(peak, _peak_kib(process.pid))
         time.sleep(0.02)
     seconds = time.perf_counter() - start
-    if process.returncode != 0:
-        return (process.stderr.read().decode().strip().splitlines() or ["failed"])[0]
+    output = process.stdout.read().decode().strip()
+    if process.returncode != 0 or "not supported" in output:  # cmgen exits 0 on a layout it cannot read
+        return (output.splitlines() or ["failed"])[0]
     return seconds, peak / 1024.0
 
 

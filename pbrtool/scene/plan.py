@@ -23,7 +23,7 @@ DFG_CURVE = {64: 2.9e-3, 144: 3.6e-4, 256: 6.5e-5, 400: 2.4e-5, 576: 1.3e-5, 102
 DFG_CLOTH_CURVE = {256: 7.1e-4, 400: 2.0e-4, 576: 6.9e-5, 1024: 1.3e-5, 2304: 4.8e-7}
 # measured worst-level median relative error by prefilter quality, cheapest first: the worst of
 # the captured OpenEXR maps (StageEnv, KernerEnv) at 200 directions (benchmarks/prefilter_accuracy.py)
-PREFILTER_CURVE = {"draft": 1.2e-2, "default": 2.5e-3, "high": 1.0e-3}
+PREFILTER_CURVE = {"draft": 4.0e-3, "default": 1.5e-3, "high": 8e-4}
 QUALITY = {"draft": (64, "draft"), "default": (256, "default"), "high": (1024, "high")}
 
 

@@ -101,6 +101,15 @@ def test_sky_with_sun_meets_the_accuracy_goal(sky_errors, level):
     assert np.percentile(errors, 90) <= 0.02
 
 
+@pytest.mark.parametrize("preset", ["studio", "sky"])
+@pytest.mark.parametrize("quality, goal", [("default", (0.005, 0.02)), ("high", (0.001, 0.005))])
+def test_presets_meet_the_accuracy_goals(preset, quality, goal):
+    env = Environment("latlong", procedural.PRESETS[preset](256))
+    for k, errors in level_errors(env, 64, quality, random_directions(200, seed=9)).items():
+        assert np.median(errors) <= goal[0], (k, np.median(errors))
+        assert np.percentile(errors, 90) <= goal[1], (k, np.percentile(errors, 90))
+
+
 def test_higher_quality_reduces_the_error():
     env = sky_environment(128)
     d = random_directions(200, seed=3)

@@ -51,7 +51,7 @@ def test_accuracy_target_picks_samples_from_the_measured_curves():
     assert any("below the best measured" in note for note in plan.notes)
     coarse = make_plan(["a"], [material(baseColor=[0.5] * 3)], accuracy=5e-3)
     assert coarse.step("dfg").parameters["samples"] == 64
-    assert coarse.step("prefilter").parameters["quality"] == "default"
+    assert coarse.step("prefilter").parameters["quality"] == "draft"
 
 
 @pytest.fixture
