@@ -70,7 +70,8 @@ def main() -> None:
         sh_error = np.abs(sh.evaluate(sh_irradiance(env), d) - reference).max(axis=1) / reference.max(axis=1)
         loaded = rows[-1][1]
         table = DfgTable(read_image(loaded.output / "dfg.exr")[0].astype(np.float64))
-        truth = render_preview(loaded.inputs(), PreviewSettings(cell=96, columns=6, mode="reference", spp=1024),
+        columns = read_image(loaded.output / "preview.exr")[0].shape[1] // 96  # the scene's own chart layout
+        truth = render_preview(loaded.inputs(), PreviewSettings(cell=96, columns=columns, mode="reference", spp=1024),
                                env_image, table)
         mask = truth.sphere_mask
         for row, loaded in rows:
