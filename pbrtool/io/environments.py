@@ -25,7 +25,7 @@ import OpenImageIO as oiio
 
 from pbrtool.errors import InputError
 from pbrtool.io.files import atomic_path
-from pbrtool.io.images import ImageWriteError, _set_attribute
+from pbrtool.io.images import ImageWriteError, _set_attribute, oiio_error
 from pbrtool.io.limits import HALF_MAX
 from pbrtool.material.color import srgb_to_linear
 
@@ -113,7 +113,7 @@ def _read_pixels(path: Path, memory_limit: int, ldr: bool = False) -> tuple[str,
     """(layout, float32 RGB pixels, decoded from sRGB) of a checked environment file."""
     image_input = oiio.ImageInput.open(str(path))
     if image_input is None:
-        message = oiio.geterror().strip() or "unknown format"
+        message = oiio_error() or "unknown format"
         raise EnvironmentFileError(f"{path}: not a readable image ({message}); use an OpenEXR or Radiance .hdr map")
     try:
         spec = image_input.spec()
@@ -129,7 +129,7 @@ def _read_pixels(path: Path, memory_limit: int, ldr: bool = False) -> tuple[str,
         last = min(spec.nchannels, 3)
         pixels = image_input.read_image(0, 0, 0, last, oiio.FLOAT)
         if pixels is None:
-            raise EnvironmentFileError(f"{path}: cannot read its pixels ({image_input.geterror().strip()}); "
+            raise EnvironmentFileError(f"{path}: cannot read its pixels ({oiio_error(image_input)}); "
                                        "the file may be truncated")
     finally:
         image_input.close()
@@ -184,7 +184,7 @@ def read_environment_levels(path: Path, wanted: set[int], count: int) -> list[np
     images; levels not in `wanted` are not read (None)."""
     image_input = oiio.ImageInput.open(str(path))
     if image_input is None:
-        raise EnvironmentFileError(f"{path}: not a readable image ({oiio.geterror().strip()})")
+        raise EnvironmentFileError(f"{path}: not a readable image ({oiio_error()})")
     levels = []
     try:
         for level in range(count):
@@ -196,7 +196,7 @@ def read_environment_levels(path: Path, wanted: set[int], count: int) -> list[np
             spec = image_input.spec()
             pixels = image_input.read_image(0, level, 0, 3, oiio.FLOAT)
             if pixels is None:
-                raise EnvironmentFileError(f"{path}: cannot read mip level {level} ({image_input.geterror()})")
+                raise EnvironmentFileError(f"{path}: cannot read mip level {level} ({oiio_error(image_input)})")
             levels.append(np.asarray(pixels).reshape(spec.height, spec.width, 3))
     finally:
         image_input.close()
@@ -250,7 +250,7 @@ def write_environment_levels(
         with atomic_path(path) as temporary:
             output = oiio.ImageOutput.create(str(temporary))
             if output is None:
-                raise ImageWriteError(f"{path}: cannot create an OpenEXR writer ({oiio.geterror()})")
+                raise ImageWriteError(f"{path}: cannot create an OpenEXR writer ({oiio_error()})")
             for index, level in enumerate(chain):
                 spec = oiio.ImageSpec(level.shape[1], level.shape[0], 3, oiio.HALF if half else oiio.FLOAT)
                 spec.tile_width = tile
@@ -263,7 +263,7 @@ def write_environment_levels(
                     _set_attribute(spec, name, value)
                 mode = "create" if index == 0 else "AppendMIPLevel"
                 if not output.open(str(temporary), spec, mode) or not output.write_image(np.ascontiguousarray(level)):
-                    message = output.geterror()
+                    message = oiio_error(output)
                     output.close()
                     raise ImageWriteError(f"{path}: cannot write: {message}")
             output.close()

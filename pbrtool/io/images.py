@@ -19,6 +19,16 @@ from pbrtool.io.limits import HALF_MAX
 
 __all__ = ["ImageWriteError", "write_exr", "write_png", "read_image", "read_attributes", "HALF_MAX", "draw_text"]
 
+def oiio_error(source=None) -> str:
+    """OpenImageIO's last error (of `source`, an ImageInput/ImageOutput, or global), as text even
+    where a damaged file put bytes that are not UTF-8 into it (the binding would raise)."""
+    try:
+        message = (source.geterror() if source is not None else oiio.geterror()).strip()
+    except UnicodeDecodeError:
+        message = "OpenImageIO's message holds bytes from the file that are not text"
+    return message or "no message"
+
+
 
 
 class ImageWriteError(OutputError):
@@ -78,12 +88,12 @@ def _write(path: Path, spec: oiio.ImageSpec, pixels: np.ndarray) -> None:
         with atomic_path(path) as temporary:
             output = oiio.ImageOutput.create(str(temporary))
             if output is None:
-                raise ImageWriteError(f"{path}: no image format for this extension ({oiio.geterror()})")
+                raise ImageWriteError(f"{path}: no image format for this extension ({oiio_error()})")
             if not output.open(str(temporary), spec):
-                message = output.geterror()
+                message = oiio_error(output)
                 raise ImageWriteError(f"{path}: cannot write: {message}")
             ok = output.write_image(pixels)
-            message = output.geterror()
+            message = oiio_error(output)
             output.close()
             del output  # release the file before it is renamed or read
             if not ok:
@@ -98,12 +108,12 @@ def read_image(path: Path) -> tuple[np.ndarray, oiio.ImageSpec]:
     """Read a whole image as float32 [H, W, C] and its spec (for tests and inputs)."""
     image_input = oiio.ImageInput.open(str(path))
     if image_input is None:
-        raise OSError(f"{path}: cannot read it as an image: {oiio.geterror()}")
+        raise OSError(f"{path}: cannot read it as an image: {oiio_error()}")
     try:
         spec = image_input.spec()
         pixels = image_input.read_image(oiio.FLOAT)
         if pixels is None:
-            raise OSError(f"{path}: cannot read its pixels: {image_input.geterror()}")
+            raise OSError(f"{path}: cannot read its pixels: {oiio_error(image_input)}")
         return np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels), spec
     finally:
         image_input.close()
@@ -113,7 +123,7 @@ def read_attributes(path: Path) -> dict:
     """An image file's header attributes by name (the header only: no pixels are read)."""
     image_input = oiio.ImageInput.open(str(path))
     if image_input is None:
-        raise OSError(f"{path}: cannot read it as an image: {oiio.geterror()}")
+        raise OSError(f"{path}: cannot read it as an image: {oiio_error()}")
     try:
         return {attribute.name: attribute.value for attribute in image_input.spec().extra_attribs}
     finally:
