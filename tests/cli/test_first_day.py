@@ -237,7 +237,8 @@ def run_on_a_terminal(args: list[str], cwd: Path) -> tuple[int, bytes]:
 
 
 def test_reference_progress_moves_on_a_terminal_and_not_elsewhere(tmp_path):
-    args = ["preview", MATERIALS / "gold.json", "--mode", "reference", "--samples", "64", "--size", "96", "-o", "r.exr"]
+    args = ["preview", MATERIALS / "gold.json", "--mode", "reference", "--samples", "64", "--size", "160",
+            "-o", "r.exr"]
     code, output = run_on_a_terminal(args, tmp_path)
     assert code == 0
     assert len(set(re.findall(rb"(\d+)%\|", output))) >= 5  # not 0 -> 100 % at once
