@@ -121,6 +121,35 @@ def _merge(cell: NDArray, moment: NDArray, power: NDArray) -> tuple[NDArray, NDA
     return cells, m, p
 
 
+DENSE_CELLS = 1 << 23  # grids up to this many cells are summed densely (no sorting), ~450 MB at most
+
+
+def _finest_clusters(environment: Environment, face: int) -> tuple[NDArray, NDArray, NDArray]:
+    """(cells, first moments, (power, solid angle)) of the non-empty cells of the finest grid."""
+    grid_cells = 6 * face * face
+    dense = grid_cells <= DENSE_CELLS
+    if dense:
+        moment, power = np.zeros((grid_cells, 3)), np.zeros((grid_cells, 4))
+    parts = []
+    for directions, omega, radiance in environment.texels():
+        radiance = radiance.astype(np.float64)
+        brightness = np.maximum(radiance.max(axis=1), 0.0) * omega + 1e-30 * omega
+        weighted = np.concatenate([radiance * omega[:, None], omega[:, None]], axis=1)
+        cell = _cells(directions, face)
+        if dense:
+            for k in range(3):
+                moment[:, k] += np.bincount(cell, weights=directions[:, k] * brightness, minlength=grid_cells)
+            for k in range(4):
+                power[:, k] += np.bincount(cell, weights=weighted[:, k], minlength=grid_cells)
+        else:
+            parts.append(_merge(cell, directions * brightness[:, None], weighted))
+    if dense:
+        used = np.flatnonzero(power[:, 3] > 0)
+        return used, moment[used], power[used]
+    cells, moment, power = (np.concatenate(column) for column in zip(*parts, strict=True))
+    return _merge(cells, moment, power) if len(parts) > 1 else (cells, moment, power)
+
+
 def _parent_cells(cells: NDArray, face: int) -> NDArray:
     """The cell of grid face/2 that holds each of the given cells of grid `face`."""
     f, rest = np.divmod(cells, face * face)
@@ -145,15 +174,7 @@ class ClusterPyramid:
             finest = 4
             while 6 * finest * finest < environment.texel_count:
                 finest *= 2
-        parts = []
-        for directions, omega, radiance in environment.texels():
-            radiance = radiance.astype(np.float64)
-            brightness = np.maximum(radiance.max(axis=1), 0.0) * omega + 1e-30 * omega
-            weighted = np.concatenate([radiance * omega[:, None], omega[:, None]], axis=1)
-            parts.append(_merge(_cells(directions, finest), directions * brightness[:, None], weighted))
-        cells, moment, power = (np.concatenate(column) for column in zip(*parts, strict=True))
-        if len(parts) > 1:
-            cells, moment, power = _merge(cells, moment, power)
+        cells, moment, power = _finest_clusters(environment, finest)
         levels = []
         face = finest
         while True:

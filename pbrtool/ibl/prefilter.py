@@ -41,6 +41,7 @@ __all__ = [
     "level_spacing",
     "prefilter_directions",
     "prefilter_levels",
+    "finest_face",
     "Prefiltered",
 ]
 
@@ -130,6 +131,19 @@ def _mirror_level(environment: Environment, layout: str, w: int, d: NDArray, sha
     return envmap.cube_lookup(resample_to_cube(environment, w), d).reshape(*shape, 3).astype(np.float32)
 
 
+def finest_face(environment: Environment, alpha: float, quality: PrefilterQuality) -> int:
+    """Face of the finest clusters: as fine as the source's texels, but no finer than the
+    sharpest computed lobe can use (4 ratio / alpha: its first band's clusters are alpha / ratio
+    wide), so that an 8K map costs what a 1K map does."""
+    source = 4
+    while 6 * source * source < environment.texel_count:
+        source *= 2
+    needed = 4
+    while needed < 4.0 * quality.convolution.ratio / max(alpha, 1e-6) and needed < source:
+        needed *= 2
+    return min(source, needed)
+
+
 def prefilter_levels(environment: Environment, face: int, levels: int, *, layout: str = "cube",
                      quality: PrefilterQuality = PrefilterQuality(), needed: set[int] | None = None,
                      mirror: bool = True, progress: Callable[[int], None] | None = None) -> Prefiltered:
@@ -151,7 +165,9 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
                 out.append(_mirror_level(environment, layout, w, d, shape, mirror))
             else:
                 if pyramid is None:
-                    pyramid = ClusterPyramid.build(environment, quality.finest)
+                    sharpest = min(float(roughness[j] ** 2) for j in range(1, levels) if needed is None or j in needed)
+                    pyramid = ClusterPyramid.build(environment, quality.finest or
+                                                   finest_face(environment, sharpest, quality))
                 value = prefilter_directions(d, float(r * r), pyramid, quality, level_spacing(layout, w))
                 out.append(value.reshape(*shape, 3).astype(np.float32))
         if progress is not None:
