@@ -4,7 +4,10 @@ NumPy, OpenImageIO or colour-science. pbrtool's own errors become exit codes her
 
 from __future__ import annotations
 
+import errno
 import importlib
+import os
+import sys
 
 import click
 
@@ -72,6 +75,15 @@ class LazyGroup(click.Group):
         except KeyboardInterrupt:  # Ctrl-C: no traceback, and 130 as shells expect (128 + SIGINT)
             click.echo("interrupted", err=True)
             ctx.exit(130)
+        except BrokenPipeError:  # `pbrtool lint ... | head`: the reader left; say nothing more
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            ctx.exit(1)
+        except OSError as error:
+            if error.errno not in (errno.ENOSPC, errno.EIO, errno.EBADF, errno.EDQUOT):
+                raise
+            click.echo(f"Error: cannot write the output: {error.strerror} (is the disk, or standard output, "
+                       "full or closed?)", err=True)
+            ctx.exit(1)
 
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})

@@ -172,7 +172,8 @@ def read_environment(path: Path, *, sanitize: bool = False, ldr: bool = False,
     """Read and check one environment map; raise EnvironmentFileError with a useful message."""
     path = Path(path)
     if not path.is_file():
-        raise EnvironmentFileError(f"{path}: no such file")
+        raise EnvironmentFileError(f"{path}: " + ("not a regular file (a folder, device or FIFO); name an environment "
+                                                 "map" if path.exists() else "no such file"))
     layout, image, ldr_file = _read_pixels(path, memory_limit, ldr)
     result = EnvironmentFile(layout, image, ldr=ldr_file)
     _check_pixels(path, image, sanitize, result)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import os
+import stat
 import sys
 import tempfile
 from contextlib import contextmanager
@@ -18,11 +20,25 @@ __all__ = ["read_input", "collect_json_files", "Collected", "atomic_path", "writ
            "content_hash", "inputs_record"]
 
 
-def read_input(path: str) -> bytes:
-    """The bytes of a file, or of standard input for '-'."""
+MAX_INPUT_BYTES = 64 << 20  # a material or scene file; no real one comes near
+
+
+def read_input(path: str, limit: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of a regular file, or of standard input for '-', at most `limit` of them: a
+    device, FIFO or socket named as a file (/dev/zero) would never end. OSError otherwise, with
+    strerror saying why."""
     if path == "-":
-        return sys.stdin.buffer.read()
-    return Path(path).read_bytes()
+        if sys.stdin is None or sys.stdin.closed:
+            raise OSError(errno.EBADF, "standard input is closed")
+        data = sys.stdin.buffer.read(limit + 1)
+    else:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise OSError(errno.EINVAL, "it is not a regular file (a device, FIFO or socket); name a JSON file")
+        with open(path, "rb") as handle:
+            data = handle.read(limit + 1)
+    if len(data) > limit:
+        raise OSError(errno.EFBIG, f"it is larger than {limit >> 20} MiB, far more than a material or scene")
+    return data
 
 
 @dataclass(frozen=True)

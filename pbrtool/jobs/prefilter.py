@@ -262,7 +262,8 @@ def prefilter(source: Path, settings: PrefilterSettings,
     source = Path(source)
     settings.check(source)
     if not source.is_file():
-        raise InputError(f"{source}: no such file")
+        raise InputError(f"{source}: " + ("not a regular file (a folder, device or FIFO); name an environment map"
+                                           if source.exists() else "no such file"))
     env, found = read_source_file(source, settings.rotate, settings.sanitize, settings.ldr)
     result = prefilter_environment(env, settings, source.name, progress, replaced=found.replaced,
                                    inputs=inputs_record([("environment", source)]))

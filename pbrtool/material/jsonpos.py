@@ -123,6 +123,8 @@ class _Parser:
             integer, fraction, exponent = match.groups()
             if fraction or exponent:
                 return float(integer + (fraction or "") + (exponent or "")), match.end()
+            if len(integer) > 300:  # beyond any float; Python refuses to convert 4300+ digits at all
+                raise self.fail(f"a number of {len(integer)} digits; no material value needs more than a few", i)
             return int(integer), match.end()
         for word, constant in _CONSTANTS.items():
             if text.startswith(word, i):

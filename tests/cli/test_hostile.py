@@ -5,6 +5,7 @@ that would replace inputs or each other, and Ctrl-C. Each is a real process with
 from __future__ import annotations
 
 import hashlib
+import os
 import signal
 import subprocess
 import sys
@@ -79,3 +80,31 @@ def test_ctrl_c_exits_130_and_leaves_no_temporary(tmp_path):
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130 and "Traceback" not in err and "interrupted" in err
     assert list(tmp_path.iterdir()) == []
+
+
+# special files, huge numbers, full disks ------------------------------------------------------
+
+def test_devices_fifos_and_huge_files_are_refused_not_read_forever(tmp_path):
+    os.mkfifo(tmp_path / "pipe.json")  # nobody writes to it: reading would block forever
+    with open(tmp_path / "huge.json", "wb") as handle:
+        handle.truncate(65 << 20)  # sparse: 65 MiB of zeros
+    for name, why in (("/dev/zero", "not a regular file"), (str(tmp_path / "pipe.json"), "not a regular file"),
+                      (str(tmp_path / "huge.json"), "larger than 64 MiB")):
+        result = subprocess.run([PBRTOOL, "lint", name], capture_output=True, text=True, cwd=tmp_path, timeout=30)
+        assert result.returncode == 1 and why in result.stderr and "Traceback" not in result.stderr, result.stderr
+
+
+def test_a_five_thousand_digit_number_is_a_finding_not_a_traceback(tmp_path):
+    (tmp_path / "big.json").write_text('{"name": "x", "baseColor": [0.5, 0.5, 0.5], "roughness": ' + "1" * 5000 + "}")
+    result = pbrtool("lint", "big.json", cwd=tmp_path)
+    assert result.returncode == 1 and "PBR100" in result.stdout and "5000 digits" in result.stdout
+    assert "Traceback" not in result.stderr
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full")
+def test_a_full_standard_output_is_an_error_with_a_message(tmp_path):
+    with open("/dev/full", "w") as full:
+        result = subprocess.run([PBRTOOL, "lint", str(MATERIALS)], stdout=full, stderr=subprocess.PIPE, text=True,
+                                timeout=60)
+    assert result.returncode == 1 and "cannot write the output" in result.stderr
+    assert "Traceback" not in result.stderr
