@@ -203,8 +203,17 @@ def _level(face: int, moment: NDArray, power: NDArray, bucket_ratio: float) -> C
     bucket = _cells(directions, grid)
     order = np.argsort(bucket, kind="stable")
     starts = np.concatenate([[0], np.cumsum(np.bincount(bucket, minlength=6 * grid * grid))])
-    return ClusterLevel(face, directions[order].astype(np.float32), power[used][order].astype(np.float32),
-                        grid, starts)
+    return ClusterLevel(face, directions[order].astype(np.float32), _float32_power(power[used][order]), grid, starts)
+
+
+def _float32_power(power: NDArray) -> NDArray:
+    """(power, solid angle) in float32, all four columns scaled by one power of two when the largest
+    power passes 2^64 (inputs near float32's maximum), so that kernel weights (up to 1/alpha^4) times
+    power, summed, stay finite in float32. P is their ratio, which the common factor leaves exact."""
+    peak = float(np.max(power[:, :3])) if power.size else 0.0
+    if peak > 2.0**64:
+        power = power * 2.0 ** (64 - np.ceil(np.log2(peak)))
+    return power.astype(np.float32)
 
 
 @dataclass(frozen=True)

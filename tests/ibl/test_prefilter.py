@@ -162,3 +162,20 @@ def test_rotation_moves_the_sun():
     brightest_plain = d[np.argmax(plain.reshape(-1, 3)[:, 0])]
     brightest_turned = d[np.argmax(turned.reshape(-1, 3)[:, 0])]
     assert np.allclose(envmap.rotate_y(brightest_plain, 90), brightest_turned, atol=0.5)
+
+
+def test_a_texel_near_the_float32_maximum_stays_finite_and_exact():
+    image = np.full((64, 128, 3), 0.5, np.float32)
+    image[20, 30] = 3.4e38  # float32's largest finite values: products with kernel weights would overflow
+    env = Environment("latlong", image)
+    with np.errstate(over="raise", invalid="raise"):
+        out = prefilter.prefilter_levels(env, 16, LEVELS)
+    assert all(np.all(np.isfinite(level)) for level in out.levels)
+    d = random_directions(50, seed=4)
+    pyramid = ClusterPyramid.build(env)
+    for k in (1, 4):
+        alpha = prefilter.level_roughness(LEVELS)[k] ** 2
+        value = prefilter.prefilter_directions(d, alpha, pyramid, prefilter.PrefilterQuality(),
+                                               prefilter.level_spacing("cube", 16 >> k))
+        reference = prefiltered_reference(d, env, alpha)
+        assert np.allclose(value, reference, rtol=5e-3)  # the default goal: 0.5 %
