@@ -90,6 +90,19 @@ def _material_file(path: Path, entry: str) -> tuple[Material, str, str]:
     return material, material.name or file.stem, sha256(data)
 
 
+def _check_output(loaded: LoadedScene, document) -> None:
+    """The output folder holds only the bake's files: it may not be the scene's own folder, a
+    folder above it, the home folder or a filesystem root (the bake replaces what is in it)."""
+    output = loaded.output.resolve()
+    folder = loaded.folder.resolve()
+    line, column = document.position("/output")
+    if output == folder or output in folder.parents or output == Path.home().resolve() or output == Path(output.anchor):
+        where = "a filesystem root" if output == Path(output.anchor) else (
+            "the home folder" if output == Path.home().resolve() else "the scene's folder or one above it")
+        raise SceneError(f"{loaded.path}:{line}:{column}: /output: {loaded.scene.output!r} is {where}; the bake "
+                         "writes and replaces files there, so give it a folder of its own, such as \"out\"")
+
+
 def load_scene(path: Path) -> LoadedScene:
     """Parse and validate a scene and the materials it names (SceneError on any problem)."""
     path = Path(path)
@@ -105,6 +118,7 @@ def load_scene(path: Path) -> LoadedScene:
         materials.append(material)
         hashes.append(digest)
     loaded = LoadedScene(path, scene, names, materials, hashes)
+    _check_output(loaded, document)
     env = loaded.environment_path()
     if env is not None and not env.exists():
         raise SceneError(f"{path}: environment {scene.environment.path!r} not found (looked for {env}); "

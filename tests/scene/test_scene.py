@@ -205,3 +205,17 @@ def test_accuracy_flag_changes_the_plan(scene):
     samples = lambda plan: [s["parameters"]["samples"] for s in plan["steps"] if s["kind"] == "dfg"][0]
     assert samples(coarse) < samples(fine)
     assert CliRunner().invoke(main, ["plan", "--accuracy", "0", str(scene)]).exit_code == 2
+
+
+@pytest.mark.parametrize("output, where", [("/", "a filesystem root"), (".", "the scene's folder"),
+                                           ("..", "the scene's folder or one above it")])
+def test_an_output_folder_that_would_mix_with_the_inputs_is_refused(tmp_path, output, where):
+    scene = tmp_path / "shots" / "scene.json"
+    scene.parent.mkdir()
+    scene.write_text(json.dumps({"name": "s", "environment": {"path": "white"}, "output": output,
+                                 "materials": [{"name": "red", "baseColor": [0.8, 0.2, 0.2]}]}))
+    with pytest.raises(SceneError) as caught:
+        load_scene(scene)
+    assert where in str(caught.value) and "/output" in str(caught.value)
+    scene.write_text(scene.read_text().replace(f'"output": "{output}"', '"output": "../renders/shot1"'))
+    assert load_scene(scene).output.resolve() == (tmp_path / "renders" / "shot1").resolve()
