@@ -7,7 +7,9 @@ from __future__ import annotations
 import errno
 import importlib
 import os
+import signal
 import sys
+import threading
 
 import click
 
@@ -68,8 +70,13 @@ class LazyGroup(click.Group):
         return getattr(importlib.import_module(module), attribute)
 
     def invoke(self, ctx):
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, _terminate)
         try:
             return super().invoke(ctx)
+        except _Terminated:  # kill PID, a CI timeout: clean up (temporaries go), 143 as shells expect
+            click.echo("terminated", err=True)
+            ctx.exit(143)
         except PbrtoolError as error:
             raise as_click_error(error) from None
         except KeyboardInterrupt:  # Ctrl-C: no traceback, and 130 as shells expect (128 + SIGINT)
@@ -84,6 +91,15 @@ class LazyGroup(click.Group):
             click.echo(f"Error: cannot write the output: {error.strerror} (is the disk, or standard output, "
                        "full or closed?)", err=True)
             ctx.exit(1)
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised where the program is, so that `finally` blocks and atomic writes clean up
+    (a BaseException: no `except Exception` in the library swallows it)."""
+
+
+def _terminate(signum, frame):
+    raise _Terminated
 
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})

@@ -82,6 +82,17 @@ def test_ctrl_c_exits_130_and_leaves_no_temporary(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_sigterm_exits_143_and_leaves_no_temporary(tmp_path):
+    process = subprocess.Popen([PBRTOOL, "preview", MATERIALS / "gold.json", "--mode", "reference", "--samples",
+                                "4096", "--size", "256", "-q", "-o", "r.exr"], cwd=tmp_path,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(3)
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 143 and "Traceback" not in err and "terminated" in err
+    assert list(tmp_path.iterdir()) == []
+
+
 # special files, huge numbers, full disks ------------------------------------------------------
 
 def test_devices_fifos_and_huge_files_are_refused_not_read_forever(tmp_path):
