@@ -104,7 +104,7 @@ def main() -> None:
     parser.add_argument("--maps", type=Path, default=SHARED)
     parser.add_argument("--directions", type=int, default=200)
     parser.add_argument("--qualities", default="draft,default,high")
-    parser.add_argument("--presets", default="sky")
+    parser.add_argument("--presets", default="sky,studio")
     args = parser.parse_args()
     cmgen = shutil.which("cmgen")
     roughness = prefilter.level_roughness(LEVELS)
