@@ -15,9 +15,9 @@ in the cluster's size (the monopole of a Barnes-Hut sum).
 The kernel is split by distance with a smooth partition of unity, phi_R(u) = 1 for chords up to
 R/2, a cubic smoothstep in u down to 0 at chord R:
     K = K phi_R0 + K (phi_R1 - phi_R0) + K (phi_R2 - phi_R1) + ...,   R_s = 2^s R_0.
-Band s is summed over clusters at most R_s / rho wide: a band's kernel varies on the scale of
-its inner radius, so every band is summed to about the same relative accuracy, and coarse
-bands carry a small share of the lobe (GGX's mass beyond tan theta_h = T is
+Band s is summed over clusters a fraction (1 / ratio) of its kernel's scale wide (half its inner
+radius; the lobe's width for the first band): every band is summed to about the same relative
+accuracy, and coarse bands carry a small share of the lobe (GGX's mass beyond tan theta_h = T is
 alpha^2 / (alpha^2 + T^2)). A band's result is as smooth as its kernel, so bands whose inner
 radius spans many output texels are evaluated on a coarser cube and read bilinearly.
 
@@ -29,7 +29,6 @@ matrix product. The denominator, int K dl, is summed the same way over the clust
 from __future__ import annotations
 
 import functools
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,8 +37,8 @@ from numpy.typing import NDArray
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment, resample_to_cube
 
-__all__ = ["ConvolutionQuality", "ClusterPyramid", "Band", "plan_bands", "band_mass", "band_sum", "convolve",
-           "kernel_weights"]
+__all__ = ["ConvolutionQuality", "ClusterPyramid", "Band", "plan_bands", "lobe_quadrature", "band_mass",
+           "band_sum", "convolve", "kernel_weights"]
 
 MIN_TEXELS = 6 * 16 * 16  # smaller sources are resampled (area-correctly) to a 16-face cube first
 PAIRS_PER_CHUNK = 1 << 21  # texel pairs per matrix product (8 MB of float32 weights)
@@ -56,7 +55,7 @@ class ConvolutionQuality:
 
 # A cluster's error is of second order in its width over the kernel's scale, and a band's error
 # counts in proportion to its share of the lobe: bands with less than SHARE of it may use clusters
-# and evaluation grids coarser by sqrt(SHARE / share), at most COARSER times.
+# coarser by sqrt(SHARE / share), at most COARSER times.
 SHARE = 0.1
 COARSER = 4.0
 
@@ -150,6 +149,14 @@ def _finest_clusters(environment: Environment, face: int) -> tuple[NDArray, NDAr
     return _merge(cells, moment, power) if len(parts) > 1 else (cells, moment, power)
 
 
+def source_face(environment: Environment) -> int:
+    """The power-of-two face whose cube cells are no larger than the environment's texels."""
+    face = 4
+    while 6 * face * face < environment.texel_count:
+        face *= 2
+    return face
+
+
 def _parent_cells(cells: NDArray, face: int) -> NDArray:
     """The cell of grid face/2 that holds each of the given cells of grid `face`."""
     f, rest = np.divmod(cells, face * face)
@@ -170,10 +177,7 @@ class ClusterPyramid:
         two whose cells are no larger than the source's texels) down to 4."""
         if environment.texel_count < MIN_TEXELS:  # a texel is a point only when it is small
             environment = Environment("cube", resample_to_cube(environment, 16))
-        if finest is None:
-            finest = 4
-            while 6 * finest * finest < environment.texel_count:
-                finest *= 2
+        finest = finest or source_face(environment)
         cells, moment, power = _finest_clusters(environment, finest)
         levels = []
         face = finest
@@ -223,7 +227,6 @@ class Band:
     clusters: ClusterLevel
     inner: float  # 0 for the first band
     outer: float  # 2 for the last band (no outer taper: the kernel ends at 90 degrees)
-    coarsening: float = 1.0  # how much coarser than a band with a large share its clusters may be
     face: int = 0  # the edge-sampled cube it is evaluated on (0: the output's directions)
 
 
@@ -232,15 +235,20 @@ def _gauss_legendre(nodes: int) -> tuple[NDArray, NDArray]:
     return np.polynomial.legendre.leggauss(nodes)
 
 
-def band_mass(alpha: float, inner: float, outer: float, nodes: int = 256) -> float:
-    """The band's share of the lobe, int K (phi_outer - phi_inner) / int K, by Gauss-Legendre in
-    GGX's importance variable z (tan theta_h = alpha tan z; the chord is 2 sin theta_h)."""
+def lobe_quadrature(alpha: float, nodes: int = 256) -> tuple[NDArray, NDArray]:
+    """Gauss-Legendre nodes of the lobe over l in GGX's importance variable z (tan theta_h =
+    alpha tan z, the NDF's mass sin 2z dz dphi): (d . l = cos 2 theta_h, weights), the weights
+    summing to int K dl = 4 int_0^{z_max} cos(2 theta_h) sin(2z) dz (z_max: theta_h = pi/4)."""
     z_max = np.arctan2(1.0, alpha)
     x, w = _gauss_legendre(nodes)
     z = 0.5 * z_max * (x + 1.0)
-    theta = np.arctan2(alpha * np.sin(z), np.cos(z))
-    density = w * np.cos(2.0 * theta) * np.sin(2.0 * z)
-    cosine = np.cos(2.0 * theta)  # d . l
+    cosine = np.cos(2.0 * np.arctan2(alpha * np.sin(z), np.cos(z)))
+    return cosine, 2.0 * z_max * w * cosine * np.sin(2.0 * z)
+
+
+def band_mass(alpha: float, inner: float, outer: float, nodes: int = 256) -> float:
+    """The band's share of the lobe, int K (phi_outer - phi_inner) / int K (lobe_quadrature)."""
+    cosine, density = lobe_quadrature(alpha, nodes)
     weight = np.ones_like(cosine) if outer >= 2.0 else _taper(cosine, outer)
     if inner > 0:
         weight = weight - _taper(cosine, inner)
@@ -270,7 +278,7 @@ def plan_bands(alpha: float, pyramid: ClusterPyramid, quality: ConvolutionQualit
             if points * len(finer.power) * min(band_outer, 2.0) ** 2 / 4.0 > quality.pair_budget:
                 break
             level = finer
-        bands.append(Band(level, inner, band_outer, coarsening, face))
+        bands.append(Band(level, inner, band_outer, face))
         if last:
             return bands
         inner, outer = outer, 2.0 * outer
@@ -380,9 +388,8 @@ def _near_buckets(tile_grid: int, bucket_grid: int, reach: float) -> list[NDArra
     return near
 
 
-def band_sum(directions: NDArray, alpha: float, band: Band, tile_grid: int, workers: int = 1) -> NDArray:
-    """sum over the band's clusters of (power, solid angle) x K (phi_outer - phi_inner) / (alpha^2 / pi): [n, 4].
-    Tiles are summed by `workers` threads (NumPy releases the GIL in its loops)."""
+def band_sum(directions: NDArray, alpha: float, band: Band, tile_grid: int) -> NDArray:
+    """sum over the band's clusters of (power, solid angle) x K (phi_outer - phi_inner) / (alpha^2 / pi): [n, 4]."""
     clusters = band.clusters
     out = np.zeros((len(directions), 4))
     tiles = _cells(directions, tile_grid)
@@ -394,19 +401,11 @@ def band_sum(directions: NDArray, alpha: float, band: Band, tile_grid: int, work
     table = KernelTable.build(alpha, band.inner, band.outer)
     scaled = table.scaled(clusters.directions)
 
-    def one(tile: int) -> None:
+    for tile in np.flatnonzero(tile_starts[1:] > tile_starts[:-1]):
         rows = order[tile_starts[tile]:tile_starts[tile + 1]]
         index = _gather(clusters, near[tile])
         if index.size:
             out[rows] = _tile_sum(d32, rows, index, table, scaled, clusters.power)
-
-    used = np.flatnonzero(tile_starts[1:] > tile_starts[:-1])
-    if workers > 1 and len(used) > 1:
-        with ThreadPoolExecutor(workers) as pool:
-            list(pool.map(one, used))
-    else:
-        for tile in used:
-            one(tile)
     return out
 
 
@@ -430,7 +429,7 @@ def _evaluation_face(inner: float, quality: ConvolutionQuality, spacing: float) 
 
 
 def convolve(directions: NDArray, alpha: float, pyramid: ClusterPyramid, quality: ConvolutionQuality,
-             spacing: float, workers: int = 1) -> NDArray:
+             spacing: float) -> NDArray:
     """P(d) [n, 3] at unit directions, for an output whose texels are `spacing` apart (chord):
     bands smoother than that are evaluated on coarser cubes and read bilinearly, the same way
     whether the directions are the output's texels or any others. The denominator is the same
@@ -441,8 +440,8 @@ def convolve(directions: NDArray, alpha: float, pyramid: ClusterPyramid, quality
         if band.face:
             points = envmap.unit_cube_directions(band.face)
             grid = _tile_grid(band, 2.0 / (band.face - 1), quality.tile_factor)
-            values = band_sum(points, alpha, band, grid, workers).reshape(6, band.face, band.face, 4)
+            values = band_sum(points, alpha, band, grid).reshape(6, band.face, band.face, 4)
             total += envmap.cube_lookup(values, directions)
         else:
-            total += band_sum(directions, alpha, band, _tile_grid(band, spacing, quality.tile_factor), workers)
+            total += band_sum(directions, alpha, band, _tile_grid(band, spacing, quality.tile_factor))
     return total[:, :3] / np.maximum(total[:, 3:], 1e-300)

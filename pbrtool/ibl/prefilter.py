@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
-from pbrtool.ibl.convolution import ClusterPyramid, ConvolutionQuality, convolve
+from pbrtool.ibl.convolution import ClusterPyramid, ConvolutionQuality, convolve, lobe_quadrature, source_face
 from pbrtool.ibl.environment import Environment, resample_to_cube
 from pbrtool.ibl.gpu_cube import area_average, face_directions
 from pbrtool.ibl.levels import levels_read, lod_for  # noqa: F401  (re-exported)
@@ -70,12 +70,8 @@ def ggx_lobe(cos_gamma: NDArray, alpha: float) -> NDArray:
 
 
 def lobe_normalization(alpha: float, nodes: int = 512) -> float:
-    """int K dl = 4 int_0^{z_max} cos(2 theta_h(z)) sin(2z) dz, by Gauss-Legendre (z_max: theta_h = pi/4)."""
-    z_max = np.arctan2(1.0, alpha)
-    x, w = np.polynomial.legendre.leggauss(nodes)
-    z = 0.5 * z_max * (x + 1.0)
-    theta = np.arctan2(alpha * np.sin(z), np.cos(z))
-    return float(4.0 * 0.5 * z_max * np.sum(w * np.cos(2.0 * theta) * np.sin(2.0 * z)))
+    """int K dl, by Gauss-Legendre in GGX's importance variable (pbrtool.ibl.convolution.lobe_quadrature)."""
+    return float(np.sum(lobe_quadrature(alpha, nodes)[1]))
 
 
 @dataclass(frozen=True)
@@ -135,9 +131,7 @@ def finest_face(environment: Environment, alpha: float, quality: PrefilterQualit
     """Face of the finest clusters: as fine as the source's texels, but no finer than the
     sharpest computed lobe can use (4 ratio / alpha: its first band's clusters are alpha / ratio
     wide), so that an 8K map costs what a 1K map does."""
-    source = 4
-    while 6 * source * source < environment.texel_count:
-        source *= 2
+    source = source_face(environment)
     needed = 4
     while needed < 4.0 * quality.convolution.ratio / max(alpha, 1e-6) and needed < source:
         needed *= 2

@@ -71,25 +71,17 @@ def test_outputs_never_replace_inputs_or_each_other(tmp_path):
     assert not (tmp_path / "x.exr").exists() and not (tmp_path / "same.exr").exists()
 
 
-def test_ctrl_c_exits_130_and_leaves_no_temporary(tmp_path):
+@pytest.mark.parametrize("signum, code, word", [(signal.SIGINT, 130, "interrupted"),
+                                                (signal.SIGTERM, 143, "terminated")])
+def test_a_signal_exits_with_its_code_and_leaves_no_temporary(tmp_path, signum, code, word):
+    """Ctrl-C (130) and kill / a CI timeout (143): one line, no traceback, no file left behind."""
     process = subprocess.Popen([PBRTOOL, "preview", MATERIALS / "gold.json", "--mode", "reference", "--samples",
                                 "4096", "--size", "256", "-q", "-o", "r.exr"], cwd=tmp_path,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(3)
-    process.send_signal(signal.SIGINT)
+    process.send_signal(signum)
     _, err = process.communicate(timeout=60)
-    assert process.returncode == 130 and "Traceback" not in err and "interrupted" in err
-    assert list(tmp_path.iterdir()) == []
-
-
-def test_sigterm_exits_143_and_leaves_no_temporary(tmp_path):
-    process = subprocess.Popen([PBRTOOL, "preview", MATERIALS / "gold.json", "--mode", "reference", "--samples",
-                                "4096", "--size", "256", "-q", "-o", "r.exr"], cwd=tmp_path,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(3)
-    process.send_signal(signal.SIGTERM)
-    _, err = process.communicate(timeout=60)
-    assert process.returncode == 143 and "Traceback" not in err and "terminated" in err
+    assert process.returncode == code and "Traceback" not in err and word in err
     assert list(tmp_path.iterdir()) == []
 
 
