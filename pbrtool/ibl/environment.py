@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
 
-__all__ = ["Environment", "LightList", "split_bright", "resample_to_cube", "downsample_cube", "cube_texels"]
+__all__ = ["Environment", "LightList", "split_bright", "resample_to_cube", "cube_texels"]
 
 CHUNK_TEXELS = 1 << 20
 
@@ -212,14 +212,3 @@ def resample_to_cube(environment: Environment, size: int) -> NDArray:
         out[face] = environment.lookup(d.reshape(-1, 3)).reshape(size, size, samples * samples, channels).mean(axis=2)
     return out
 
-
-def downsample_cube(cube: NDArray) -> NDArray:
-    """The next mip level (half the face size): each texel the solid-angle-weighted mean of the
-    finer texels whose directions fall in its cell."""
-    size = cube.shape[1] // 2
-    cells = 6 * size * size
-    directions, omega, values = cube_texels(cube)
-    accumulator = np.zeros((cells, cube.shape[-1]))
-    weight_sum = np.zeros(cells)
-    _scatter(directions, omega, values.astype(np.float64), size, accumulator, weight_sum)
-    return (accumulator / np.maximum(weight_sum, 1e-300)[:, None]).reshape(6, size, size, -1).astype(np.float32)

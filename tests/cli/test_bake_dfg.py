@@ -11,8 +11,9 @@ def run(*args):
     return CliRunner().invoke(main, ["bake-dfg", *args])
 
 
-def test_default_writes_dfg_exr_here_and_reports_accuracy(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
+@pytest.mark.slow
+def test_default_writes_dfg_exr_here_and_reports_accuracy(here):
+    tmp_path = here
     result = run()
     assert result.exit_code == 0, result.output
     assert "wrote dfg.exr" in result.output and "estimated max abs error" in result.output

@@ -7,16 +7,15 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.common import PBRTOOL, latlong_directions
 from tests.io import ktx_reference as ref
 
 CMGEN = shutil.which("cmgen")
-PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
 pytestmark = [pytest.mark.skipif(CMGEN is None, reason="cmgen not installed (apt-get install libfilament-tools)"),
               pytest.mark.slow]
 
@@ -41,13 +40,6 @@ def spot_direction(axis) -> np.ndarray:
     d[(k + 1) % 3] += 0.5
     d[(k + 2) % 3] -= 0.25
     return d / np.linalg.norm(d)
-
-
-def latlong_directions(width: int, height: int) -> np.ndarray:
-    lat = np.pi / 2 - np.pi * np.arange(height) / (height - 1)
-    lon = np.pi - 2 * np.pi * np.arange(width) / (width - 1)
-    lon, lat = np.meshgrid(lon, lat)
-    return np.stack([np.sin(lon) * np.cos(lat), np.sin(lat), np.cos(lon) * np.cos(lat)], -1)
 
 
 def write_latlong(path: Path, image: np.ndarray) -> Path:

@@ -12,19 +12,16 @@ import pty
 import re
 import shlex
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
-MATERIALS = ROOT / "materials"
+from tests.common import MATERIALS, PBRTOOL, ROOT, run_pbrtool
 
 
 def pbrtool(*args, cwd: Path, check: int | None = 0) -> subprocess.CompletedProcess:
-    result = subprocess.run([PBRTOOL, *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=600)
+    result = run_pbrtool(*args, cwd=cwd, timeout=600)
     if check is not None:
         assert result.returncode == check, result.stdout + result.stderr
     assert "Traceback" not in result.stderr, result.stderr
@@ -58,6 +55,7 @@ def write_scene(folder: Path, **changes) -> Path:
 
 # 1. lint and pbrtool's own outputs ------------------------------------------------------------
 
+@pytest.mark.slow
 def test_lint_of_a_folder_skips_what_pbrtool_wrote(tmp_path):
     write_scene(tmp_path)
     pbrtool("bake", "-q", "scene.json", cwd=tmp_path)
@@ -73,6 +71,7 @@ def test_lint_of_a_folder_skips_what_pbrtool_wrote(tmp_path):
     assert all(s["why"] == "written by pbrtool" for s in report["skipped"])
 
 
+@pytest.mark.slow
 def test_exclude_option_setting_and_gitignore(tmp_path):
     (tmp_path / "wip").mkdir()
     (tmp_path / "wip" / "bad.json").write_text('{"roughness": 5}')
@@ -117,6 +116,7 @@ def ev100_of(output: str) -> float:
     return float(re.search(r"EV100 (-?[\d.]+)", output).group(1))
 
 
+@pytest.mark.slow
 def test_one_exposure_per_environment_whatever_is_rendered(tmp_path):
     runs = [[], [MATERIALS / "gold.json"], [MATERIALS / "plastic.json", "--grid", "roughness=0,0.5,1"]]
     values = {ev100_of(pbrtool("preview", *r, "--env", "studio", "--size", "24", "-o", f"p{i}.exr",
@@ -125,6 +125,7 @@ def test_one_exposure_per_environment_whatever_is_rendered(tmp_path):
     assert attributes(tmp_path / "p1.exr")["pbrtool:ev100"] == pytest.approx(values.pop(), abs=5e-3)
 
 
+@pytest.mark.slow
 def test_incident_metering_of_a_sun_matches_the_light_meter_formula(tmp_path):
     """With only a sun of E lux (black sky) in front of the sphere, an incident meter reads
     EV100 = log2(E_avg 100 / 250), E_avg the illuminance the white sphere's visible normals get on
@@ -173,6 +174,7 @@ def test_compare_writes_the_reference_and_a_heatmap_and_says_how_noisy(tmp_path)
 
 # 5. provenance ----------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_outputs_record_the_command_and_their_inputs(tmp_path):
     pbrtool("env", "sky", "--width", "64", "-o", "sky.exr", cwd=tmp_path)
     args = [MATERIALS / "gold.json", "--env", "sky.exr", "--compare", "--samples", "4", "--size", "16", "-o", "g.exr"]
@@ -196,6 +198,7 @@ def test_a_one_level_file_labels_its_copies_as_the_mirror(tmp_path):
     assert set(np.asarray(attributes(tmp_path / "one.exr")["pbrtool:roughness"]).tolist()) == {0.0}
 
 
+@pytest.mark.slow
 def test_half_dfg_reports_the_error_of_what_it_stores(tmp_path):
     half = pbrtool("bake-dfg", "--half", "--json", "-o", "h.exr", cwd=tmp_path)
     full = pbrtool("bake-dfg", "--json", "-o", "f.exr", cwd=tmp_path)
@@ -205,6 +208,7 @@ def test_half_dfg_reports_the_error_of_what_it_stores(tmp_path):
     assert reported["x"] > 2 * json.loads(full.stdout)["estimated_max_error"]["x"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fov", ["20", "40", "90", "120"])
 def test_perspective_frames_the_sphere_like_the_orthographic_camera(tmp_path, fov):
     """The silhouette is 1/1.05 of the cell wide whatever the field of view: never cropped."""
@@ -236,6 +240,7 @@ def run_on_a_terminal(args: list[str], cwd: Path) -> tuple[int, bytes]:
     return process.wait(timeout=300), output
 
 
+@pytest.mark.slow
 def test_reference_progress_moves_on_a_terminal_and_not_elsewhere(tmp_path):
     args = ["preview", MATERIALS / "gold.json", "--mode", "reference", "--samples", "64", "--size", "160",
             "-o", "r.exr"]
@@ -249,6 +254,7 @@ def test_reference_progress_moves_on_a_terminal_and_not_elsewhere(tmp_path):
 
 # 8. the sun -------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_zero_sun_direction_is_refused_everywhere(tmp_path):
     write_scene(tmp_path, sun={"direction": [0, 0, 0]})
     lint = pbrtool("lint", "scene.json", cwd=tmp_path, check=1)
@@ -259,6 +265,7 @@ def test_a_zero_sun_direction_is_refused_everywhere(tmp_path):
     assert pbrtool("preview", "--sun", "0,0,0", "--size", "16", cwd=tmp_path, check=2).returncode == 2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kelvin", ["1000", "30000", "40000"])
 def test_sun_temperatures_leak_no_library_warning(tmp_path, kelvin):
     result = pbrtool("preview", MATERIALS / "plastic.json", "--env", "white", "--sun", "0,1,1", "--sun-kelvin", kelvin,
@@ -277,6 +284,7 @@ def test_sun_colour_follows_the_black_body():
 
 # 9. messages ------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_messages_say_what_is_wrong_in_our_words(tmp_path):
     grid = pbrtool("preview", "--grid", "roughness=0,2", "--size", "16", cwd=tmp_path, check=2).stderr
     assert "roughness=2" in grid and "pydantic" not in grid and "validation error" not in grid
@@ -292,16 +300,19 @@ def test_messages_say_what_is_wrong_in_our_words(tmp_path):
 
 @pytest.mark.parametrize("command", [["lint", MATERIALS / "gold.json"], ["env", "white", "--width", "8"],
                                      ["show", MATERIALS / "gold.json"], ["bake-dfg", "--size", "4"]])
+@pytest.mark.slow
 def test_quiet_prints_nothing(tmp_path, command):
     result = pbrtool(*command, "-q", cwd=tmp_path)
     assert result.stdout == "" and result.stderr == ""
 
 
+@pytest.mark.slow
 def test_plan_is_quiet_too(tmp_path):
     write_scene(tmp_path)
     assert pbrtool("plan", "-q", "scene.json", cwd=tmp_path).stdout == ""
 
 
+@pytest.mark.slow
 def test_json_output_of_the_commands_that_compute(tmp_path):
     pbrtool("env", "white", "--width", "16", "-o", "w.exr", cwd=tmp_path)
     write_scene(tmp_path)
@@ -344,6 +355,7 @@ def test_shell_completion_is_documented_and_works(tmp_path):
 
 # 11. contact sheets -----------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_many_materials_wrap_into_rows_with_labels(tmp_path):
     files = sorted(MATERIALS.glob("*.json"))
     assert len(files) == 20

@@ -4,26 +4,19 @@ that would replace inputs or each other, and Ctrl-C. Each is a real process with
 
 from __future__ import annotations
 
-import hashlib
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
-PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
-MATERIALS = Path(__file__).resolve().parents[2] / "materials"
+from tests.common import MATERIALS, PBRTOOL, run_pbrtool, sha256
 
 
 def pbrtool(*args, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([PBRTOOL, *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=120)
-
-
-def digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    return run_pbrtool(*args, cwd=cwd, timeout=120)
 
 
 @pytest.mark.parametrize("args", [
@@ -47,11 +40,12 @@ def test_non_finite_options_of_other_commands(tmp_path, args):
     assert result.returncode == 2 and "finite" in result.stderr
 
 
+@pytest.mark.slow
 def test_outputs_never_replace_inputs_or_each_other(tmp_path):
     pbrtool("env", "sky", "--width", "32", "-o", "env.exr", cwd=tmp_path)
     pbrtool("prefilter", "env.exr", "--size", "8", "-o", "x_ibl.exr", "-q", cwd=tmp_path)
     (tmp_path / "f.json").write_text('{"roughness": 0.5}')
-    before = {name: digest(tmp_path / name) for name in ("env.exr", "x_ibl.exr", "f.json")}
+    before = {name: sha256(tmp_path / name) for name in ("env.exr", "x_ibl.exr", "f.json")}
     cases = [
         ["preview", "--env", "env.exr", "-o", "env.exr"],
         ["preview", "--env", "env.exr", "--png", "env.exr"],
@@ -67,12 +61,13 @@ def test_outputs_never_replace_inputs_or_each_other(tmp_path):
         result = pbrtool(*case, "--size", "16", cwd=tmp_path) if case[0] != "lint" else pbrtool(*case, cwd=tmp_path)
         assert result.returncode == 2, (case, result.stderr)
         assert "Traceback" not in result.stderr and result.stderr.startswith(("Error", "Usage")), case
-    assert before == {name: digest(tmp_path / name) for name in before}
+    assert before == {name: sha256(tmp_path / name) for name in before}
     assert not (tmp_path / "x.exr").exists() and not (tmp_path / "same.exr").exists()
 
 
 @pytest.mark.parametrize("signum, code, word", [(signal.SIGINT, 130, "interrupted"),
                                                 (signal.SIGTERM, 143, "terminated")])
+@pytest.mark.slow
 def test_a_signal_exits_with_its_code_and_leaves_no_temporary(tmp_path, signum, code, word):
     """Ctrl-C (130) and kill / a CI timeout (143): one line, no traceback, no file left behind."""
     process = subprocess.Popen([PBRTOOL, "preview", MATERIALS / "gold.json", "--mode", "reference", "--samples",

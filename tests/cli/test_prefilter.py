@@ -76,6 +76,7 @@ def test_openexr_sees_a_complete_cube_environment(sky, tmp_path):
     assert "cube-face map" in header and "mip-map" in header and "incomplete" not in header
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("exrenvmap") is None, reason="needs exrenvmap (Debian package openexr)")
 def test_exrenvmap_turns_our_cube_into_our_latlong(tmp_path):
     path, _ = smooth_map(tmp_path)

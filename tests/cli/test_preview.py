@@ -12,12 +12,6 @@ def run(*args):
     return CliRunner().invoke(main, list(args))
 
 
-@pytest.fixture
-def here(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    return tmp_path
-
-
 def test_default_chart_writes_exr_and_png(here):
     result = run("preview", "--env", "white", "--size", "16")
     assert result.exit_code == 0, result.output
@@ -63,7 +57,9 @@ def test_sun_and_exposure(here):
     assert dark.exit_code == sunny.exit_code == 0
     assert read_image(here / "dark.exr")[0].max() == 0
     lit = read_image(here / "sun.exr")[0]
-    assert lit.max() > 10 and np.all(np.isfinite(lit))
+    # Lambert's peak is E/pi at n.l = 1; the nearest pixel of a 16-pixel sphere sees n.l of about 0.8 and
+    # the specular lobe at roughness 0.5 adds a fraction of it: a sun divided by pi, or not, lands outside
+    assert 0.5 * 1000 / np.pi < lit.max() < 1.5 * 1000 / np.pi and np.all(np.isfinite(lit))
     assert read_attributes(here / "sun.exr")["pbrtool:ev100"] == 10
 
 
@@ -100,6 +96,7 @@ def test_the_ibl_file_alone_is_the_whole_light(here, white_ibl, tmp_path, scale)
         assert np.allclose(image, scale, atol=2e-3 * scale), (name, image.min(), image.max())
 
 
+@pytest.mark.slow
 def test_reference_and_compare_use_the_ibl_files_environment(here, white_ibl, tmp_path):
     (tmp_path / "chrome.json").write_text(json.dumps({"baseColor": [1, 1, 1], "metallic": 1, "roughness": 0.3}))
     result = run("preview", "chrome.json", "--ibl", white_ibl, "--size", "16", "--compare", "--spp", "256")

@@ -5,17 +5,12 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
-
-
-def pbrtool(*args: str, cwd: Path, stdin: str | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([PBRTOOL, *args], cwd=cwd, capture_output=True, text=True, input=stdin, timeout=300)
+from tests.common import ROOT
+from tests.common import run_pbrtool as pbrtool
 
 
 def assert_clean_failure(result: subprocess.CompletedProcess, code: int, words: str) -> None:
@@ -33,6 +28,7 @@ def scene(tmp_path) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_show_prints_the_derived_inputs(tmp_path):
     result = pbrtool("show", str(ROOT / "materials" / "gold.json"), cwd=tmp_path)
     assert result.returncode == 0
@@ -46,6 +42,7 @@ def test_show_of_a_bad_material_is_exit_1_with_positions(tmp_path):
     assert_clean_failure(pbrtool("show", "bad.json", cwd=tmp_path), 1, "bad.json:2:16")
 
 
+@pytest.mark.slow
 def test_plan_lists_the_steps_as_text_and_json(scene):
     text = pbrtool("plan", scene.name, cwd=scene.parent)
     assert text.returncode == 0 and "dfg.exr: compute (why: no output yet)" in text.stdout
@@ -65,6 +62,7 @@ def test_bake_writes_the_outputs_and_then_does_nothing(scene):
     assert again.returncode == 0 and "up to date: nothing to do" in again.stdout
 
 
+@pytest.mark.slow
 def test_a_scene_that_cannot_be_used_fails_with_its_name(tmp_path):
     (tmp_path / "broken.json").write_text('{"environment": {"path": "nowhere.exr"}, "materials": [{}]}')
     result = pbrtool("bake", "broken.json", cwd=tmp_path)
@@ -73,6 +71,7 @@ def test_a_scene_that_cannot_be_used_fails_with_its_name(tmp_path):
     assert_clean_failure(pbrtool("plan", "broken.json", cwd=tmp_path), 1, "nowhere.exr")
 
 
+@pytest.mark.slow
 def test_usage_errors_from_the_jobs_exit_2(tmp_path):
     pbrtool("env", "white", "--width", "16", "-o", "w.exr", cwd=tmp_path)
     assert_clean_failure(pbrtool("prefilter", "w.exr", "--clamp", "-q", cwd=tmp_path), 2, "--clamp")
@@ -82,6 +81,7 @@ def test_usage_errors_from_the_jobs_exit_2(tmp_path):
     assert_clean_failure(pbrtool("preview", "--grid", "roughness=0,2", "--size", "16", cwd=tmp_path), 2, "--grid")
 
 
+@pytest.mark.slow
 def test_input_errors_from_the_jobs_exit_1(tmp_path):
     (tmp_path / "junk.exr").write_bytes(b"\x00" * 64)
     assert_clean_failure(pbrtool("prefilter", "junk.exr", cwd=tmp_path), 1, "junk.exr")

@@ -101,6 +101,7 @@ def brute_force_albedo(roughness, samples=2_000_000, seed=7):
     return g.mean(), g.std() / np.sqrt(samples)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("roughness", [0.5, 0.75, 1.0])
 def test_white_furnace_albedo_matches_brute_force(roughness):
     """The cosine-weighted albedo of the white furnace (DESIGN.md) from the table, against a
@@ -147,6 +148,7 @@ def test_split_sum_layout():
         dfg.to_layout(table, "karis")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("size", [2, 3, 1024])
 def test_sizes(size):
     table = dfg.bake(size, quality=dfg.DfgQuality("quadrature", 36))

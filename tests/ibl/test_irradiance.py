@@ -6,11 +6,7 @@ from pbrtool.ibl.brute_force import irradiance_reference
 from pbrtool.ibl.environment import Environment
 from pbrtool.ibl.irradiance import irradiance_cube, sh_irradiance
 from pbrtool.shading import sh
-
-
-def directions(count=200, seed=0):
-    d = np.random.default_rng(seed).normal(size=(count, 3))
-    return d / np.linalg.norm(d, axis=1, keepdims=True)
+from tests.common import unit_vectors
 
 
 def test_constant_environment():
@@ -18,9 +14,10 @@ def test_constant_environment():
     assert np.allclose(irradiance_cube(env, 8, 8), [2.0, 1.0, 0.5], rtol=1e-6)
     # the projection sums texels (midpoint rule per cell): on 64 x 32 texels the l >= 1
     # coefficients of a constant come out near 1e-3 instead of 0
-    assert np.allclose(sh.evaluate(sh_irradiance(env), directions()), [2.0, 1.0, 0.5], rtol=1e-3)
+    assert np.allclose(sh.evaluate(sh_irradiance(env), unit_vectors()), [2.0, 1.0, 0.5], rtol=1e-3)
 
 
+@pytest.mark.slow
 def test_irradiance_cube_matches_brute_force_on_a_sun_map():
     env = Environment("latlong", procedural.sky_with_sun(256))
     cube = irradiance_cube(env, 16)
@@ -37,7 +34,7 @@ def test_sh_is_a_band_limited_approximation_on_a_sun_map():
     cannot hold a sun's terminator, and their ringing dominates the dim side. Use the
     irradiance cube (or the prefiltered level L-1) when there is a sun."""
     env = Environment("latlong", procedural.sky_with_sun(256))
-    d = directions(400)
+    d = unit_vectors(400)
     reference = irradiance_reference(d, env)
     relative = np.abs(sh.evaluate(sh_irradiance(env), d) - reference).max(axis=1) / reference.max(axis=1)
     assert 0.05 < np.median(relative) < 0.3

@@ -9,13 +9,9 @@ from pbrtool.ibl.brute_force import prefiltered_reference
 from pbrtool.ibl.convolution import ClusterPyramid
 from pbrtool.ibl.environment import Environment, resample_to_cube, split_bright
 from pbrtool.shading.brdf import d_ggx
+from tests.common import unit_vectors
 
 LEVELS = 5
-
-
-def random_directions(count, seed=0):
-    d = np.random.default_rng(seed).normal(size=(count, 3))
-    return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
 def test_level_roughness_inverts_filaments_lod():
@@ -90,9 +86,10 @@ def level_errors(env, face, quality, directions):
 
 @pytest.fixture(scope="module")
 def sky_errors():
-    return level_errors(sky_environment(), 128, "default", random_directions(300))
+    return level_errors(sky_environment(), 128, "default", unit_vectors(300))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("level", range(1, LEVELS))
 def test_sky_with_sun_meets_the_accuracy_goal(sky_errors, level):
     """Goal: median <= 0.5 %, 90th percentile <= 2 % at every level (the real maps: test_real_maps.py)."""
@@ -101,18 +98,19 @@ def test_sky_with_sun_meets_the_accuracy_goal(sky_errors, level):
     assert np.percentile(errors, 90) <= 0.02
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("preset", ["studio", "sky"])
 @pytest.mark.parametrize("quality, goal", [("default", (0.005, 0.02)), ("high", (0.001, 0.005))])
 def test_presets_meet_the_accuracy_goals(preset, quality, goal):
     env = Environment("latlong", procedural.PRESETS[preset](256))
-    for k, errors in level_errors(env, 64, quality, random_directions(200, seed=9)).items():
+    for k, errors in level_errors(env, 64, quality, unit_vectors(200, seed=9)).items():
         assert np.median(errors) <= goal[0], (k, np.median(errors))
         assert np.percentile(errors, 90) <= goal[1], (k, np.percentile(errors, 90))
 
 
 def test_higher_quality_reduces_the_error():
     env = sky_environment(128)
-    d = random_directions(200, seed=3)
+    d = unit_vectors(200, seed=3)
     rms = []
     for quality in ("draft", "default", "high"):
         errors = np.concatenate(list(level_errors(env, 64, quality, d).values()))
@@ -171,7 +169,7 @@ def test_a_texel_near_the_float32_maximum_stays_finite_and_exact():
     with np.errstate(over="raise", invalid="raise"):
         out = prefilter.prefilter_levels(env, 16, LEVELS)
     assert all(np.all(np.isfinite(level)) for level in out.levels)
-    d = random_directions(50, seed=4)
+    d = unit_vectors(50, seed=4)
     pyramid = ClusterPyramid.build(env)
     for k in (1, 4):
         alpha = prefilter.level_roughness(LEVELS)[k] ** 2

@@ -16,8 +16,8 @@ import pytest
 from pbrtool.ibl import prefilter
 from pbrtool.ibl.convolution import ClusterPyramid
 from pbrtool.jobs.prefilter import read_source
+from tests.common import DATA, unit_vectors
 
-DATA = Path(__file__).resolve().parents[1] / "data" / "openexr-images"
 MAPS = ["KernerEnvLatLong.exr", "KernerEnvCube.exr", "StageEnvLatLong.exr", "StageEnvCube.exr"]
 FACE = 64
 LEVELS = 5
@@ -95,17 +95,12 @@ def relative_error(value, expected):
     return np.abs(value - expected).max(axis=1) / expected.max(axis=1)
 
 
-def directions(count=200, seed=11):
-    d = np.random.default_rng(seed).normal(size=(count, 3))
-    return d / np.linalg.norm(d, axis=1, keepdims=True)
-
-
 @pytest.fixture(scope="module", params=MAPS)
 def real_map(request):
     path = DATA / request.param
     image = read_pixels(path)
     texels = cube_texels(image) if "Cube" in path.name else latlong_texels(image)
-    d = directions()
+    d = unit_vectors(seed=11)
     roughness = prefilter.level_roughness(LEVELS)
     references = {k: reference(d, texels, roughness[k] ** 2) for k in range(1, LEVELS)}
     environment, _ = read_source(path)
@@ -123,6 +118,7 @@ def test_the_reference_reads_the_maps_as_pbrtool_does():
         assert omega.sum() == pytest.approx(4 * np.pi, rel=1e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("quality", list(GOALS))
 def test_every_level_meets_the_accuracy_goal(real_map, quality):
     pyramid, d, references = real_map
@@ -155,7 +151,7 @@ def test_orientation_maps_agree_only_with_the_right_axes():
     identity matches best, by far."""
     latlong, _ = read_source(DATA / "OrientationLatLong.exr")
     cube, _ = read_source(DATA / "OrientationCube.exr")
-    d = directions(4000, seed=5)
+    d = unit_vectors(4000, seed=5)
     ours = latlong.lookup(d).mean(axis=1)
     scores = {}
     for permutation in ([0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]):

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from tests.common import PBRTOOL
+
 DAMAGED = Path(__file__).resolve().parents[1] / "data" / "openexr-images" / "Damaged"
-PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
 FILES = sorted(DAMAGED.glob("*.exr"))
 
 READ_ALL = """

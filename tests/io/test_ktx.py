@@ -5,16 +5,15 @@ data format descriptor field by field, and the texel-center convention on an ana
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from pbrtool.io.ktx import decode_r11g11b10f, encode_r11g11b10f, read_ktx1, read_ktx2, write_ktx1, write_ktx2
+from tests.common import PBRTOOL
 from tests.io import ktx_reference as ref
 
-PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
 CELL_AVERAGE = 5e-3  # a 16-texel face's mean over a cell vs the value at its center, for `analytic`
 PREFILTER_GOAL = 1e-2  # the prefilter's accuracy goal at default quality (README)
 R11_STEP = 2.0**-7  # half of R11F's mantissa step (6 bits): the largest relative rounding error
@@ -149,6 +148,7 @@ def analytic_map(tmp_path_factory) -> Path:
     return folder / "analytic.exr"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("output_format", ["ktx", "ktx2"])
 def test_each_texel_holds_the_radiance_through_its_center(tmp_path, analytic_map, output_format):
     """Level 0 at 16 x 16: every texel is the map at its center direction (texel-center
@@ -187,6 +187,7 @@ def ggx_prefiltered(directions: np.ndarray, alpha: float, size: int = 96) -> np.
     return np.array(out)
 
 
+@pytest.mark.slow
 def test_prefiltered_levels_at_texel_centers_match_brute_force(tmp_path, analytic_map):
     out = tmp_path / "o.ktx2"
     args = [PBRTOOL, "prefilter", str(analytic_map), "--format", "ktx2", "--pixel-format", "rgba32f", "--size", "16",

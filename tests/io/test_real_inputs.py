@@ -1,18 +1,15 @@
 """Environment maps as users bring them: lossy-compressed captures, display images."""
 
 import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
 import pytest
 
 from pbrtool.io.environments import NOISE_FRACTION, EnvironmentFileError, read_environment
+from tests.common import DATA, PBRTOOL
 
-DATA = Path(__file__).resolve().parents[1] / "data" / "openexr-images"
 DWAB = DATA / "StageEnvDwabWindow.exr"  # StageEnv through OpenEXR's DWAB codec (see downsample.py)
-PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
 
 
 def raw_pixels(path):
@@ -80,6 +77,7 @@ def test_the_command_line_says_what_it_clamped(tmp_path):
     assert len(lines) == 1 and "compression noise" in lines[0] and "most negative -2.1" in lines[0]
 
 
+@pytest.mark.slow
 def test_the_command_line_refuses_png_and_takes_it_with_ldr(tmp_path):
     png = write(tmp_path / "sky.png", np.full((16, 32, 3), 128, np.uint8), oiio.UINT8)
     refused = subprocess.run([PBRTOOL, "prefilter", str(png), "--size", "8"], capture_output=True, text=True,

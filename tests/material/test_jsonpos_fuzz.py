@@ -3,6 +3,7 @@ linting any bytes yields findings, never an exception."""
 
 import json
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -16,6 +17,7 @@ documents = st.recursive(scalars, lambda children: st.lists(children, max_size=5
                          st.dictionaries(st.text(max_size=10), children, max_size=5), max_leaves=30)
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(documents, st.sampled_from([None, 2]), st.booleans())
 def test_values_match_the_standard_library(value, indent, ascii_only):

@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -22,21 +21,13 @@ from pbrtool.jobs.preview import PreviewOptions, preview
 from pbrtool.render.tonemap import aces_filmic, ev100_from_camera, exposure_from_ev100
 from pbrtool.shading.brdf import fd_burley
 from pbrtool.shading.sh import evaluate
+from tests.common import PBRTOOL, latlong_directions
 from tests.ibl.dfg_reference import reference_dfg
 
-PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
 CELL = 64
 TABLE_NOV_MAX = 63.5 / 64  # the preview's 64-texel DFG table: NoV = 1 reads its last texel center
 DFG_TABLE = 2e-3  # relative error of the preview's bilinear 64 x 64 DFG table lookups
 SH_QUADRATURE = 2e-3  # SH projection of a 512 x 256 map vs the closed form
-
-
-def latlong_directions(width: int, height: int) -> np.ndarray:
-    """OpenEXR's lat-long texel directions (DESIGN.md), written out here."""
-    lat = np.pi / 2 - np.pi * np.arange(height) / (height - 1)
-    lon = np.pi - 2 * np.pi * np.arange(width) / (width - 1)
-    lon, lat = np.meshgrid(lon, lat)
-    return np.stack([np.sin(lon) * np.cos(lat), np.sin(lat), np.cos(lon) * np.cos(lat)], -1)
 
 
 def material(tmp_path: Path, name: str, **properties) -> Path:
@@ -138,6 +129,7 @@ def test_exposure_and_ev100_follow_filaments_camera():
     assert exposure_from_ev100(15.0) == pytest.approx(1 / (1.2 * 2**15))
 
 
+@pytest.mark.slow
 def test_the_png_holds_the_exposed_tone_mapped_radiance(tmp_path):
     """The background of a uniform environment of 3 nits at EV100 2: sRGB(ACES(3 / (1.2 * 4)))."""
     m = material(tmp_path, "grey", baseColor=[0.5, 0.5, 0.5])
@@ -150,6 +142,7 @@ def test_the_png_holds_the_exposed_tone_mapped_radiance(tmp_path):
     assert np.all(np.abs(png[0, 0].astype(int) - int(expected)) <= 1)
 
 
+@pytest.mark.slow
 def test_camera_settings_give_the_exposure_on_the_command_line(tmp_path):
     m = material(tmp_path, "grey", baseColor=[0.5, 0.5, 0.5])
     args = [PBRTOOL, "preview", m, "--env", "white", "--aperture", "16", "--shutter", "0.008", "--iso", "100",
@@ -201,6 +194,7 @@ def test_anisotropy_stretches_the_highlight_along_the_tangent(tmp_path):
     assert np.allclose(cells[2], cells[3])
 
 
+@pytest.mark.slow
 def test_furnace_at_f0_one_half(tmp_path):
     """A metal of f0 = 0.5 in a uniform environment of radiance 1 shows E EC, with
     E = x + f0 (y - x) and EC = 1 + f0 (1/y - 1) from the independent DFG reference."""
@@ -213,6 +207,7 @@ def test_furnace_at_f0_one_half(tmp_path):
         assert image[j, i] == pytest.approx([expected] * 3, rel=DFG_TABLE)
 
 
+@pytest.mark.slow
 def test_compares_reference_is_lit_by_the_ibl_file(tmp_path):
     """--ibl FILE --compare: both halves see the file's light; a white prefiltered file makes the
     reference's background 1 and a white Lambertian nearly 1, not the studio preset."""

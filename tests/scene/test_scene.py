@@ -67,6 +67,7 @@ def scene(tmp_path):
     return path
 
 
+@pytest.mark.slow
 def test_bake_writes_outputs_and_a_manifest_then_does_nothing(scene, monkeypatch):
     import pbrtool.scene.plan as plan_module
 
@@ -135,6 +136,7 @@ def test_scene_lint(tmp_path):
     assert lint(path) == []
 
 
+@pytest.mark.slow
 def test_scene_lint_finds_a_stale_bake(scene, monkeypatch):
     monkeypatch.setattr("pbrtool.scene.plan.FACE", 16)
     document = json.loads(scene.read_text())
@@ -153,6 +155,7 @@ def test_scene_lint_finds_a_stale_bake(scene, monkeypatch):
     assert finding.rule == "PBR304" and "clear coat roughness 0.9" in finding.message
 
 
+@pytest.mark.slow
 def test_plan_and_bake_commands(scene, monkeypatch):
     monkeypatch.setattr("pbrtool.scene.plan.FACE", 16)
     result = CliRunner().invoke(main, ["plan", str(scene)])

@@ -44,7 +44,7 @@ def test_constant_radiance_gives_constant_irradiance():
 
 def test_cosine_lobe_closed_form():
     """L = max(z, 0): L_00 = sqrt(pi)/2, L_10 = sqrt(pi/3), L_20 = sqrt(5 pi)/8; and E/pi at the
-    pole is the exact (1/pi) int max(z,0)^2 = 2/3 for bands up to 2 only approximately."""
+    pole, from bands 0-2 only, is 1/4 + (2/3)(1/2) + (1/4)(5/16) = 127/192 (the whole series gives 2/3)."""
     d, w = sphere_rule(256, 64)
     radiance = np.maximum(d[:, 2:3], 0)
     c = sh.project(d, w, radiance)[:, 0]
@@ -53,7 +53,7 @@ def test_cosine_lobe_closed_form():
     assert c[6] == pytest.approx(np.sqrt(5 * np.pi) / 8, rel=1e-6)
     assert np.allclose(c[[1, 3, 4, 5, 7, 8]], 0, atol=1e-10)
     irradiance = sh.evaluate(sh.irradiance_coefficients(c[:, None]), np.array([[0, 0, 1.0]]))[0, 0]
-    assert irradiance == pytest.approx(2 / 3, abs=0.03)  # 3 bands miss about 1 % here
+    assert irradiance == pytest.approx(127 / 192, rel=1e-6)
 
 
 def test_basis_from_monomials_is_the_basis():

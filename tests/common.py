@@ -1,0 +1,43 @@
+"""What many test modules share: where things are, how to run the command line as users do, and
+the direction sets the numeric tests sample. Plain functions and constants (fixtures built on them
+are in tests/conftest.py); nothing here imports pbrtool, so references built on it stay independent."""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+MATERIALS = ROOT / "materials"
+DATA = ROOT / "tests" / "data" / "openexr-images"
+# the console script of the environment running the tests: the command users type
+PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
+
+
+def run_pbrtool(*args, cwd: Path, stdin: str | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+    """`pbrtool ARGS...` as a subprocess in `cwd`, text output captured."""
+    return subprocess.run([PBRTOOL, *map(str, args)], cwd=cwd, capture_output=True, text=True, input=stdin,
+                          timeout=timeout)
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def unit_vectors(count: int = 200, seed: int = 0) -> np.ndarray:
+    """`count` directions uniform on the sphere (normalized Gaussians), reproducible by seed."""
+    d = np.random.default_rng(seed).normal(size=(count, 3))
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def latlong_directions(width: int, height: int) -> np.ndarray:
+    """OpenEXR's lat-long texel directions (DESIGN.md), written out here: row 0 is +y, the first
+    column -z's far side, longitude decreasing left to right."""
+    lat = np.pi / 2 - np.pi * np.arange(height) / (height - 1)
+    lon = np.pi - 2 * np.pi * np.arange(width) / (width - 1)
+    lon, lat = np.meshgrid(lon, lat)
+    return np.stack([np.sin(lon) * np.cos(lat), np.sin(lat), np.cos(lon) * np.cos(lat)], -1)
