@@ -67,9 +67,6 @@ class Environment:
             d = d / np.linalg.norm(d, axis=-1, keepdims=True)
         return envmap.rotate_y(d.reshape(-1, 3), self.rotation)
 
-    def rows(self) -> int:
-        return self.image.shape[0] if self.layout == "latlong" else 6 * self.image.shape[1]
-
     def row_image(self) -> NDArray:
         """The image as [rows, columns, 3]."""
         if self.layout == "latlong":

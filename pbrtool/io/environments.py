@@ -24,8 +24,8 @@ import numpy as np
 import OpenImageIO as oiio
 
 from pbrtool.errors import InputError
-from pbrtool.io.files import atomic_path
-from pbrtool.io.images import ImageWriteError, _set_attribute, oiio_error
+from pbrtool.io.files import atomic_path, ensure_room
+from pbrtool.io.images import HEADER_ROOM, ImageWriteError, _set_attribute, oiio_error
 from pbrtool.io.limits import HALF_MAX
 from pbrtool.material.color import srgb_to_linear
 
@@ -247,6 +247,9 @@ def write_environment_levels(
                     "pass --clamp to clamp them, or drop --half: float32 output holds a sun"
                 )
             chain = [np.minimum(level, HALF_MAX) for level in chain]
+    bytes_per_value = 2 if half else 4
+    tiles = sum(-(-level.shape[0] // tile) * -(-level.shape[1] // tile) for level in chain)
+    ensure_room(path, sum(level[..., :3].size for level in chain) * bytes_per_value + 16 * tiles + HEADER_ROOM)
     try:
         with atomic_path(path) as temporary:
             output = oiio.ImageOutput.create(str(temporary))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import hashlib
 import os
+import shutil
 import stat
 import sys
 import tempfile
@@ -17,6 +18,7 @@ import pathspec
 from pbrtool.errors import OutputError
 
 __all__ = ["read_input", "collect_json_files", "Collected", "atomic_path", "write_text_atomic", "output_errors",
+           "ensure_room",
            "content_hash", "inputs_record"]
 
 
@@ -145,6 +147,35 @@ def atomic_path(target: Path):
         except FileNotFoundError:
             pass
         raise
+
+
+def ensure_room(target: Path, size: int) -> None:
+    """Refuse, before writing, an output of about `size` bytes that the file-size limit (ulimit -f)
+    or the free space of its filesystem cannot hold. OpenImageIO's EXR writer does not recover from a
+    write that fails half-way (it hangs), so the check comes first; `size` is an upper bound (the
+    uncompressed pixels plus headers)."""
+    target = Path(target)
+    directory = target.parent if str(target.parent) else Path(".")
+    try:
+        import resource
+
+        limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    except (ImportError, OSError, ValueError):  # not on this platform
+        limit = -1
+    if limit not in (-1, getattr(resource, "RLIM_INFINITY", -1)) and size > limit:
+        raise OutputError(f"{target}: cannot write: about {_megabytes(size)} needed, but the file size limit is "
+                          f"{_megabytes(limit)} (ulimit -f); raise the limit or write a smaller output")
+    try:
+        free = shutil.disk_usage(directory).free
+    except OSError:
+        return  # the write itself will say what is wrong with the folder
+    if size > free:
+        raise OutputError(f"{target}: cannot write: about {_megabytes(size)} needed, {_megabytes(free)} free on its "
+                          "filesystem; free some space or write elsewhere")
+
+
+def _megabytes(size: int) -> str:
+    return f"{size / 1e6:.1f} MB" if size >= 1e5 else f"{size} bytes"
 
 
 def _umask() -> int:

@@ -14,7 +14,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from pbrtool.errors import OutputError
-from pbrtool.io.files import atomic_path
+from pbrtool.io.files import atomic_path, ensure_room
 from pbrtool.io.limits import HALF_MAX
 
 __all__ = ["ImageWriteError", "write_exr", "write_png", "read_image", "read_attributes", "HALF_MAX", "draw_text"]
@@ -30,6 +30,9 @@ def oiio_error(source=None) -> str:
 
 
 
+
+# room for an image's header and attributes beyond its pixels, in the space checked before writing
+HEADER_ROOM = 256 << 10
 
 class ImageWriteError(OutputError):
     """An image could not be written (the message says which file and why)."""
@@ -84,6 +87,7 @@ def write_png(path: Path, image: np.ndarray) -> None:
 
 
 def _write(path: Path, spec: oiio.ImageSpec, pixels: np.ndarray) -> None:
+    ensure_room(path, pixels.nbytes + HEADER_ROOM + 16 * pixels.shape[0])
     try:
         with atomic_path(path) as temporary:
             output = oiio.ImageOutput.create(str(temporary))

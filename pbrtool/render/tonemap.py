@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from pbrtool.colour_science import colour
 
-__all__ = ["ev100_from_camera", "exposure_from_ev100", "auto_ev100", "metered_ev100", "aces_filmic", "to_srgb8",
+__all__ = ["ev100_from_camera", "exposure_from_ev100", "metered_ev100", "aces_filmic", "to_srgb8",
            "INCIDENT_CALIBRATION", "HIGHLIGHT"]
 
 
@@ -25,16 +25,6 @@ def ev100_from_camera(aperture: float, shutter: float, iso: float) -> float:
 def exposure_from_ev100(ev100: float) -> float:
     """Photometric exposure 1 / (1.2 * 2^EV100) (Filament.md "Exposure", saturation-based, S = 100)."""
     return 1.0 / (1.2 * 2.0**ev100)
-
-
-def auto_ev100(luminance: NDArray, key: float = 0.18) -> float:
-    """EV100 that maps the geometric mean luminance of the given pixels to `key` (Reinhard 2002)."""
-    luminance = np.asarray(luminance, np.float64)
-    luminance = luminance[np.isfinite(luminance) & (luminance > 0)]
-    if luminance.size == 0:
-        return 0.0
-    mean = float(np.exp(np.mean(np.log(luminance))))
-    return float(np.log2(mean / (1.2 * key)))
 
 
 INCIDENT_CALIBRATION = 250.0  # C of an incident-light meter, ISO 2720 (flat diffuser)

@@ -106,3 +106,31 @@ def test_a_full_standard_output_is_an_error_with_a_message(tmp_path):
                                 timeout=60)
     assert result.returncode == 1 and "cannot write the output" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def limit_file_size(size: int):
+    import resource
+
+    return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("args", [
+    ["prefilter", "sky.exr", "--size", "32", "-o", "out.exr"],
+    ["prefilter", "sky.exr", "--size", "128", "--format", "ktx", "-o", "k"],
+    ["bake-dfg", "-o", "d.exr"],
+    ["env", "sky", "--width", "512", "-o", "e.exr"],
+    ["preview", "--env", "sky.exr", "--size", "64", "-o", "p.exr"],
+])
+def test_a_file_size_limit_is_an_error_not_a_hang(tmp_path, args):
+    """Under `ulimit -f` OpenImageIO's EXR writer once hung after the failed write: the room is
+    checked first. 60 kB holds none of these outputs."""
+    assert pbrtool("env", "sky", "--width", "128", "-o", "sky.exr", "-q", cwd=tmp_path).returncode == 0
+    before = set(os.listdir(tmp_path))
+    result = subprocess.run([PBRTOOL, *args], cwd=tmp_path, capture_output=True, text=True, timeout=60,
+                            preexec_fn=limit_file_size(60_000))
+    assert result.returncode == 1, result.stderr
+    assert result.stderr.startswith("Error: ") and "Traceback" not in result.stderr
+    assert "file size limit" in result.stderr or "File too large" in result.stderr, result.stderr
+    left = set(os.listdir(tmp_path)) - before
+    assert not [name for name in left if name.startswith(".")], left  # no temporary left behind

@@ -164,3 +164,19 @@ def test_estimated_error_tracks_the_true_error(references):
     truth_at_corner = abs(table[0, 0, 1] - reference_dfg(0.5 / 32, 0.5 / 32, "y"))
     assert np.all(estimate > 0) and np.all(estimate < 1e-2)
     assert truth_at_corner <= estimate[1] + 1e-9
+
+
+@pytest.mark.slow
+def test_the_scene_planners_dfg_curve_holds_against_scipy(references):
+    """scene/plan.py picks DFG sample counts from DFG_CURVE / DFG_CLOTH_CURVE (measured once over whole
+    128^2 tables): at the hard texels the true error of each setting is within its entry, and the
+    entries fall as the samples grow."""
+    from pbrtool.scene.plan import DFG_CLOTH_CURVE, DFG_CURVE
+
+    nv, r = np.array(HARD_TEXELS).T
+    for curve, channels in ((DFG_CURVE, [0, 1]), (DFG_CLOTH_CURVE, [2])):
+        assert list(curve.values()) == sorted(curve.values(), reverse=True)
+        for samples, claimed in curve.items():
+            table = dfg.evaluate(nv, r, cloth=True, quality=dfg.DfgQuality("quadrature", samples))
+            error = np.abs(table - references)[:, channels].max()
+            assert error <= claimed * 1.05, (samples, error, claimed)

@@ -6,6 +6,7 @@ import pytest
 
 from pbrtool.ibl import envmap
 from pbrtool.io.images import read_image, write_exr
+from tests.common import latlong_directions
 
 
 def test_latlong_follows_openexr():
@@ -97,3 +98,12 @@ def test_our_cube_layout_agrees_with_openexr_exrenvmap(tmp_path):
     assert converted.shape == expected.shape
     # measured 1.9e-3 (exrenvmap filters); a transposed face is off by 1.1
     assert np.max(np.abs(converted[..., :3] - expected)) < 5e-3
+
+
+def test_cube_to_latlong_reads_the_cube_in_openexrs_latlong_directions():
+    f = lambda d: 2.0 + d[..., :1] * [0.5, 1.0] + d[..., 1:2] * [0.25, 0.0] - d[..., 2:3] * [0.125, 0.5]
+    cube_dirs = envmap.cube_directions(33)
+    cube = f(cube_dirs / np.linalg.norm(cube_dirs, axis=-1, keepdims=True))
+    image = envmap.cube_to_latlong(cube)
+    assert image.shape == (66, 132, 2) and image.dtype == np.float32
+    assert np.abs(image - f(latlong_directions(132, 66))).max() < 2e-3

@@ -4,7 +4,8 @@ import pytest
 from pbrtool.ibl import envmap, procedural
 from pbrtool.ibl.brute_force import irradiance_reference
 from pbrtool.ibl.environment import Environment
-from pbrtool.ibl.irradiance import irradiance_cube, sh_irradiance
+from pbrtool.ibl.gpu_cube import face_directions
+from pbrtool.ibl.irradiance import irradiance_cube, irradiance_faces, sh_irradiance
 from pbrtool.shading import sh
 from tests.common import unit_vectors
 
@@ -50,3 +51,17 @@ def test_latlong_sh_is_the_texel_by_texel_sum(width, rotation):
     omega = envmap.latlong_solid_angles(width, image.shape[0]).reshape(-1)
     total = (sh.sh_basis(d) * omega[:, None]).T @ image.reshape(-1, 3).astype(np.float64)
     assert np.allclose(sh_irradiance(env), sh.irradiance_coefficients(total), rtol=1e-12, atol=1e-12)
+
+
+def test_gpu_irradiance_faces_of_a_linear_map():
+    """L = 1 + 0.5 x: E/pi = 1 + 0.5 (2/3) n_x exactly (band 1, factor 2/3), at every GPU texel center;
+    without mirroring the faces hold the map flipped in x."""
+    d = envmap.latlong_directions(128, 64)
+    env = Environment("latlong", (1 + 0.5 * d[..., :1] * [1, 2, 0]).astype(np.float32))
+    n = face_directions(4).reshape(6, 4, 4, 3)
+    expected = 1 + 0.5 * (2 / 3) * n[..., :1] * [1, 2, 0]
+    faces = irradiance_faces(env, 4, 16)
+    assert faces.shape == (6, 4, 4, 3) and faces.dtype == np.float32
+    assert np.abs(faces - expected).max() < 2e-3
+    flipped = irradiance_faces(env, 4, 16, mirror=False)
+    assert np.abs(flipped - (1 + 0.5 * (2 / 3) * -n[..., :1] * [1, 2, 0])).max() < 2e-3

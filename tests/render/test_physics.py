@@ -18,7 +18,7 @@ import pytest
 from pbrtool.ibl.environment import Environment
 from pbrtool.ibl.irradiance import sh_irradiance
 from pbrtool.jobs.preview import PreviewOptions, preview
-from pbrtool.render.tonemap import aces_filmic, ev100_from_camera, exposure_from_ev100
+from pbrtool.render.tonemap import aces_filmic, ev100_from_camera, exposure_from_ev100, metered_ev100, to_srgb8
 from pbrtool.shading.brdf import fd_burley
 from pbrtool.shading.sh import evaluate
 from tests.common import PBRTOOL, latlong_directions
@@ -127,6 +127,35 @@ def test_exposure_and_ev100_follow_filaments_camera():
     assert ev100_from_camera(2.8, 1 / 60, 400.0) == pytest.approx(math.log2(2.8**2 * 60 * 100 / 400))
     assert exposure_from_ev100(0.0) == pytest.approx(1 / 1.2)
     assert exposure_from_ev100(15.0) == pytest.approx(1 / (1.2 * 2**15))
+
+
+@pytest.mark.parametrize("block_pixels", [1 << 18, 7])
+def test_srgb8_is_the_exposed_tone_curve_encoded_and_rounded(block_pixels):
+    rng = np.random.default_rng(31)
+    linear = rng.uniform(0, 30, (9, 5, 3)).astype(np.float32)
+    linear[0, 0] = [0.0, 1e-4, 1e4]
+    alpha = rng.uniform(-0.5, 1.5, (9, 5))
+    out = to_srgb8(linear, 0.25, alpha, block_pixels=block_pixels)
+    expected = np.round(np.clip(srgb_encode(narkowicz(0.25 * linear.astype(np.float64))), 0, 1) * 255)
+    assert out.dtype == np.uint8 and out.shape == (9, 5, 4)
+    assert np.abs(out[..., :3].astype(int) - expected).max() <= 1  # float32 tone curve: a rounding step at most
+    assert np.array_equal(out[..., 3], np.round(np.clip(alpha, 0, 1) * 255))
+    assert to_srgb8(linear, 0.25).shape == (9, 5, 3)
+
+
+def test_metering_reads_the_light_as_an_incident_meter_and_caps_the_highlight():
+    """A uniform white sphere of luminance W everywhere: E = pi W, EV100 = log2(pi W 100 / 250), unless
+    1 / (1.2 2^EV100) W exceeds the highlight 4, then EV100 = log2(W / (1.2 4))."""
+    for w in (1.0, 1e3):
+        ev = metered_ev100(lambda n, w=w: np.full(len(n), w))
+        assert ev == pytest.approx(max(math.log2(math.pi * w * 100 / 250), math.log2(w / 4.8)))
+    # a sun from +Z: W = E n.z / pi, whose mean over the disk is E (2/3) / pi
+    ev = metered_ev100(lambda n: 1e5 * np.maximum(n[:, 2], 0) / np.pi)
+    assert ev == pytest.approx(math.log2(1e5 * 2 / 3 * 100 / 250), abs=0.01)
+    # a small bright spot: the meter reads little, the highlight sets the exposure
+    assert metered_ev100(lambda n: np.where(n[:, 2] > 0.99, 1e4, 0.0)) == pytest.approx(math.log2(1e4 / 4.8))
+    assert metered_ev100(lambda n: np.zeros(len(n))) == 0.0
+    assert metered_ev100(lambda n: np.full(len(n), np.nan)) == 0.0
 
 
 @pytest.mark.slow

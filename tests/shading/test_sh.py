@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from pbrtool.shading import sh
+from tests.common import unit_vectors
 
 
 def sphere_rule(n_theta=64, n_phi=128):
@@ -62,3 +63,25 @@ def test_basis_from_monomials_is_the_basis():
     x, y, z = d.T
     monomials = np.stack([np.ones_like(x), x, y, z, x * y, y * z, z * z, x * z, x * x, y * y])
     assert np.allclose(sh.BASIS_FROM_MONOMIALS @ monomials, sh.sh_basis(d).T, atol=1e-15)
+
+
+def filament_shader(sh, n):
+    """Filament's irradianceSH() in shading_lit.fs (bands 0-2), written out: the pre-scaled
+    coefficients multiply bare polynomials."""
+    x, y, z = n[:, 0], n[:, 1], n[:, 2]
+    polynomials = [np.ones_like(x), y, z, x, y * x, y * z, 3 * z * z - 1, z * x, x * x - y * y]
+    return sum(sh[i][None, :] * p[:, None] for i, p in enumerate(polynomials))
+
+
+def test_shader_coefficients_are_what_filaments_shader_expects():
+    c = np.random.default_rng(5).normal(size=(9, 3))
+    n = unit_vectors(300, seed=6)
+    assert np.allclose(filament_shader(sh.to_shader(c), n), sh.evaluate(c, n), atol=1e-12)
+    assert np.allclose(sh.from_shader(sh.to_shader(c)), c, atol=1e-15)
+
+
+def test_mirroring_the_coefficients_is_mirroring_the_map():
+    c = np.random.default_rng(7).normal(size=(9, 3))
+    n = unit_vectors(300, seed=8)
+    assert np.allclose(sh.evaluate(sh.mirror_x(c), n), sh.evaluate(c, n * [-1, 1, 1]), atol=1e-12)
+    assert np.array_equal(c, np.random.default_rng(7).normal(size=(9, 3)))  # the input is not changed

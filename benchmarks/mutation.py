@@ -1,0 +1,149 @@
+"""Mutation testing as a measured property: the share of mutants the fast lane kills, per module.
+
+    python benchmarks/mutation.py                      # every mutant (hours on 2 cores)
+    python benchmarks/mutation.py --sample 40          # 40 random mutants per module, with a 95 % interval
+    python benchmarks/mutation.py --report             # print the last run's figures again
+
+It runs mutmut (configured in pyproject.toml, [tool.mutmut]: the modules of issue 12, the in-process
+tests of the fast lane) in a copy of the repository under build/mutation/, so the checkout is never
+touched, then reads mutmut's results and prints, per module, mutants tried, killed (a test failed,
+or it ran past its time limit), survived, and not reached by any test. Killed / tried is the kill
+rate. Survivors are printed by name unless tests/mutation_equivalent.txt lists them with the reason
+they cannot change a result; `mutmut show NAME` in build/mutation/ prints one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import random
+import shutil
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+WORK = ROOT / "build" / "mutation"
+EQUIVALENT = ROOT / "tests" / "mutation_equivalent.txt"
+MODULES = ["pbrtool/shading", "pbrtool/ibl", "pbrtool/render", "pbrtool/material/derived.py", "pbrtool/lint/rules.py"]
+KILLED = {1, 3}  # a test failed (mutmut's exit codes)
+TIMEOUT = {24, -24, 152, 255, 36}  # past 4x the tests' usual CPU time: a hang, counted as killed
+SURVIVED = {0}
+NO_TESTS = {5, 33}
+
+
+def module_of(mutant: str) -> str:
+    path = mutant.split(".x", 1)[0].replace(".", "/")
+    return next((m for m in MODULES if path == m.removesuffix(".py") or path.startswith(m + "/")), path)
+
+
+def copy_repository() -> None:
+    """The tracked files (and the working tree's edits) into build/mutation/, replacing what was there
+    apart from mutmut's own results."""
+    WORK.mkdir(parents=True, exist_ok=True)
+    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, capture_output=True,
+                           text=True, check=True).stdout.split("\n")
+    for name in filter(None, files):
+        source, target = ROOT / name, WORK / name
+        if source.is_file():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, target)
+
+
+def mutmut(*args: str) -> int:
+    return subprocess.run([sys.executable, "-m", "mutmut", *args], cwd=WORK).returncode
+
+
+def results() -> dict[str, int | None]:
+    out: dict[str, int | None] = {}
+    for meta in (WORK / "mutants").rglob("*.py.meta"):
+        out.update(json.loads(meta.read_text())["exit_code_by_key"])
+    return out
+
+
+def equivalent() -> dict[str, str]:
+    """Mutant name -> why it cannot change a result (one line each: NAME  reason)."""
+    if not EQUIVALENT.exists():
+        return {}
+    lines = [line.split(None, 1) for line in EQUIVALENT.read_text().splitlines() if line.strip()
+             and not line.startswith("#")]
+    return {parts[0]: parts[1] if len(parts) > 1 else "" for parts in lines}
+
+
+def interval(killed: int, tried: int) -> tuple[float, float]:
+    """Wilson's 95 % interval of a proportion (a sample's kill rate)."""
+    if tried == 0:
+        return 0.0, 1.0
+    z, p = 1.96, killed / tried
+    centre = (p + z * z / (2 * tried)) / (1 + z * z / tried)
+    half = z * math.sqrt(p * (1 - p) / tried + z * z / (4 * tried * tried)) / (1 + z * z / tried)
+    return centre - half, centre + half
+
+
+def report(sampled: bool) -> int:
+    codes, known = results(), equivalent()
+    rows = defaultdict(lambda: defaultdict(list))
+    for name, code in codes.items():
+        status = ("killed" if code in KILLED else "timeout" if code in TIMEOUT else "survived" if code in SURVIVED else
+                  "no tests" if code in NO_TESTS else "not run" if code is None else "other")
+        if status == "survived" and name in known:
+            status = "equivalent"
+        rows[module_of(name)][status].append(name)
+    print(f"{'module':32} {'mutants':>7} {'tried':>6} {'killed':>6} {'timeout':>7} {'equiv':>5} {'survived':>8} "
+          f"{'no test':>7} {'kill rate':>9}  95 % interval")
+    worst = 1.0
+    for module in MODULES:
+        r = rows[module]
+        total = sum(len(v) for v in r.values())
+        killed, eq, timeout = len(r["killed"]) + len(r["timeout"]), len(r["equivalent"]), len(r["timeout"])
+        tried = killed + eq + len(r["survived"]) + len(r["no tests"]) + len(r["other"])
+        rate = killed / max(tried - eq, 1)
+        low, high = interval(killed, tried - eq)
+        worst = min(worst, rate)
+        print(f"{module:32} {total:7d} {tried:6d} {killed:6d} {timeout:7d} {eq:5d} {len(r['survived']):8d} "
+              f"{len(r['no tests']):7d} {rate:9.1%}  {low:.0%}-{high:.0%}")
+    survivors = sorted(n for m in MODULES for n in rows[m]["survived"] + rows[m]["no tests"])
+    if survivors:
+        print("\nsurvived or reached by no test (kill them with a test, or list them in "
+              f"{EQUIVALENT.relative_to(ROOT)} with the reason):")
+        for name in survivors:
+            print("  ", name)
+    if sampled:
+        print("\n(a random sample per module: the interval is the kill rate's 95 % range)")
+    return 0 if worst >= 0.9 else 1
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--sample", type=int, default=0, help="mutants per module, chosen at random (0: all)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--jobs", type=int, default=None, help="mutmut's workers (default: every core)")
+    parser.add_argument("--report", action="store_true", help="print the last run's results only")
+    args = parser.parse_args()
+    if args.report:
+        return report(sampled=args.sample > 0)
+    copy_repository()
+    shutil.rmtree(WORK / "mutants", ignore_errors=True)
+    jobs = ["--max-children", str(args.jobs)] if args.jobs else []
+    # generate the mutants and the test-to-function map, running no mutant yet
+    prepare = subprocess.run([sys.executable, "-m", "mutmut", "run", *jobs, "no.such.mutant"], cwd=WORK,
+                             capture_output=True, text=True)
+    if not results():
+        print(prepare.stdout[-3000:], prepare.stderr[-3000:])
+        return 2
+    names = sorted(results())
+    if args.sample:
+        by_module = defaultdict(list)
+        for name in names:
+            by_module[module_of(name)].append(name)
+        rng = random.Random(args.seed)
+        names = [n for m in MODULES for n in rng.sample(by_module[m], min(args.sample, len(by_module[m])))]
+    for start in range(0, len(names), 500):  # mutmut takes the names on its command line
+        mutmut("run", *jobs, *names[start:start + 500])
+    return report(sampled=args.sample > 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
