@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import random
 import shutil
 import subprocess
@@ -29,7 +30,7 @@ WORK = ROOT / "build" / "mutation"
 EQUIVALENT = ROOT / "tests" / "mutation_equivalent.txt"
 MODULES = ["pbrtool/shading", "pbrtool/ibl", "pbrtool/render", "pbrtool/material/derived.py", "pbrtool/lint/rules.py"]
 KILLED = {1, 3}  # a test failed (mutmut's exit codes)
-TIMEOUT = {24, -24, 152, 255, 36}  # past 4x the tests' usual CPU time: a hang, counted as killed
+TIMEOUT = {24, -24, 152, 255, 36}  # past 15x the tests' usual CPU time: a hang, counted as killed
 SURVIVED = {0}
 NO_TESTS = {5, 33}
 
@@ -52,8 +53,12 @@ def copy_repository() -> None:
             shutil.copy2(source, target)
 
 
-def mutmut(*args: str) -> int:
-    return subprocess.run([sys.executable, "-m", "mutmut", *args], cwd=WORK).returncode
+# one BLAS thread per worker: mutmut's time limits are CPU seconds, and two workers share the cores
+ENVIRONMENT = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def mutmut(*args: str, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "mutmut", *args], cwd=WORK, env=ENVIRONMENT, **kw)
 
 
 def results() -> dict[str, int | None]:
@@ -128,8 +133,7 @@ def main() -> int:
     shutil.rmtree(WORK / "mutants", ignore_errors=True)
     jobs = ["--max-children", str(args.jobs)] if args.jobs else []
     # generate the mutants and the test-to-function map, running no mutant yet
-    prepare = subprocess.run([sys.executable, "-m", "mutmut", "run", *jobs, "no.such.mutant"], cwd=WORK,
-                             capture_output=True, text=True)
+    prepare = mutmut("run", *jobs, "no.such.mutant", capture_output=True, text=True)
     if not results():
         print(prepare.stdout[-3000:], prepare.stderr[-3000:])
         return 2

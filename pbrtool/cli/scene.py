@@ -86,7 +86,8 @@ def bake(scenes, force, workers, scheduler, accuracy, quiet, as_json):
 
     def done(path, manifest, error):
         if error is not None:
-            say(f"error: {path}: {error}", err=True)
+            text = str(error)
+            say(f"error: {text}" if text.startswith(f"{path}:") else f"error: {path}: {text}", err=True)
         else:
             say(f"{path}: {len(manifest['outputs'])} outputs, manifest in its output folder", silent)
 

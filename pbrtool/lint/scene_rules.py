@@ -17,7 +17,7 @@ from pbrtool.lint.registry import RULES, Hit, rule, schema_rule
 from pbrtool.material.derived import environment_lobes
 from pbrtool.material.loading import MaterialError, load_material
 from pbrtool.scene.plan import LEVELS
-from pbrtool.scene.schema import Scene
+from pbrtool.scene.schema import Scene, error_message, error_pointer
 
 __all__ = ["is_scene", "scene_hits", "SCENE_RULES"]
 
@@ -51,9 +51,10 @@ def is_scene(value) -> bool:
 def _schema_hits(error: ValidationError) -> list:
     out = []
     for item in error.errors():
-        pointer = "/" + "/".join(str(p) for p in item["loc"] if not str(p).startswith(("str", "Material")))
+        pointer = error_pointer(item["loc"])
         out.append(
-            ("scene-schema", Hit(pointer, f"{pointer}: {item['msg']}", "see the scene format in the README"), None)
+            ("scene-schema", Hit(pointer, f"{pointer}: {error_message(item)}", "see the scene format in the README"),
+             None)
         )
     return out
 
@@ -73,6 +74,10 @@ def _environment_hits(folder: Path, scene: Scene) -> list:
                 None,
             )
         ]
+    if env_file.exists() and not env_file.is_file():
+        what = "a folder" if env_file.is_dir() else "a device, FIFO or socket"
+        return [("missing-file", Hit("/environment/path", f"environment {env!r} is {what}, not an image file",
+                                     "give an OpenEXR or Radiance HDR file relative to the scene, or a preset"), None)]
     if not (env_file.exists() and scene.half):
         return []
     try:

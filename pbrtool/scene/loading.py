@@ -17,7 +17,7 @@ from pbrtool.material.jsonpos import JsonSyntaxError, parse_json
 from pbrtool.material.loading import MaterialError, load_material
 from pbrtool.material.schema import Material
 from pbrtool.scene.plan import Plan, make_plan
-from pbrtool.scene.schema import Scene
+from pbrtool.scene.schema import Scene, error_message, error_pointer
 
 __all__ = ["SceneError", "LoadedScene", "load_scene", "sha256"]
 
@@ -72,9 +72,9 @@ def _parse(path: Path):
         scene = Scene.model_validate(document.value)
     except ValidationError as error:
         first = error.errors()[0]
-        pointer = "/" + "/".join(str(p) for p in first["loc"])
+        pointer = error_pointer(first["loc"])
         line, column = document.position(pointer)
-        raise SceneError(f"{path}:{line}:{column}: {pointer}: {first['msg']}") from None
+        raise SceneError(f"{path}:{line}:{column}: {pointer}: {error_message(first)}") from None
     return document, scene
 
 
@@ -123,4 +123,11 @@ def load_scene(path: Path) -> LoadedScene:
     if env is not None and not env.exists():
         raise SceneError(f"{path}: environment {scene.environment.path!r} not found (looked for {env}); "
                          f"give a file relative to the scene or a preset: {', '.join(PRESET_NAMES)}")
+    if env is not None and not env.is_file():
+        raise SceneError(f"{path}: environment {scene.environment.path!r} is {_what(env)}, not an image file; "
+                         "give an OpenEXR or Radiance HDR file (or a preset)")
     return loaded
+
+
+def _what(path: Path) -> str:
+    return "a folder" if path.is_dir() else "a device, FIFO or socket"

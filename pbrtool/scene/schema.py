@@ -17,13 +17,29 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator
 
-from pbrtool.material.schema import Material
+from pbrtool.material.jsonpos import pointer_escape
+from pbrtool.material.schema import COLOR_TAGS, Material
 
-__all__ = ["Scene", "EnvironmentRef", "SunSpec", "CameraSpec"]
+__all__ = ["Scene", "EnvironmentRef", "SunSpec", "CameraSpec", "error_pointer", "error_message"]
 
 Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+
+
+def _plain_path(value: str) -> str:
+    """A path a file system can take: no NUL byte or other control character."""
+    bad = next((c for c in value if ord(c) < 32), None)
+    if bad is not None:
+        raise ValueError(f"a path cannot contain the control character {bad!r}; remove it")
+    return value
+
+
+PathText = Annotated[str, Field(min_length=1), AfterValidator(_plain_path)]
+# a material is a path (a JSON string) or written inline (an object): each is checked as what it is,
+# so an inline material's error names its property, not the string branch
+MaterialEntry = Annotated[Annotated[PathText, Tag("path")] | Annotated[Material, Tag("inline")],
+                          Discriminator(lambda v: "path" if isinstance(v, str) else "inline")]
 
 
 class _Strict(BaseModel):
@@ -31,7 +47,7 @@ class _Strict(BaseModel):
 
 
 class EnvironmentRef(_Strict):
-    path: str = Field(min_length=1, description="File relative to the scene, or a preset name.")
+    path: PathText = Field(description="File relative to the scene, or a preset name.")
     rotation: Finite = 0.0
     scale: Annotated[float, Field(strict=False, ge=0, allow_inf_nan=False)] = Field(
         1.0, description="Multiplies the radiance (the presets are about 1 nit: 5000 makes the sky real-world).")
@@ -61,10 +77,26 @@ class Scene(_Strict):
     name: str | None = None
     description: str | None = None
     environment: EnvironmentRef
-    materials: Annotated[list[str | Material], Field(min_length=1)]
+    materials: Annotated[list[MaterialEntry], Field(min_length=1)]
     sun: SunSpec | None = None
     camera: CameraSpec = CameraSpec()
-    output: str = "out"
+    output: PathText = "out"
     quality: Literal["draft", "default", "high"] = "default"
     accuracy: Annotated[float, Field(strict=True, gt=0, lt=1, allow_inf_nan=False)] | None = None
     half: bool = False
+
+
+MATERIAL_TAGS = ("path", "inline")
+
+
+def error_pointer(loc: tuple) -> str:
+    """The JSON pointer of a validation error's location, without the union tags pydantic adds."""
+    parts = list(loc)
+    if len(parts) > 2 and parts[0] == "materials" and parts[2] in MATERIAL_TAGS:
+        del parts[2]
+    return "".join(f"/{pointer_escape(str(part))}" for part in parts if part not in COLOR_TAGS)
+
+
+def error_message(item: dict) -> str:
+    """pydantic's message without its "Value error, " prefix (our validators say it all)."""
+    return str(item["msg"]).removeprefix("Value error, ")

@@ -134,3 +134,29 @@ def test_a_file_size_limit_is_an_error_not_a_hang(tmp_path, args):
     assert "file size limit" in result.stderr or "File too large" in result.stderr, result.stderr
     left = set(os.listdir(tmp_path)) - before
     assert not [name for name in left if name.startswith(".")], left  # no temporary left behind
+
+
+SCENE_CASES = {
+    "nul-environment": ({"environment": {"path": "a\u0000b.exr"}, "materials": [{}]}, "control character"),
+    "nul-material": ({"environment": {"path": "white"}, "materials": ["m\u0000.json"]}, "control character"),
+    "nul-output": ({"environment": {"path": "white"}, "materials": [{}], "output": "o\u0000ut"}, "control character"),
+    "folder-environment": ({"environment": {"path": "folder"}, "materials": [{}]}, "is a folder"),
+    "device-environment": ({"environment": {"path": "/dev/zero"}, "materials": [{}]}, "device"),
+    "roughness-7": ({"environment": {"path": "white"}, "materials": [{"roughness": 7}]},
+                    "/materials/0/roughness: Input should be less than or equal to 1"),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", list(SCENE_CASES))
+@pytest.mark.parametrize("command", ["plan", "lint", "bake"])
+def test_broken_scenes_are_one_line_errors_everywhere(tmp_path, case, command):
+    import json
+
+    document, words = SCENE_CASES[case]
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "scene.json").write_text(json.dumps({"camera": {"size": 16}, "quality": "draft", **document}))
+    result = run_pbrtool(command, "scene.json", cwd=tmp_path, timeout=60)
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert "Traceback" not in result.stderr and words in result.stdout + result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "scene.json"]  # nothing written
