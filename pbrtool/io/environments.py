@@ -94,6 +94,9 @@ def _layout(path: Path, spec, width: int, height: int) -> str:
 
 
 def _check_size(path: Path, spec, memory_limit: int) -> None:
+    if spec.deep:
+        raise EnvironmentFileError(f"{path}: a deep image (several samples per pixel) is not an environment map; "
+                                   "flatten it first (oiiotool IN --flatten -o OUT)")
     width, height, channels = spec.width, spec.height, spec.nchannels
     needed = width * height * 3 * 4
     if needed > memory_limit:
@@ -195,6 +198,8 @@ def read_environment_levels(path: Path, wanted: set[int], count: int) -> list[np
             if not image_input.seek_subimage(0, level):
                 raise EnvironmentFileError(f"{path}: has no mip level {level}, though its header lists {count}")
             spec = image_input.spec()
+            if spec.deep:
+                raise EnvironmentFileError(f"{path}: a deep image is not a prefiltered environment")
             pixels = image_input.read_image(0, level, 0, 3, oiio.FLOAT)
             if pixels is None:
                 raise EnvironmentFileError(f"{path}: cannot read mip level {level} ({oiio_error(image_input)})")

@@ -18,7 +18,7 @@ import pathspec
 from pbrtool.errors import OutputError
 
 __all__ = ["read_input", "collect_json_files", "Collected", "atomic_path", "write_text_atomic", "output_errors",
-           "ensure_room",
+           "ensure_room", "folder_lock", "LOCK_NAME",
            "content_hash", "inputs_record"]
 
 
@@ -147,6 +147,47 @@ def atomic_path(target: Path):
         except FileNotFoundError:
             pass
         raise
+
+
+LOCK_NAME = ".pbrtool.lock"
+
+
+@contextmanager
+def folder_lock(folder: Path):
+    """Hold `folder`'s lock while writing into it: a second pbrtool writing the same folder is
+    refused (OutputError naming the holder's pid) instead of both replacing each other's files.
+    The lock is an flock on FOLDER/.pbrtool.lock, so it is released when its holder exits, however
+    it exits; the file is removed by the holder when done."""
+    import fcntl
+
+    folder = Path(folder)
+    path = folder / LOCK_NAME
+    while True:
+        handle = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(handle, 32, 0).decode("ascii", "replace").strip() or "unknown"
+            os.close(handle)
+            raise OutputError(f"{folder}: another pbrtool (pid {holder}) is writing into this folder; wait for it "
+                              "to finish, or give this run another output folder") from None
+        try:
+            same = os.stat(path).st_ino == os.fstat(handle).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(handle)  # the holder removed the file as we opened it: lock the new one
+    try:
+        os.ftruncate(handle, 0)
+        os.pwrite(handle, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        try:
+            os.unlink(path)
+        except FileNotFoundError:
+            pass
+        os.close(handle)
 
 
 def ensure_room(target: Path, size: int) -> None:

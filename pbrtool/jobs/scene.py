@@ -10,6 +10,7 @@ from pathlib import Path
 
 from pbrtool import __version__
 from pbrtool.errors import PbrtoolError
+from pbrtool.io.files import folder_lock
 from pbrtool.io.manifest import read_manifest, write_manifest
 from pbrtool.jobs.distributed import bake_distributed
 from pbrtool.jobs.progress import Progress
@@ -48,6 +49,12 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log: Callable[[str],
     """Run the plan into the output folder; return the manifest (also written as manifest.json)."""
     out = loaded.output
     out.mkdir(parents=True, exist_ok=True)
+    with folder_lock(out):
+        return _bake_locked(loaded, out, force=force, log=log, progress=progress)
+
+
+def _bake_locked(loaded: LoadedScene, out: Path, *, force: bool, log: Callable[[str], None],
+                 progress: Progress | None) -> dict:
     previous = {} if force else previous_outputs(out)
     plan = loaded.plan()
     keys = step_keys(loaded, plan)

@@ -160,3 +160,25 @@ def test_broken_scenes_are_one_line_errors_everywhere(tmp_path, case, command):
     assert result.returncode == 1, result.stdout + result.stderr
     assert "Traceback" not in result.stderr and words in result.stdout + result.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "scene.json"]  # nothing written
+
+
+@pytest.mark.slow
+def test_a_second_bake_into_a_locked_output_folder_is_refused(tmp_path):
+    """While one pbrtool holds the output folder (here: this test, as a bake would), another bake is an
+    error naming it; afterwards bakes go through and leave no lock file behind."""
+    import fcntl
+    import json
+
+    (tmp_path / "scene.json").write_text(json.dumps({"environment": {"path": "white"}, "materials": [{}],
+                                                     "camera": {"size": 16}, "quality": "draft"}))
+    (tmp_path / "out").mkdir()
+    with open(tmp_path / "out" / ".pbrtool.lock", "w") as held:
+        held.write("4242\n")
+        held.flush()
+        fcntl.flock(held, fcntl.LOCK_EX)
+        blocked = run_pbrtool("bake", "scene.json", cwd=tmp_path, timeout=60)
+        assert blocked.returncode == 1 and "another pbrtool (pid 4242)" in blocked.stderr, blocked.stderr
+        assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [".pbrtool.lock"]
+    done = run_pbrtool("bake", "scene.json", cwd=tmp_path, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "out" / "manifest.json").exists() and not (tmp_path / "out" / ".pbrtool.lock").exists()

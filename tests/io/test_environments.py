@@ -2,7 +2,13 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from pbrtool.io.environments import EnvironmentFileError, full_chain, read_environment, write_environment_levels
+from pbrtool.io.environments import (
+    EnvironmentFileError,
+    full_chain,
+    read_environment,
+    read_environment_levels,
+    write_environment_levels,
+)
 from pbrtool.io.images import ImageWriteError, read_image, write_exr
 
 
@@ -107,3 +113,29 @@ def test_half_overflow_is_an_error_unless_clamped(tmp_path):
     assert spec.format == "half" and image.max() == 65504
     write_environment_levels(tmp_path / "f.exr", levels, "cube")  # float32 holds a sun
     assert read_image(tmp_path / "f.exr")[0].max() == 1e5
+
+
+def write_deep(path, width=32, height=16):
+    """A deep OpenEXR (two samples per pixel), as renderers write for compositing."""
+    spec = oiio.ImageSpec(width, height, 4, oiio.FLOAT)
+    spec.channelnames = ("R", "G", "B", "Z")
+    spec.deep = True
+    buf = oiio.ImageBuf(spec)
+    for y in range(height):
+        for x in range(width):
+            buf.set_deep_samples(x, y, 0, 2)
+            for sample in range(2):
+                for channel in range(4):
+                    buf.set_deep_value(x, y, 0, channel, sample, 1.0 + sample)
+    assert buf.write(str(path)), buf.geterror()
+    return path
+
+
+def test_a_deep_image_is_refused_not_read_as_garbage(tmp_path):
+    """Deep pixels have no flat buffer to read: once three runs gave three different maps."""
+    path = write_deep(tmp_path / "deep.exr")
+    for sanitize in (False, True):
+        with pytest.raises(EnvironmentFileError, match="deep image.*flatten"):
+            read_environment(path, sanitize=sanitize)
+    with pytest.raises(EnvironmentFileError, match="deep image"):
+        read_environment_levels(path, {0}, 1)
