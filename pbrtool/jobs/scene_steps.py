@@ -146,8 +146,12 @@ _RUN = {"dfg": _dfg, "prefilter": _prefilter, "sh": _sh, "preview": _preview}
 
 
 def run_step(step: Step, target: Path, state: BakeState) -> dict | None:
-    """Compute the step into `target`; return the error it measured (or None)."""
-    return _RUN[step.kind](step, target, state)
+    """Compute the step into `target`; return the error it measured (or None). Later steps get the
+    values as written (float32 or half tables, the JSON's SH), as in a rebake that reads them back:
+    a clean bake and an incremental one give the same bytes."""
+    measured = _RUN[step.kind](step, target, state)
+    reload_step(step, target, state)
+    return measured
 
 
 def reload_step(step: Step, target: Path, state: BakeState) -> None:

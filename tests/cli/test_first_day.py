@@ -110,6 +110,20 @@ def test_a_material_edit_redoes_only_the_preview(tmp_path, change):
     assert before == {name: sha(tmp_path / "out" / name) for name in before}
 
 
+@pytest.mark.slow
+def test_an_incremental_rebake_is_byte_identical_to_a_clean_bake(tmp_path):
+    """The rebake reads the up-to-date DFG (float32 EXR), SH (JSON) and levels back; a clean bake
+    now hands the later steps the same stored values, so the previews agree to the bit."""
+    write_scene(tmp_path, environment={"path": "sky"}, sun={"direction": [0.3, 0.8, 0.5]})
+    pbrtool("bake", "-q", "scene.json", cwd=tmp_path)
+    write_scene(tmp_path, environment={"path": "sky"}, sun={"direction": [0.3, 0.8, 0.5]}, roughness=0.3)
+    assert "up to date: dfg.exr" in pbrtool("bake", "scene.json", cwd=tmp_path).stdout
+    write_scene(tmp_path, environment={"path": "sky"}, sun={"direction": [0.3, 0.8, 0.5]}, roughness=0.3,
+                output="clean")
+    pbrtool("bake", "-q", "scene.json", cwd=tmp_path)
+    assert np.array_equal(pixels(tmp_path / "out" / "preview.exr"), pixels(tmp_path / "clean" / "preview.exr"))
+
+
 # 3. exposure ------------------------------------------------------------------------------------
 
 def ev100_of(output: str) -> float:
