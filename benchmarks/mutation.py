@@ -30,7 +30,7 @@ WORK = ROOT / "build" / "mutation"
 EQUIVALENT = ROOT / "tests" / "mutation_equivalent.txt"
 MODULES = ["pbrtool/shading", "pbrtool/ibl", "pbrtool/render", "pbrtool/material/derived.py", "pbrtool/lint/rules.py"]
 KILLED = {1, 3}  # a test failed (mutmut's exit codes)
-TIMEOUT = {24, -24, 152, 255, 36}  # past 15x the tests' usual CPU time: a hang, counted as killed
+TIMEOUT = {24, -24, 152, 255, 36}  # past 3x the tests' usual CPU time plus 10 s: a hang, counted as killed
 SURVIVED = {0}
 NO_TESTS = {5, 33}
 
@@ -54,7 +54,8 @@ def copy_repository() -> None:
 
 
 # one BLAS thread per worker: mutmut's time limits are CPU seconds, and two workers share the cores
-ENVIRONMENT = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+ENVIRONMENT = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+               "OPENIMAGEIO_THREADS": "1"}
 
 
 def mutmut(*args: str, **kw) -> subprocess.CompletedProcess:

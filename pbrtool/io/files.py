@@ -131,11 +131,14 @@ def atomic_path(target: Path):
     """Yield a temporary path beside `target`; on success rename it over `target`, else delete it.
 
     The temporary name keeps the target's extension, so writers that pick a format by extension
-    (OpenImageIO) still work.
+    (OpenImageIO) still work, and carries the writer's pid (.NAME.PID.XXXXXXXX.EXT): temporaries of
+    `target` left by a process that no longer runs (killed with SIGKILL, a power cut) are removed first.
     """
     target = Path(target)
     directory = target.parent if str(target.parent) else Path(".")
-    handle, temporary = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=directory)
+    remove_stale_temporaries(target)
+    handle, temporary = tempfile.mkstemp(prefix=f".{target.stem}.{os.getpid()}.", suffix=target.suffix,
+                                         dir=directory)
     os.close(handle)
     try:
         yield Path(temporary)
@@ -217,6 +220,42 @@ def ensure_room(target: Path, size: int) -> None:
 
 def _megabytes(size: int) -> str:
     return f"{size / 1e6:.1f} MB" if size >= 1e5 else f"{size} bytes"
+
+
+def remove_stale_temporaries(target: Path) -> list[Path]:
+    """Delete the temporaries of `target` (see atomic_path) whose writer has exited; return them."""
+    import re
+
+    target = Path(target)
+    directory = target.parent if str(target.parent) else Path(".")
+    pattern = re.compile(rf"\.{re.escape(target.stem)}\.(\d+)\.[A-Za-z0-9_]{{8}}{re.escape(target.suffix)}")
+    removed = []
+    try:
+        names = os.listdir(directory)
+    except OSError:
+        return removed
+    for name in names:
+        match = pattern.fullmatch(name)
+        if match is None or _running(int(match.group(1))):
+            continue
+        try:
+            os.unlink(directory / name)
+            removed.append(directory / name)
+        except OSError:
+            pass
+    return removed
+
+
+def _running(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True  # someone else's process, or not a pid we can ask about: leave its file alone
+    return True
 
 
 def _umask() -> int:

@@ -402,12 +402,43 @@ def error_picture(luminance: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return draw_text(np.concatenate([picture, legend], axis=0), labels, size=12)
 
 
+# bytes per sheet pixel while rendering and writing: radiance, alpha, the EXR and PNG copies; the
+# reference mode adds its standard error, --compare a second image and the error image
+BYTES_PER_PIXEL = {"fast": 48, "reference": 72, "compare": 120}
+
+
+def available_memory() -> int | None:
+    """Bytes the system can still give (MemAvailable), or None where that is not known."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _check_memory(options: PreviewOptions, spheres: int, columns: int) -> None:
+    """Refuse a sheet that cannot fit in memory before rendering any of it."""
+    columns = max(1, min(columns, spheres))
+    rows = -(-spheres // columns)
+    pixels = rows * columns * options.size * options.size
+    needed = pixels * BYTES_PER_PIXEL["compare" if options.compare else options.mode]
+    available = available_memory()
+    if available is not None and needed > available:
+        raise UsageError(f"{spheres} spheres of {options.size} px ({columns * options.size}x{rows * options.size} "
+                         f"pixels) need about {needed / 2**30:.1f} GiB, {available / 2**30:.1f} GiB is available; "
+                         "use a smaller --size or fewer --grid values")
+
+
 def preview(options: PreviewOptions, progress: Progress | None = None) -> PreviewResult:
     """Render, expose and write a preview (progress in rows of the cells, per mode)."""
     options.check()
     loaded = load_materials(options.materials)
     spheres, columns, labels = sphere_materials([m for _, m in loaded], options.grid,
                                                 [m.name or name for name, m in loaded])
+    _check_memory(options, len(spheres), columns)
     images, reference_spp, sh, sun = _render_modes(options, spheres, columns, progress)
     ev100 = choose_ev100(sh, sun, options.ev100, options.camera)
     metrics = _compare_metrics(images, images["fast"].sphere_mask, reference_spp) if options.compare else None

@@ -182,3 +182,26 @@ def test_a_second_bake_into_a_locked_output_folder_is_refused(tmp_path):
     done = run_pbrtool("bake", "scene.json", cwd=tmp_path, timeout=120)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "out" / "manifest.json").exists() and not (tmp_path / "out" / ".pbrtool.lock").exists()
+
+
+@pytest.mark.slow
+def test_a_rerun_removes_the_temporaries_a_killed_run_left(tmp_path):
+    """SIGKILL (or a power cut) during a write leaves .NAME.PID.XXXXXXXX.EXT beside the output; the next
+    write of that output removes those whose process is gone, and nobody else's."""
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    stale = [tmp_path / f".out.{dead.pid}.abcdefgh.exr", tmp_path / f".dfg.{dead.pid}.k2j4m9q1.exr"]
+    alive = tmp_path / f".out.{os.getpid()}.abcdefgh.exr"  # a writer still running: this test
+    other = tmp_path / f".notes.{dead.pid}.abcdefgh.txt"  # not a temporary of these outputs
+    for path in [*stale, alive, other]:
+        path.write_bytes(b"partial")
+    assert pbrtool("env", "white", "--width", "32", "-o", "out.exr", "-q", cwd=tmp_path).returncode == 0
+    assert pbrtool("bake-dfg", "--size", "8", "-o", "dfg.exr", "-q", cwd=tmp_path).returncode == 0
+    assert not any(p.exists() for p in stale) and alive.exists() and other.exists()
+
+
+def test_a_preview_too_big_for_memory_is_refused_before_rendering(tmp_path):
+    values = ",".join(str(i / 100) for i in range(100))
+    result = pbrtool("preview", "--grid", f"roughness={values}", "--size", "4096", "-o", "g.exr", cwd=tmp_path)
+    assert result.returncode == 2 and "GiB" in result.stderr and "--size" in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr and list(tmp_path.iterdir()) == []
