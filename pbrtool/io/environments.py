@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
-from pbrtool.errors import InputError
+from pbrtool.errors import InputError, OutputError
 from pbrtool.io.files import atomic_path, ensure_room
 from pbrtool.io.images import HEADER_ROOM, ImageWriteError, _set_attribute, oiio_error
 from pbrtool.io.limits import HALF_MAX
@@ -278,7 +278,7 @@ def write_environment_levels(
             output.close()
             del output
     except OSError as error:
-        if isinstance(error, ImageWriteError):
+        if isinstance(error, OutputError):
             raise
         raise ImageWriteError(f"{path}: cannot write: {error.strerror or error}") from None
     return chain

@@ -136,6 +136,7 @@ def atomic_path(target: Path):
     """
     target = Path(target)
     directory = target.parent if str(target.parent) else Path(".")
+    _refuse_special(target)
     remove_stale_temporaries(target)
     handle, temporary = tempfile.mkstemp(prefix=f".{target.stem}.{os.getpid()}.", suffix=target.suffix,
                                          dir=directory)
@@ -220,6 +221,21 @@ def ensure_room(target: Path, size: int) -> None:
 
 def _megabytes(size: int) -> str:
     return f"{size / 1e6:.1f} MB" if size >= 1e5 else f"{size} bytes"
+
+
+def _refuse_special(target: Path) -> None:
+    """An output path that names a folder, device, FIFO or socket is refused: renaming a finished
+    file over it would replace a device node (as root, /dev/null) or fail half-way."""
+    try:
+        mode = os.stat(target).st_mode
+    except (FileNotFoundError, NotADirectoryError):
+        return
+    except OSError:
+        return  # the write will say what is wrong
+    if stat.S_ISREG(mode):
+        return
+    what = "a folder" if stat.S_ISDIR(mode) else "a device, FIFO or socket"
+    raise OutputError(f"{target}: cannot write: it is {what}, not a file; give a file name for the output")
 
 
 def remove_stale_temporaries(target: Path) -> list[Path]:

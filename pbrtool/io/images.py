@@ -103,7 +103,7 @@ def _write(path: Path, spec: oiio.ImageSpec, pixels: np.ndarray) -> None:
             if not ok:
                 raise ImageWriteError(f"{path}: cannot write: {message}")
     except OSError as error:
-        if isinstance(error, ImageWriteError):
+        if isinstance(error, OutputError):
             raise
         raise ImageWriteError(f"{path}: cannot write: {error.strerror or error}") from None
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pbrtool.io.files import write_text_atomic
+from pbrtool.io.files import read_input, write_text_atomic
 
 __all__ = ["MANIFEST", "read_manifest", "write_manifest"]
 
@@ -18,8 +18,8 @@ MANIFEST = "manifest.json"
 def read_manifest(folder: Path) -> dict | None:
     """The manifest of an output folder, or None where there is none or it cannot be used."""
     try:
-        manifest = json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        manifest = json.loads(read_input(str(Path(folder) / MANIFEST)).decode("utf-8"))
+    except (OSError, ValueError, RecursionError):  # missing, a folder, not JSON, nested past Python's limit
         return None
     if not isinstance(manifest, dict) or not isinstance(manifest.get("outputs"), list):
         return None

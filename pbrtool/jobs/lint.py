@@ -169,5 +169,7 @@ def save_report(text: str, path: Path) -> None:
     """Write a formatted report to a file, atomically; OutputError if it cannot be written."""
     try:
         write_text_atomic(Path(path), text + "\n")
+    except OutputError:
+        raise
     except OSError as error:
         raise OutputError(f"{path}: cannot write the report: {error.strerror or error}") from None

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import signal
+import stat
 import subprocess
 import time
 from pathlib import Path
@@ -205,3 +206,56 @@ def test_a_preview_too_big_for_memory_is_refused_before_rendering(tmp_path):
     result = pbrtool("preview", "--grid", f"roughness={values}", "--size", "4096", "-o", "g.exr", cwd=tmp_path)
     assert result.returncode == 2 and "GiB" in result.stderr and "--size" in result.stderr, result.stderr
     assert "Traceback" not in result.stderr and list(tmp_path.iterdir()) == []
+
+
+def special_outputs(tmp_path: Path) -> dict[str, Path]:
+    """A FIFO, a folder and (as root) a character device like /dev/null, made inside the test folder."""
+    made = {"fifo": tmp_path / "fifo.exr", "folder": tmp_path / "folder.exr"}
+    os.mkfifo(made["fifo"])
+    made["folder"].mkdir()
+    if os.geteuid() == 0:
+        made["device"] = tmp_path / "null.exr"
+        os.mknod(made["device"], 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+    return made
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", [["bake-dfg", "--size", "8", "-o"], ["env", "white", "--width", "32", "-o"],
+                                     ["preview", "--size", "16", "-o"], ["lint", "f.json", "-o"]])
+def test_outputs_onto_devices_fifos_and_folders_are_refused_and_leave_them_be(tmp_path, command):
+    (tmp_path / "f.json").write_text("{}")
+    for kind, target in special_outputs(tmp_path).items():
+        before = os.lstat(target)
+        result = pbrtool(*command, target.name, cwd=tmp_path)
+        assert result.returncode in (1, 2), (kind, result.stderr)
+        assert "Traceback" not in result.stderr and result.stderr.startswith(("Error: ", "Usage: "))
+        after = os.lstat(target)
+        assert stat.S_IFMT(after.st_mode) == stat.S_IFMT(before.st_mode) and after.st_ino == before.st_ino, kind
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("damage", ["nested", "folder", "garbage"])
+def test_a_damaged_manifest_means_a_full_rebake_or_a_clear_error(tmp_path, damage):
+    import json
+
+    (tmp_path / "s.json").write_text(json.dumps({"environment": {"path": "white"}, "materials": [{}],
+                                                 "camera": {"size": 16}, "quality": "draft"}))
+    assert pbrtool("bake", "-q", "s.json", cwd=tmp_path).returncode == 0
+    manifest = tmp_path / "out" / "manifest.json"
+    manifest.unlink()
+    if damage == "nested":
+        manifest.write_text("[" * 100_000 + "]" * 100_000)
+    elif damage == "folder":
+        manifest.mkdir()
+    else:
+        manifest.write_bytes(b"\xff\xfe{not json")
+    for command in ("plan", "lint", "bake"):
+        result = pbrtool(command, "s.json", cwd=tmp_path)
+        assert "Traceback" not in result.stderr, (command, result.stderr)
+        if damage == "folder" and command == "bake":
+            assert result.returncode == 1 and "it is a folder" in result.stderr
+        else:
+            assert result.returncode == 0, (command, result.stderr)
+    if damage != "folder":
+        assert json.loads(manifest.read_text())["outputs"]  # rebuilt by the bake
