@@ -62,11 +62,39 @@ def mutmut(*args: str, **kw) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "mutmut", *args], cwd=WORK, env=ENVIRONMENT, **kw)
 
 
+RECHECKED = WORK / "rechecked.json"
+
+
 def results() -> dict[str, int | None]:
     out: dict[str, int | None] = {}
     for meta in (WORK / "mutants").rglob("*.py.meta"):
         out.update(json.loads(meta.read_text())["exit_code_by_key"])
+    if RECHECKED.exists():
+        out.update({name: code for name, code in json.loads(RECHECKED.read_text()).items() if name in out})
     return out
+
+
+def recheck_timeouts(limit: float = 300.0) -> None:
+    """Run the tests of each mutant mutmut timed out again, in a plain pytest process with the mutant
+    switched on (no fork from a warmed-up process, a wall-clock limit): mutmut's forked workers were
+    seen to spin past their CPU limit on mutants whose tests pass in 3 s. A pass is a survivor, a
+    failure a kill, and only a run past `limit` seconds stays a timeout."""
+    rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
+    for name, code in sorted(results().items()):
+        if code not in TIMEOUT or name in rechecked:
+            continue
+        listed = mutmut("tests-for-mutant", name, capture_output=True, text=True).stdout.split()
+        tests = [t for t in listed if "::" in t]
+        try:
+            run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-m",
+                                  "not slow", *tests], cwd=WORK / "mutants", capture_output=True, timeout=limit,
+                                 env={**ENVIRONMENT, "MUTANT_UNDER_TEST": name})
+            rechecked[name] = 0 if run.returncode == 0 else 1
+        except subprocess.TimeoutExpired:
+            rechecked[name] = 36
+        verdict = {0: "survived", 1: "killed"}.get(rechecked[name], "timeout")
+        print(f"rechecked {name}: {verdict}")
+        RECHECKED.write_text(json.dumps(rechecked, indent=1))
 
 
 def equivalent() -> dict[str, str]:
@@ -129,9 +157,11 @@ def main() -> int:
     parser.add_argument("--report", action="store_true", help="print the last run's results only")
     args = parser.parse_args()
     if args.report:
+        recheck_timeouts()
         return report(sampled=args.sample > 0)
     copy_repository()
     shutil.rmtree(WORK / "mutants", ignore_errors=True)
+    RECHECKED.unlink(missing_ok=True)
     jobs = ["--max-children", str(args.jobs)] if args.jobs else []
     # generate the mutants and the test-to-function map, running no mutant yet
     prepare = mutmut("run", *jobs, "no.such.mutant", capture_output=True, text=True)
@@ -147,6 +177,7 @@ def main() -> int:
         names = [n for m in MODULES for n in rng.sample(by_module[m], min(args.sample, len(by_module[m])))]
     for start in range(0, len(names), 500):  # mutmut takes the names on its command line
         mutmut("run", *jobs, *names[start:start + 500])
+    recheck_timeouts()
     return report(sampled=args.sample > 0)
 
 
