@@ -73,11 +73,51 @@ def read_prefiltered_header(path: Path) -> PrefilteredHeader:
     if roughness is None or count is None:
         raise InputError(f"{path}: not written by pbrtool prefilter (no pbrtool:roughness); "
                          "make one with pbrtool prefilter ENV -o FILE")
-    count = int(count)
-    stored = attributes.get("pbrtool:sh")
-    sh = np.asarray(stored, np.float64).reshape(9, 3) if stored is not None and np.size(stored) == 27 else None
-    return PrefilteredHeader(count, [float(r) for r in np.asarray(roughness)[:count]],
-                             str(attributes.get("pbrtool:layout", "cube")), sh, attributes)
+    count = _level_count(path, count)
+    roughness = _roughness(path, roughness, count)
+    layout = attributes.get("pbrtool:layout", "cube")
+    if layout not in ("cube", "latlong"):
+        raise InputError(f"{path}: pbrtool:layout is {layout!r}, not 'cube' or 'latlong'; the file is damaged: "
+                         "prefilter the environment again")
+    return PrefilteredHeader(count, roughness, layout, _sh(path, attributes.get("pbrtool:sh")), attributes)
+
+
+MAX_LEVELS = 32  # a 2^31 face has 32 mip levels
+
+
+def _damaged(path: Path, what: str) -> InputError:
+    return InputError(f"{path}: {what}; the header is damaged: prefilter the environment again")
+
+
+def _level_count(path: Path, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= MAX_LEVELS:
+        raise _damaged(path, f"pbrtool:levels is {value!r}, not a level count from 1 to {MAX_LEVELS}")
+    return int(value)
+
+
+def _roughness(path: Path, value, count: int) -> list[float]:
+    try:
+        values = np.asarray(value, np.float64).ravel()
+    except (TypeError, ValueError):
+        values = np.zeros(0)
+    ok = values.size >= count and np.all(np.isfinite(values[:count])) and np.all((values[:count] >= 0)
+                                                                                  & (values[:count] <= 1))
+    if not ok:
+        raise _damaged(path, f"pbrtool:roughness should be {count} roughness values in [0, 1], not {value!r}")
+    return [float(r) for r in values[:count]]
+
+
+def _sh(path: Path, value) -> np.ndarray | None:
+    """The 27 stored SH numbers, or None for a file from before pbrtool:sh (projected from level 0)."""
+    if value is None:
+        return None
+    try:
+        values = np.asarray(value, np.float64).ravel()
+    except (TypeError, ValueError):
+        values = np.zeros(0)
+    if values.size != 27 or not np.all(np.isfinite(values)):
+        raise _damaged(path, "pbrtool:sh should be 27 finite numbers (9 coefficients x RGB)")
+    return values.reshape(9, 3)
 
 
 def read_prefiltered(path: Path, wanted: set[int] | None = None,
@@ -87,10 +127,14 @@ def read_prefiltered(path: Path, wanted: set[int] | None = None,
     header = header or read_prefiltered_header(path)
     wanted = set(range(header.levels)) if wanted is None else wanted
     files = read_environment_levels(Path(path), wanted, header.levels)
-    return PrefilteredFile(header, [None if f is None else _to_cube(f, header.layout) for f in files])
+    return PrefilteredFile(header, [None if f is None else _to_cube(path, f, header.layout) for f in files])
 
 
-def _to_cube(image: np.ndarray, layout: str) -> np.ndarray:
+def _to_cube(path: Path, image: np.ndarray, layout: str) -> np.ndarray:
+    height, width = image.shape[:2]
+    if (layout == "cube" and height != 6 * width) or (layout == "latlong" and width != 2 * height):
+        raise InputError(f"{path}: a {width}x{height} level is not a {layout} image, as the header says; the file is "
+                         "damaged: prefilter the environment again")
     if layout == "cube":
         return envmap.image_to_cube(image)
     face = image.shape[1] // 4

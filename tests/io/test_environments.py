@@ -139,3 +139,40 @@ def test_a_deep_image_is_refused_not_read_as_garbage(tmp_path):
             read_environment(path, sanitize=sanitize)
     with pytest.raises(EnvironmentFileError, match="deep image"):
         read_environment_levels(path, {0}, 1)
+
+
+GOOD_HEADER = {"pbrtool:levels": 3, "pbrtool:roughness": [0.0, 0.5, 1.0], "pbrtool:layout": "cube",
+               "pbrtool:sh": [0.5] * 27}
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"pbrtool:levels": 0}, "pbrtool:levels is 0"), ({"pbrtool:levels": -3}, "pbrtool:levels is -3"),
+    ({"pbrtool:levels": "abc"}, "pbrtool:levels is 'abc'"), ({"pbrtool:levels": ""}, "pbrtool:levels is ''"),
+    ({"pbrtool:levels": 2.5}, "not a level count"), ({"pbrtool:levels": True}, "not a level count"),
+    ({"pbrtool:levels": 999999}, "from 1 to 32"), ({"pbrtool:roughness": "abc"}, "3 roughness values"),
+    ({"pbrtool:roughness": [0.0, 0.5]}, "3 roughness values"), ({"pbrtool:roughness": [0, float("nan"), 1]}, "[0, 1]"),
+    ({"pbrtool:roughness": [0, 0.5, 7]}, "[0, 1]"), ({"pbrtool:sh": "x"}, "27 finite numbers"),
+    ({"pbrtool:sh": [1.0]}, "27 finite numbers"), ({"pbrtool:sh": [float("inf")] * 27}, "27 finite numbers"),
+    ({"pbrtool:layout": "weird"}, "not 'cube' or 'latlong'"),
+])
+def test_a_damaged_prefiltered_header_is_named_not_a_traceback(monkeypatch, change, words):
+    import pbrtool.io.prefiltered as prefiltered
+    from pbrtool.errors import InputError
+
+    monkeypatch.setattr(prefiltered, "read_attributes", lambda path: {**GOOD_HEADER, **change})
+    with pytest.raises(InputError, match="damaged") as raised:
+        prefiltered.read_prefiltered_header("x_ibl.exr")
+    assert words in str(raised.value) and str(raised.value).startswith("x_ibl.exr: ")
+
+
+def test_a_sound_prefiltered_header_reads(monkeypatch):
+    import pbrtool.io.prefiltered as prefiltered
+
+    longer = {**GOOD_HEADER, "pbrtool:roughness": [0, 0.5, 1, 1]}  # files list the tail's levels too
+    monkeypatch.setattr(prefiltered, "read_attributes", lambda path: longer)
+    header = prefiltered.read_prefiltered_header("x_ibl.exr")
+    assert (header.levels, header.roughness, header.layout) == (3, [0.0, 0.5, 1.0], "cube")
+    assert header.sh.shape == (9, 3) and np.all(header.sh == 0.5)
+    monkeypatch.setattr(prefiltered, "read_attributes", lambda path: {k: v for k, v in GOOD_HEADER.items()
+                                                                      if k != "pbrtool:sh"})
+    assert prefiltered.read_prefiltered_header("x_ibl.exr").sh is None  # from before pbrtool:sh: projected
