@@ -66,11 +66,13 @@ def plan(scene, output_format, accuracy, quiet):
               help="Bake scenes in parallel in this many local Dask worker processes (needs pbrtool[dask]).")
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Use an existing Dask cluster (e.g. tcp://10.0.0.5:8786) instead of local workers.")
+@click.option("--timeout", type=finite(0.1, 600), default=5.0, show_default=True, metavar="SECONDS",
+              help="How long to wait for --scheduler to answer.")
 @click.option("--accuracy", type=ACCURACY, default=None,
               help="Error target for every scene (overrides the scenes' own).")
 @quiet_option
 @json_option
-def bake(scenes, force, workers, scheduler, accuracy, quiet, as_json):
+def bake(scenes, force, workers, scheduler, timeout, accuracy, quiet, as_json):
     """Bake what each scene needs (DFG, prefiltered levels, SH) and render its previews, into the
     scene's output folder with a manifest.json; unchanged inputs are not recomputed. Folders bake
     every *.json scene in them; with --workers or --scheduler the scenes bake in parallel through
@@ -92,7 +94,7 @@ def bake(scenes, force, workers, scheduler, accuracy, quiet, as_json):
             say(f"{path}: {len(manifest['outputs'])} outputs, manifest in its output folder", silent)
 
     start = time.perf_counter()
-    result = bake_scenes(scenes, force=force, accuracy=accuracy, workers=workers, scheduler=scheduler,
+    result = bake_scenes(scenes, force=force, accuracy=accuracy, workers=workers, scheduler=scheduler, timeout=timeout,
                          log=lambda message: say(message, silent), progress=progress_factory(silent),
                          on_done=done)
     if as_json:

@@ -12,7 +12,7 @@ from pbrtool import __version__
 from pbrtool.errors import PbrtoolError
 from pbrtool.io.files import folder_lock
 from pbrtool.io.manifest import read_manifest, write_manifest
-from pbrtool.jobs.distributed import bake_distributed
+from pbrtool.jobs.distributed import DEFAULT_TIMEOUT, bake_distributed
 from pbrtool.jobs.progress import Progress
 from pbrtool.jobs.scene_steps import BakeState, reload_step, run_step
 from pbrtool.scene.cache import is_up_to_date, previous_outputs, step_inputs, step_keys, step_status
@@ -90,6 +90,14 @@ def bake_one(path: str, force: bool = False, accuracy: float | None = None,
     return bake_scene(_load(Path(path), accuracy), force=force, log=log, progress=progress)
 
 
+def bake_task(path: str, force: bool = False, accuracy: float | None = None) -> dict:
+    """bake_one as a Dask task: a scene that fails as users' scenes fail comes back as {"error": message}."""
+    try:
+        return bake_one(path, force, accuracy)
+    except PbrtoolError as problem:
+        return {"error": str(problem)}
+
+
 def scene_files(paths: Sequence[Path]) -> list[Path]:
     """Scene files as given, folders expanded to their *.json files (sorted)."""
     found = []
@@ -105,7 +113,8 @@ class BatchResult:
 
 
 def bake_scenes(paths: Sequence[Path], *, force: bool = False, accuracy: float | None = None, workers: int = 1,
-                scheduler: str | None = None, log: Callable[[str], None] = lambda message: None,
+                scheduler: str | None = None, timeout: float = DEFAULT_TIMEOUT,
+                log: Callable[[str], None] = lambda message: None,
                 progress: Progress | None = None,
                 on_done: Callable[[Path, dict | None, str | None], None] | None = None) -> BatchResult:
     """Bake every scene (folders: their *.json), serially or through Dask (`workers` > 1 local
@@ -129,5 +138,5 @@ def bake_scenes(paths: Sequence[Path], *, force: bool = False, accuracy: float |
             except PbrtoolError as problem:
                 done(path, None, str(problem))
     else:
-        bake_distributed(bake_one, files, force, accuracy, workers, scheduler, progress, done)
+        bake_distributed(bake_task, files, force, accuracy, workers, scheduler, progress, done, timeout)
     return result

@@ -259,3 +259,52 @@ def test_a_damaged_manifest_means_a_full_rebake_or_a_clear_error(tmp_path, damag
             assert result.returncode == 0, (command, result.stderr)
     if damage != "folder":
         assert json.loads(manifest.read_text())["outputs"]  # rebuilt by the bake
+
+
+def serve(reply: bytes | None) -> tuple[int, object]:
+    """A localhost TCP server on a free port that sends `reply` to each connection (None: stays silent,
+    as an HTTP server waiting for a request)."""
+    import socket
+    import threading
+
+    server = socket.create_server(("127.0.0.1", 0))
+    held = []
+
+    def accept():
+        while True:
+            try:
+                connection, _ = server.accept()
+            except OSError:
+                return
+            held.append(connection)
+            if reply is not None:
+                connection.sendall(reply)
+
+    threading.Thread(target=accept, daemon=True).start()
+    return server.getsockname()[1], server
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("peer, words", [("silent", "no Dask scheduler answered within 1 s"),
+                                         ("ssh", "not a Dask scheduler"), ("closed", "cannot reach"),
+                                         ("address", "not a scheduler address")])
+def test_a_scheduler_that_is_not_dask_is_reported_quickly(tmp_path, peer, words):
+    import json
+    import socket
+
+    (tmp_path / "s.json").write_text(json.dumps({"environment": {"path": "white"}, "materials": [{}]}))
+    server = None
+    if peer == "silent":
+        port, server = serve(None)
+    elif peer == "ssh":
+        port, server = serve(b"SSH-2.0-OpenSSH_9.6\r\n" + b"\xff" * 64)
+    else:
+        with socket.create_server(("127.0.0.1", 0)) as probe:
+            port = probe.getsockname()[1]  # closed again: nothing listens there
+    address = "tcp://nowhere" if peer == "address" else f"tcp://127.0.0.1:{port}"
+    start = time.perf_counter()
+    result = run_pbrtool("bake", "s.json", "--scheduler", address, "--timeout", "1", cwd=tmp_path, timeout=60)
+    assert time.perf_counter() - start < 20  # distributed alone waited 20 s (refused) to 400 s (HTTP)
+    assert result.returncode == 1 and words in result.stderr and "Traceback" not in result.stderr, result.stderr
+    if server is not None:
+        server.close()
