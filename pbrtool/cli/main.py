@@ -82,6 +82,10 @@ class LazyGroup(click.Group):
         except KeyboardInterrupt:  # Ctrl-C: no traceback, and 130 as shells expect (128 + SIGINT)
             click.echo("interrupted", err=True)
             ctx.exit(130)
+        except MemoryError:  # ulimit -v, a container's limit: say so, not a traceback
+            click.echo(f"Error: out of memory{_memory_limit()}; use a smaller input or output (--size), or raise "
+                       "the limit", err=True)
+            ctx.exit(1)
         except BrokenPipeError:  # `pbrtool lint ... | head`: the reader left; say nothing more
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             ctx.exit(1)
@@ -91,6 +95,19 @@ class LazyGroup(click.Group):
             click.echo(f"Error: cannot write the output: {error.strerror} (is the disk, or standard output, "
                        "full or closed?)", err=True)
             ctx.exit(1)
+
+
+def _memory_limit() -> str:
+    """' (the address-space limit is N GiB)' where ulimit -v set one."""
+    try:
+        import resource
+
+        limit = resource.getrlimit(resource.RLIMIT_AS)[0]
+    except (ImportError, OSError, ValueError):
+        return ""
+    if limit == resource.RLIM_INFINITY:
+        return ""
+    return f" (the address-space limit, ulimit -v, is {limit / 2**30:.1f} GiB)"
 
 
 class _Terminated(BaseException):

@@ -308,3 +308,19 @@ def test_a_scheduler_that_is_not_dask_is_reported_quickly(tmp_path, peer, words)
     assert result.returncode == 1 and words in result.stderr and "Traceback" not in result.stderr, result.stderr
     if server is not None:
         server.close()
+
+
+@pytest.mark.slow
+def test_running_out_of_memory_is_a_message_not_a_traceback(tmp_path):
+    """Under ulimit -v (1.5 GiB here) a 6-sphere sheet of 4096 px (1.6 GB for its pixels alone) cannot be made."""
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (3 << 29, 3 << 29))
+
+    result = subprocess.run([PBRTOOL, "preview", "--size", "4096", "--grid", "roughness=0,0.2,0.4,0.6,0.8,1", "-o",
+                             "p.exr"],
+                            cwd=tmp_path, capture_output=True, text=True, timeout=120, preexec_fn=limit)
+    assert result.returncode == 1, result.stderr
+    assert "Error: out of memory" in result.stderr and "ulimit -v" in result.stderr
+    assert "Traceback" not in result.stderr

@@ -19,6 +19,8 @@ CASES = [
     ("PBR201", {"baseColor": [0.1, 0.5, 0.5]}, {"baseColor": [0.2, 0.5, 0.5]}),  # 26 < 50 <= 51
     ("PBR201", {"baseColor": [0.5, 0.5, 0.95]}, {"baseColor": [0.5, 0.5, 0.94]}),  # 242 > 240 >= 240
     ("PBR201", {"baseColor": {"linear": [0.02, 0.5, 0.5]}}, {"baseColor": {"linear": [0.04, 0.5, 0.5]}}),
+    # an unlit material's color is emitted as it is, not reflected: no albedo range applies
+    ("PBR201", {"shadingModel": "cloth", "baseColor": [0.1] * 3}, {"shadingModel": "unlit", "baseColor": [0.1] * 3}),
     ("PBR202", {"metallic": 1, "baseColor": [0.5, 0.5, 0.5]}, {"metallic": 1, "baseColor": [0.7, 0.7, 0.7]}),
     ("PBR203", {"metallic": 0.5, "baseColor": [0.8, 0.8, 0.8]}, {"metallic": 1, "baseColor": [0.8, 0.8, 0.8]}),
     ("PBR204", {"reflectance": 0.3, "baseColor": [0.5] * 3}, {"reflectance": 0.35, "baseColor": [0.5] * 3}),

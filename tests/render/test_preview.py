@@ -193,3 +193,29 @@ def test_blocks_of_rows_change_nothing_in_fast_mode(monkeypatch):
     image = render_preview(materials, settings, env, DFG, lighting(env), progress=rows.append)
     assert np.array_equal(image.radiance, whole)
     assert rows == [3, 3] * 6 + [2, 2]  # rows of each sphere's cell, block by block
+
+
+def test_error_metrics_are_rmse_max_and_psnr_over_the_mask():
+    from pbrtool.render.preview import error_metrics
+
+    reference = np.array([[[1.0, 2.0, 4.0], [8.0, 0.0, 0.0]], [[5.0, 5.0, 5.0], [1.0, 1.0, 1.0]]])
+    test = reference + np.array([[[0.5, -0.5, 0.0], [3.0, 0.0, 0.0]], [[-1.0, 1.0, 0.0], [100.0, 0, 0]]])
+    mask = np.array([[True, False], [True, False]])
+    m = error_metrics(test, reference, mask)
+    squared = [0.25, 0.25, 0.0, 1.0, 1.0, 0.0]
+    assert m["rmse"] == pytest.approx(np.sqrt(np.mean(squared))) and m["max_error"] == 1.0
+    assert m["peak"] == 5.0 and m["psnr_db"] == pytest.approx(20 * np.log10(5.0 / np.sqrt(np.mean(squared))))
+    same = error_metrics(reference, reference, mask)
+    assert same["rmse"] == 0.0 and same["psnr_db"] == float("inf")
+    dark = error_metrics(reference * 0 + 1, reference * 0, mask)
+    assert dark["peak"] == 0.0 and dark["psnr_db"] == float("inf") and dark["rmse"] == 1.0
+    empty = error_metrics(test, reference, np.zeros((2, 2), bool))
+    assert empty == {"rmse": 0.0, "max_error": 0.0, "psnr_db": float("inf"), "peak": 0.0}
+
+
+def test_cloth_specular_albedo_is_the_cloth_dfg_times_the_sheen_color():
+    """Filament.md "Cloth model": the specular term's albedo is DFG_cloth(NoV, roughness) f0, f0 the sheen color."""
+    model = SurfaceModel(inputs(shadingModel="cloth", roughness=0.6, sheenColor={"linear": [0.2, 0.5, 0.8]}), DFG)
+    n_dot_v = np.array([0.1, 0.5, 0.9])
+    expected = dfg.evaluate(n_dot_v, 0.6, cloth=True)[:, 2:3] * np.array([0.2, 0.5, 0.8])
+    assert np.allclose(model.cloth_albedo(n_dot_v), expected, atol=2e-3)  # a 64^2 table, bilinear
