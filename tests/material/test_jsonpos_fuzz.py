@@ -56,3 +56,37 @@ def test_text_either_parses_like_json_or_raises_a_positioned_error(text):
         assert got == "error"  # never more lenient than the standard
     elif got != "error":
         assert got == expected or (got != got and expected != expected)  # NaN compares unequal
+
+
+scene_values = st.recursive(scalars | st.sampled_from(["white", "sky", "studio", "m.json", "out", "../..", "/",
+                                                       "a\u0000b", "."]),
+                            lambda children: st.lists(children, max_size=4) |
+                            st.dictionaries(st.sampled_from(["path", "rotation", "scale", "size", "ev100", "fov",
+                                                             "direction", "lux", "kelvin", "roughness", "metallic",
+                                                             "baseColor", "name", "x"]), children, max_size=4),
+                            max_leaves=20)
+scenes = st.dictionaries(st.sampled_from(["environment", "materials", "camera", "sun", "output", "quality",
+                                          "accuracy", "half", "name", "description", "extra"]),
+                         scene_values, max_size=7)
+
+
+@pytest.mark.slow
+@settings(max_examples=200, deadline=None)
+@given(scenes)
+def test_any_scene_document_loads_or_is_a_scene_error(tmp_path_factory, document):
+    """Scene files as a hostile user writes them: each loads, or fails with SceneError (a message with
+    its file and position), never another exception; lint reports it as findings."""
+    from pbrtool.scene.loading import SceneError, load_scene
+
+    folder = tmp_path_factory.mktemp("scene")
+    (folder / "m.json").write_text('{"roughness": 0.5}')
+    path = folder / "scene.json"
+    path.write_text(json.dumps(document))
+    try:
+        loaded = load_scene(path)
+    except SceneError as error:
+        assert str(error).startswith(str(path))
+    else:
+        assert loaded.plan().steps
+    report = lint_bytes(str(path), path.read_bytes(), LintConfig())
+    assert all(f.rule.startswith("PBR") for f in report.findings)
