@@ -22,8 +22,10 @@ DFG_SIZE = 128
 DFG_CURVE = {64: 2.9e-3, 144: 3.6e-4, 256: 6.5e-5, 400: 2.4e-5, 576: 1.3e-5, 1024: 4.9e-6, 2304: 1.2e-6}
 DFG_CLOTH_CURVE = {256: 7.1e-4, 400: 2.0e-4, 576: 6.9e-5, 1024: 1.3e-5, 2304: 4.8e-7}
 # measured worst-level median relative error by prefilter quality, cheapest first: the worst of
-# the captured OpenEXR maps (StageEnv, KernerEnv) at 200 directions (benchmarks/prefilter_accuracy.py)
-PREFILTER_CURVE = {"draft": 4.0e-3, "default": 1.5e-3, "high": 8e-4}
+# the captured OpenEXR maps (StageEnv, KernerEnv) at 200 directions, full size at 256-pixel faces
+# (benchmarks/prefilter_accuracy.py: 0.40, 0.15, 0.08 %) and their 256x128 copies at 64-pixel faces
+# (tests/ibl/test_real_maps.py, which checks these: 1.22, 0.08, 0.008 %)
+PREFILTER_CURVE = {"draft": 1.5e-2, "default": 1.5e-3, "high": 8e-4}
 QUALITY = {"draft": (64, "draft"), "default": (256, "default"), "high": (1024, "high")}
 
 

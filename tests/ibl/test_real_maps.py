@@ -133,6 +133,24 @@ def test_every_level_meets_the_accuracy_goal(real_map, quality):
         assert np.percentile(error, 90) <= p90_goal, (k, np.percentile(error, 90))
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("quality", ["draft", "default", "high"])
+def test_the_scene_planners_prefilter_curve_holds_on_the_real_maps(real_map, quality):
+    """scene/plan.py reports PREFILTER_CURVE[quality] as the worst level's median error (measured on
+    the full-size maps by benchmarks/prefilter_accuracy.py); on these copies it holds too."""
+    from pbrtool.scene.plan import PREFILTER_CURVE
+
+    pyramid, d, references = real_map
+    roughness = prefilter.level_roughness(LEVELS)
+    worst = 0.0
+    for k in range(1, LEVELS):
+        spacing = prefilter.level_spacing("cube", FACE >> k)
+        value = prefilter.prefilter_directions(d, roughness[k] ** 2, pyramid, prefilter.PrefilterQuality(quality),
+                                               spacing)
+        worst = max(worst, float(np.median(relative_error(value, references[k]))))
+    assert worst <= PREFILTER_CURVE[quality], (quality, worst)
+
+
 @pytest.mark.parametrize("scene", ["Kerner", "Stage"])
 def test_the_two_layouts_give_the_same_levels(scene):
     """OpenEXR's lat-long and cube copies of one scene prefilter to the same levels (the mirror
