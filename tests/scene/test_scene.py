@@ -49,9 +49,11 @@ def test_accuracy_target_picks_samples_from_the_measured_curves():
     assert plan.step("dfg").parameters["samples"] == 256 and plan.step("dfg").expected_error <= 1e-4
     assert plan.step("prefilter").parameters["quality"] == "high"  # 1e-4 is below every measured figure
     assert any("below the best measured" in note for note in plan.notes)
-    coarse = make_plan(["a"], [material(baseColor=[0.5] * 3)], accuracy=5e-3)
+    coarse = make_plan(["a"], [material(baseColor=[0.5] * 3)], accuracy=2e-2)
     assert coarse.step("dfg").parameters["samples"] == 64
     assert coarse.step("prefilter").parameters["quality"] == "draft"
+    middle = make_plan(["a"], [material(baseColor=[0.5] * 3)], accuracy=5e-3)  # draft measured 1.2 % on Stage
+    assert middle.step("prefilter").parameters["quality"] == "default"
 
 
 @pytest.fixture
