@@ -109,9 +109,10 @@ def smooth(v):
 # the source's own error: texels assigned to cells by their centers (shrinks as the source's texel size),
 # bilinear reads of a coarse source; measured 1.3e-3, 5.9e-3 and 1.7e-2 with this field (a wrong face,
 # orientation or weight is off by 0.1 to 1)
-@pytest.mark.parametrize("source, size, tolerance", [(1024, 4, 2e-3), (512, 8, 9e-3), (32, 8, 2.5e-2)])
+@pytest.mark.parametrize("source, size, tolerance", [(2048, 4, 1e-3), (1024, 4, 2e-3), (512, 8, 9e-3), (32, 8, 2.5e-2)])
 def test_area_average_is_the_mean_over_each_cell(source, size, tolerance):
-    """A fine source is summed into cells (1024x512 into faces of 4); a coarse one is supersampled."""
+    """A fine source is summed into cells (1024x512 into faces of 4; 2048x1024 comes in two chunks of
+    texels); a coarse one is supersampled."""
     env = Environment("latlong", smooth(latlong_directions(source, source // 2))[..., None].astype(np.float32))
     faces = gpu_cube.area_average(env, size)
     assert faces.dtype == np.float32 and faces.shape == (6, size, size, 1)

@@ -219,3 +219,36 @@ def test_cloth_specular_albedo_is_the_cloth_dfg_times_the_sheen_color():
     n_dot_v = np.array([0.1, 0.5, 0.9])
     expected = dfg.evaluate(n_dot_v, 0.6, cloth=True)[:, 2:3] * np.array([0.2, 0.5, 0.8])
     assert np.allclose(model.cloth_albedo(n_dot_v), expected, atol=2e-3)  # a 64^2 table, bilinear
+
+
+def test_clear_coat_in_the_brdf_is_the_coat_lobe_over_the_attenuated_base():
+    """Filament.md "Clear coat": f = f_base (1 - Fc) + D(a_c) V_Kelemen Fc, Fc Schlick with f0 = 0.04;
+    at n = v = l: D = 1/(pi a^2), V = 1/4, Fc = 0.04 clearCoat, all written out here."""
+    n = np.array([[0.0, 0.0, 1.0]])
+    plain = SurfaceModel(inputs(baseColor={"linear": [0.5, 0.5, 0.5]}, roughness=0.6), DFG).evaluate(n, n, n)
+    for coat, coat_roughness in ((1.0, 0.3), (0.5, 0.8)):
+        coated = SurfaceModel(inputs(baseColor={"linear": [0.5, 0.5, 0.5]}, roughness=0.6, clearCoat=coat,
+                                     clearCoatRoughness=coat_roughness), DFG).evaluate(n, n, n)
+        fc, alpha = 0.04 * coat, coat_roughness**2
+        assert np.allclose(coated, plain * (1 - fc) + fc / (np.pi * alpha**2) / 4, rtol=1e-9)
+
+
+def test_perspective_rays_frame_the_sphere_like_the_orthographic_camera():
+    """Eye on +z at d with the unit sphere's silhouette at 1/1.05 of the half-width in tangent space:
+    asin(1/d) = atan(tan(fov/2) / 1.05); each ray leaves the eye towards its pixel's point on the image
+    plane, at atan(r tan(fov/2) / 1.05) from -z for a pixel r half-extents from the center."""
+    from pbrtool.render import camera
+
+    assert camera.HALF_EXTENT == 1.05
+    for fov in (20.0, 40.0, 90.0, 120.0):
+        origins, directions = camera.primary_rays(8, 6, fov)
+        half = np.tan(np.radians(fov) / 2)
+        d = origins[0, 0, 2]
+        assert np.allclose(origins, [0, 0, d]) and np.arcsin(1 / d) == pytest.approx(np.arctan(half / 1.05))
+        assert np.allclose(np.linalg.norm(directions, axis=-1), 1)
+        x = -1.05 + 2.1 * (np.arange(8) + 0.5) / 8
+        y = 1.05 - 2.1 * (np.arange(6) + 0.5) / 6
+        r = np.hypot(*np.meshgrid(x, y))
+        assert np.allclose(np.arccos(-directions[..., 2]), np.arctan(r * half / 1.05))
+        assert np.allclose(np.sign(directions[..., 0]), np.sign(x)[None, :])
+        assert np.allclose(np.sign(directions[..., 1]), np.sign(y)[:, None])

@@ -92,3 +92,28 @@ def test_a_wrong_pdf_is_caught():
 def test_reflect():
     v = np.array([0.6, 0.0, 0.8])
     assert np.allclose(sampling.reflect(v, [0, 0, 1]), [-0.6, 0, 0.8])
+
+
+def test_radical_inverse_reverses_all_32_bits():
+    """Written out: the 32 bits of i in reverse order, over 2^32."""
+    indices = np.random.default_rng(12).integers(0, 2**32, 2000, dtype=np.uint64)
+    expected = [int(f"{int(i):032b}"[::-1], 2) / 2**32 for i in indices]
+    assert np.array_equal(sampling.radical_inverse_base2(indices), expected)
+
+
+def test_float32_inputs_are_computed_in_float64():
+    """Kernels compute in float64 whatever their inputs' precision (STYLE: float64 where accuracy needs it)."""
+    v = np.array([[0.3, 0.4, 0.866]], np.float32)
+    assert sampling.pdf_cosine_hemisphere(v).dtype == np.float64
+    assert sampling.smith_g1_ggx(v, 0.5, 0.5).dtype == np.float64
+    assert sampling.smith_g1_ggx(v, 0.5, 0.5)[0] == pytest.approx(
+        2 / (1 + np.sqrt(1 + 0.25 * (0.3**2 + 0.4**2) / 0.866**2)), rel=1e-7)
+
+
+def test_visible_normals_of_a_view_along_the_normal_are_finite():
+    """v = n exactly: the orthonormal basis about v has no preferred direction (Heitz 2018, its
+    lensq = 0 branch), and the samples are still unit half vectors in the upper hemisphere."""
+    u = np.random.default_rng(13).random((500, 2))
+    for alpha in (0.05, 0.5, 1.0):
+        h = sampling.sample_ggx_vndf(u, np.array([0.0, 0.0, 1.0]), alpha)
+        assert np.all(np.isfinite(h)) and np.allclose(np.linalg.norm(h, axis=-1), 1) and np.all(h[:, 2] >= 0)
