@@ -74,6 +74,34 @@ def results() -> dict[str, int | None]:
     return out
 
 
+# the tests that examine each module, for rechecking survivors after tests were added
+MODULE_TESTS = {"pbrtool/shading": ["tests/shading", "tests/render/test_physics.py"],
+                "pbrtool/ibl": ["tests/ibl", "tests/io/test_ktx.py"],
+                "pbrtool/render": ["tests/render", "tests/cli/test_preview.py"],
+                "pbrtool/material/derived.py": ["tests/material/test_derived.py", "tests/scene"],
+                "pbrtool/lint/rules.py": ["tests/lint", "tests/cli/test_lint.py"]}
+
+
+def recheck_survivors(limit: float = 600.0) -> None:
+    """Run each survivor's module tests again with the mutant switched on, in plain pytest, after new
+    tests were written (mutmut's own run keeps its verdicts): the tests are copied in first."""
+    shutil.copytree(ROOT / "tests", WORK / "mutants" / "tests", dirs_exist_ok=True)
+    rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
+    for name, code in sorted(results().items()):
+        if code not in SURVIVED:
+            continue
+        tests = MODULE_TESTS[module_of(name)]
+        try:
+            run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-m",
+                                  "not slow", *tests], cwd=WORK / "mutants", capture_output=True, timeout=limit,
+                                 env={**ENVIRONMENT, "MUTANT_UNDER_TEST": name})
+            rechecked[name] = 0 if run.returncode == 0 else 1
+        except subprocess.TimeoutExpired:
+            rechecked[name] = 36
+        print(f"rechecked {name}: {({0: 'survived', 1: 'killed'}).get(rechecked[name], 'timeout')}", flush=True)
+        RECHECKED.write_text(json.dumps(rechecked, indent=1))
+
+
 def recheck_timeouts(limit: float = 300.0) -> None:
     """Run the tests of each mutant mutmut timed out again, in a plain pytest process with the mutant
     switched on (no fork from a warmed-up process, a wall-clock limit): mutmut's forked workers were
@@ -155,7 +183,12 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--jobs", type=int, default=None, help="mutmut's workers (default: every core)")
     parser.add_argument("--report", action="store_true", help="print the last run's results only")
+    parser.add_argument("--recheck", action="store_true",
+                        help="run the last run's survivors against the current tests, then report")
     args = parser.parse_args()
+    if args.recheck:
+        recheck_survivors()
+        return report(sampled=args.sample > 0)
     if args.report:
         recheck_timeouts()
         return report(sampled=args.sample > 0)

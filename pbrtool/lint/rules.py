@@ -55,7 +55,6 @@ def _lights(material: Material) -> bool:
     return material.shadingModel != "unlit"
 
 
-@rule("PBR201", "dielectric-base-color", "warning", "Dielectric baseColor outside 50-240 sRGB (30-240 tolerant).")
 def dielectric_base_color(material: Material, context: Context):
     if not _lights(material) or _is_metal(material):
         return
@@ -77,7 +76,6 @@ def dielectric_base_color(material: Material, context: Context):
         )
 
 
-@rule("PBR202", "metal-base-color", "warning", "Metal baseColor luminosity below 170 sRGB (67 %).")
 def metal_base_color(material: Material, context: Context):
     if not _is_metal(material):
         return
@@ -94,7 +92,6 @@ def metal_base_color(material: Material, context: Context):
         )
 
 
-@rule("PBR203", "metallic-not-binary", "warning", "metallic between 0 and 1.")
 def metallic_not_binary(material: Material, context: Context):
     if material.shadingModel == "lit" and 0.0 < material.metallic < 1.0:
         yield Hit(
@@ -104,7 +101,6 @@ def metallic_not_binary(material: Material, context: Context):
         )
 
 
-@rule("PBR204", "low-reflectance", "warning", "Dielectric reflectance below 0.35 (f0 2 %, IOR 1.33).")
 def low_reflectance(material: Material, context: Context):
     if material.shadingModel != "lit" or material.metallic >= 1.0:
         return
@@ -123,7 +119,6 @@ def low_reflectance(material: Material, context: Context):
         )
 
 
-@rule("PBR205", "roughness-clamped", "info", "Roughness below the renderer's clamp.")
 def roughness_clamped(material: Material, context: Context):
     clamp = ROUGHNESS_CLAMP[context.target]
     checks = []
@@ -140,7 +135,6 @@ def roughness_clamped(material: Material, context: Context):
             )
 
 
-@rule("PBR206", "clear-coat-not-binary", "warning", "clearCoat between 0 and 1.")
 def clear_coat_not_binary(material: Material, context: Context):
     if material.shadingModel == "lit" and 0.0 < material.clearCoat < 1.0:
         yield Hit(
@@ -150,7 +144,6 @@ def clear_coat_not_binary(material: Material, context: Context):
         )
 
 
-@rule("PBR207", "ior-reflectance-conflict", "error", "Both ior and reflectance set, and they disagree.")
 def ior_reflectance_conflict(material: Material, context: Context):
     if material.ior is None or not material.is_set("reflectance"):
         return
@@ -164,7 +157,6 @@ def ior_reflectance_conflict(material: Material, context: Context):
         )
 
 
-@rule("PBR208", "reflectance-on-metal", "warning", "reflectance or ior set on a pure metal (ignored).")
 def reflectance_on_metal(material: Material, context: Context):
     if material.shadingModel != "lit" or material.metallic < 1.0:
         return
@@ -177,7 +169,6 @@ def reflectance_on_metal(material: Material, context: Context):
             )
 
 
-@rule("PBR209", "anisotropy-direction", "warning", "anisotropyDirection not unit length, or with z != 0.")
 def anisotropy_direction(material: Material, context: Context):
     if not material.is_set("anisotropyDirection"):
         return
@@ -201,7 +192,6 @@ def anisotropy_direction(material: Material, context: Context):
         )
 
 
-@rule("PBR210", "ignored-by-model", "warning", "A property the shading model ignores.")
 def ignored_by_model(material: Material, context: Context):
     for name in IGNORED_BY_MODEL[material.shadingModel]:
         if material.is_set(name):
@@ -212,7 +202,6 @@ def ignored_by_model(material: Material, context: Context):
             )
 
 
-@rule("PBR211", "unused-property", "info", "A property whose lobe is switched off.")
 def unused_property(material: Material, context: Context):
     if material.shadingModel != "lit":
         return
@@ -224,3 +213,32 @@ def unused_property(material: Material, context: Context):
     for name, off, why in pairs:
         if off and material.is_set(name):
             yield Hit(f"/{name}", f"{name} has no effect: {why}", f"remove {name}, or enable its lobe")
+
+
+# Registered here rather than by decorators, so that mutation testing (mutmut skips decorated
+# functions) reaches the checks themselves.
+for _args, _check in (
+    (("PBR201", "dielectric-base-color", "warning", "Dielectric baseColor outside 50-240 sRGB (30-240 tolerant)."),
+     dielectric_base_color),
+    (("PBR202", "metal-base-color", "warning", "Metal baseColor luminosity below 170 sRGB (67 %)."),
+     metal_base_color),
+    (("PBR203", "metallic-not-binary", "warning", "metallic between 0 and 1."),
+     metallic_not_binary),
+    (("PBR204", "low-reflectance", "warning", "Dielectric reflectance below 0.35 (f0 2 %, IOR 1.33)."),
+     low_reflectance),
+    (("PBR205", "roughness-clamped", "info", "Roughness below the renderer's clamp."),
+     roughness_clamped),
+    (("PBR206", "clear-coat-not-binary", "warning", "clearCoat between 0 and 1."),
+     clear_coat_not_binary),
+    (("PBR207", "ior-reflectance-conflict", "error", "Both ior and reflectance set, and they disagree."),
+     ior_reflectance_conflict),
+    (("PBR208", "reflectance-on-metal", "warning", "reflectance or ior set on a pure metal (ignored)."),
+     reflectance_on_metal),
+    (("PBR209", "anisotropy-direction", "warning", "anisotropyDirection not unit length, or with z != 0."),
+     anisotropy_direction),
+    (("PBR210", "ignored-by-model", "warning", "A property the shading model ignores."),
+     ignored_by_model),
+    (("PBR211", "unused-property", "info", "A property whose lobe is switched off."),
+     unused_property),
+):
+    rule(*_args)(_check)

@@ -117,3 +117,10 @@ def test_visible_normals_of_a_view_along_the_normal_are_finite():
     for alpha in (0.05, 0.5, 1.0):
         h = sampling.sample_ggx_vndf(u, np.array([0.0, 0.0, 1.0]), alpha)
         assert np.all(np.isfinite(h)) and np.allclose(np.linalg.norm(h, axis=-1), 1) and np.all(h[:, 2] >= 0)
+
+
+def test_samplers_take_any_leading_shape():
+    """u [..., 2] -> directions [..., 3]: a [4, 5, 2] block gives the [20, 2] rows' samples, reshaped."""
+    u = np.random.default_rng(14).random((4, 5, 2))
+    for sample in (sampling.sample_cosine_hemisphere, lambda x: sampling.sample_ggx_ndf(x, 0.3)):
+        assert np.array_equal(sample(u), sample(u.reshape(20, 2)).reshape(4, 5, 3))
