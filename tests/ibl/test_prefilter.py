@@ -177,3 +177,21 @@ def test_a_texel_near_the_float32_maximum_stays_finite_and_exact():
                                                prefilter.level_spacing("cube", 16 >> k))
         errors = np.abs(value - prefiltered_reference(d, env, alpha)).max(axis=1) / value.max(axis=1)
         assert np.median(errors) <= 0.005 and np.percentile(errors, 90) <= 0.02  # the default goals
+
+
+def test_rough_levels_alone_use_coarse_clusters():
+    """The finest clusters are no finer than the sharpest computed lobe can use (finest_face): for
+    the roughest level alone a 512x256 map is summed over a few hundred clusters, not its 131,072 texels."""
+    env = Environment("latlong", procedural.sky_with_sun(512))
+    quality = prefilter.PrefilterQuality("default")
+    rough = prefilter.prefilter_levels(env, 16, 5, needed={4}, quality=quality)
+    sharp = prefilter.prefilter_levels(env, 16, 5, needed={1}, quality=quality)
+    cap = prefilter.finest_face(env, 1.0, quality)
+    assert cap < prefilter.finest_face(env, sharp.roughness[1] ** 2, quality)
+    assert 0 < rough.clusters <= 6 * cap * cap < sharp.clusters <= 512 * 256
+
+
+def test_bilinear_holds_the_edge_values_outside_the_image():
+    image = np.arange(12.0).reshape(3, 4, 1)
+    x, y = np.array([-2.0, 3.0, 7.5, 1.5]), np.array([0.0, 2.0, 1.0, 9.0])
+    assert envmap.bilinear(image, x, y)[:, 0].tolist() == [0.0, 11.0, 7.0, 9.5]
