@@ -7,6 +7,7 @@ from __future__ import annotations
 import errno
 import importlib
 import os
+import resource
 import signal
 import sys
 import threading
@@ -100,10 +101,8 @@ class LazyGroup(click.Group):
 def _memory_limit() -> str:
     """' (the address-space limit is N GiB)' where ulimit -v set one."""
     try:
-        import resource
-
         limit = resource.getrlimit(resource.RLIMIT_AS)[0]
-    except (ImportError, OSError, ValueError):
+    except (OSError, ValueError):
         return ""
     if limit == resource.RLIM_INFINITY:
         return ""

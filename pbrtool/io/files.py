@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import errno
+import fcntl
 import hashlib
 import os
+import re
+import resource
 import shutil
 import stat
 import sys
@@ -162,8 +165,6 @@ def folder_lock(folder: Path):
     refused (OutputError naming the holder's pid) instead of both replacing each other's files.
     The lock is an flock on FOLDER/.pbrtool.lock, so it is released when its holder exits, however
     it exits; the file is removed by the holder when done."""
-    import fcntl
-
     folder = Path(folder)
     path = folder / LOCK_NAME
     while True:
@@ -202,12 +203,10 @@ def ensure_room(target: Path, size: int) -> None:
     target = Path(target)
     directory = target.parent if str(target.parent) else Path(".")
     try:
-        import resource
-
         limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
-    except (ImportError, OSError, ValueError):  # not on this platform
-        limit = -1
-    if limit not in (-1, getattr(resource, "RLIM_INFINITY", -1)) and size > limit:
+    except (OSError, ValueError):
+        limit = resource.RLIM_INFINITY
+    if limit != resource.RLIM_INFINITY and size > limit:
         raise OutputError(f"{target}: cannot write: about {_megabytes(size)} needed, but the file size limit is "
                           f"{_megabytes(limit)} (ulimit -f); raise the limit or write a smaller output")
     try:
@@ -240,8 +239,6 @@ def _refuse_special(target: Path) -> None:
 
 def remove_stale_temporaries(target: Path) -> list[Path]:
     """Delete the temporaries of `target` (see atomic_path) whose writer has exited; return them."""
-    import re
-
     target = Path(target)
     directory = target.parent if str(target.parent) else Path(".")
     pattern = re.compile(rf"\.{re.escape(target.stem)}\.(\d+)\.[A-Za-z0-9_]{{8}}{re.escape(target.suffix)}")

@@ -3,6 +3,7 @@ are byte-identical to a serial run (each scene is one task running the serial co
 
 from __future__ import annotations
 
+import socket
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -37,8 +38,6 @@ def check_scheduler(address: str, timeout: float = DEFAULT_TIMEOUT) -> None:
     silent port, or a peer that is not Dask (an HTTP server waits for a request; anything else sends
     something else), is reported before distributed tries it (it waited 400 s on an HTTP port, and read
     a garbage length as 3 EiB to allocate). Only tcp:// is probed; tls:// goes straight to Dask."""
-    import socket
-
     if address.startswith(("tls://", "ucx://", "inproc://")):
         return
     host, port = _host_port(address)
