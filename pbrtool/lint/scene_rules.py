@@ -10,12 +10,14 @@ from pydantic import ValidationError
 from pbrtool.errors import InputError
 from pbrtool.ibl.levels import levels_read
 from pbrtool.ibl.presets import PRESET_NAMES
+from pbrtool.io.files import read_input
 from pbrtool.io.limits import HALF_MAX
 from pbrtool.io.manifest import read_manifest
 from pbrtool.lazy import environment_reader
 from pbrtool.lint.registry import RULES, Hit, rule, schema_rule
 from pbrtool.material.derived import environment_lobes
 from pbrtool.material.loading import MaterialError, load_material
+from pbrtool.scene.loading import output_problem
 from pbrtool.scene.plan import LEVELS
 from pbrtool.scene.schema import Scene, error_message, error_pointer
 
@@ -40,6 +42,10 @@ SCENE_RULES = {
     "below-baked-range": RULES["PBR304"],
     "half-overflow": schema_rule(
         "PBR303", "half-overflow", "The environment exceeds 65504 and the scene asks for half floats."
+    ),
+    "unsafe-output": schema_rule(
+        "PBR305", "unsafe-output", "An output folder the bake would wreck: a root, home, the scene's folder, or one "
+        "holding an input under an output's name."
     ),
 }
 
@@ -119,7 +125,13 @@ def _material_file_hits(folder: Path, scene: Scene, material_lint) -> list:
                 )
             )
             continue
-        errors = [f for f in material_lint(file.read_bytes()) if f.severity == "error"]
+        try:
+            data = read_input(str(file))
+        except OSError as problem:
+            out.append(("missing-file", Hit(f"/materials/{index}", f"material {entry!r} cannot be read ({file}: "
+                                            f"{problem.strerror or problem})", "name a material JSON file"), None))
+            continue
+        errors = [f for f in material_lint(data) if f.severity == "error"]
         if errors:
             first = errors[0]
             out.append(
@@ -145,8 +157,12 @@ def scene_hits(path: str, document, material_lint) -> list[tuple[str, Hit, str |
     except ValidationError as error:
         return _schema_hits(error)
     folder = Path(path).parent if path != "-" else Path.cwd()
+    problem = output_problem(folder / "scene.json" if path == "-" else Path(path), scene)
+    unsafe = [] if problem is None else [("unsafe-output", Hit(problem[0] or "/output", problem[1],
+                                                                "give the scene an output folder of its own"), None)]
     return (
-        _environment_hits(folder, scene)
+        unsafe
+        + _environment_hits(folder, scene)
         + _baked_range_hits(folder, scene)
         + _material_file_hits(folder, scene, material_lint)
     )

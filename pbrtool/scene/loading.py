@@ -12,6 +12,8 @@ from pydantic import ValidationError
 
 from pbrtool.errors import InputError
 from pbrtool.ibl.presets import PRESET_NAMES
+from pbrtool.io.files import read_input
+from pbrtool.io.manifest import MANIFEST
 from pbrtool.material.derived import ShadingInputs, shading_inputs
 from pbrtool.material.jsonpos import JsonSyntaxError, parse_json
 from pbrtool.material.loading import MaterialError, load_material
@@ -19,7 +21,7 @@ from pbrtool.material.schema import Material
 from pbrtool.scene.plan import Plan, make_plan
 from pbrtool.scene.schema import Scene, error_message, error_pointer
 
-__all__ = ["SceneError", "LoadedScene", "load_scene", "sha256"]
+__all__ = ["SceneError", "LoadedScene", "load_scene", "sha256", "output_problem", "BAKE_OUTPUTS"]
 
 
 class SceneError(InputError):
@@ -81,26 +83,50 @@ def _parse(path: Path):
 def _material_file(path: Path, entry: str) -> tuple[Material, str, str]:
     file = path.parent / entry
     try:
-        data = file.read_bytes()
+        data = read_input(str(file))
         material = load_material(data).material
-    except OSError:
+    except FileNotFoundError:
         raise SceneError(f"{path}: material {entry!r} not found (looked for {file})") from None
+    except OSError as problem:
+        raise SceneError(f"{path}: material {entry!r} cannot be read ({file}: {problem.strerror or problem})") from None
     except MaterialError as problem:
         raise SceneError(f"{path}: material {entry!r} is not usable: {problem}; run pbrtool lint {file}") from None
     return material, material.name or file.stem, sha256(data)
 
 
-def _check_output(loaded: LoadedScene, document) -> None:
-    """The output folder holds only the bake's files: it may not be the scene's own folder, a
-    folder above it, the home folder or a filesystem root (the bake replaces what is in it)."""
-    output = loaded.output.resolve()
-    folder = loaded.folder.resolve()
-    line, column = document.position("/output")
-    if output == folder or output in folder.parents or output == Path.home().resolve() or output == Path(output.anchor):
+# every file a bake may write into its output folder (scene/plan.py's steps, and the manifest)
+BAKE_OUTPUTS = ("dfg.exr", "environment_ibl.exr", "environment_sh.json", "preview.exr", "preview.png", MANIFEST)
+
+
+def output_problem(scene_path: Path, scene: Scene) -> tuple[str, str] | None:
+    """(JSON pointer, message) when the scene's output folder is unsafe to bake into, else None: the
+    scene's own folder, one above it, the home folder or a filesystem root (the bake replaces what
+    is in it), or a folder holding an input under the name of a file the bake writes
+    (out/environment_ibl.exr as the environment, the scene itself as out/manifest.json)."""
+    folder = Path(scene_path).parent.resolve()
+    output = (folder / scene.output).resolve()
+    home = Path.home().resolve()
+    if output == folder or output in folder.parents or output == home or output == Path(output.anchor):
         where = "a filesystem root" if output == Path(output.anchor) else (
-            "the home folder" if output == Path.home().resolve() else "the scene's folder or one above it")
-        raise SceneError(f"{loaded.path}:{line}:{column}: /output: {loaded.scene.output!r} is {where}; the bake "
-                         "writes and replaces files there, so give it a folder of its own, such as \"out\"")
+            "the home folder" if output == home else "the scene's folder or one above it")
+        return "/output", (f"{scene.output!r} is {where}; the bake writes and replaces files there, so give it a "
+                           "folder of its own, such as \"out\"")
+    written = {(output / name).resolve() for name in BAKE_OUTPUTS}
+    inputs = [("/environment/path", folder / scene.environment.path), ("", Path(scene_path))]
+    inputs += [(f"/materials/{i}", folder / m) for i, m in enumerate(scene.materials) if isinstance(m, str)]
+    for pointer, file in inputs:
+        if file.resolve() in written:
+            return pointer, (f"{file.name} in {scene.output!r} is a file the bake writes, and would be replaced; "
+                             "move it out of the output folder, or give the scene another output")
+    return None
+
+
+def _check_output(loaded: LoadedScene, document) -> None:
+    problem = output_problem(loaded.path, loaded.scene)
+    if problem is not None:
+        pointer, message = problem
+        line, column = document.position(pointer) if pointer else (1, 1)
+        raise SceneError(f"{loaded.path}:{line}:{column}: {pointer or 'the scene'}: {message}")
 
 
 def load_scene(path: Path) -> LoadedScene:

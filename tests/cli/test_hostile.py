@@ -324,3 +324,32 @@ def test_running_out_of_memory_is_a_message_not_a_traceback(tmp_path):
     assert result.returncode == 1, result.stderr
     assert "Error: out of memory" in result.stderr and "ulimit -v" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+@pytest.mark.slow
+def test_an_input_inside_the_output_folder_under_an_outputs_name_is_refused(tmp_path):
+    """environment.path: out/environment_ibl.exr was overwritten by the bake that read it."""
+    import json
+
+    (tmp_path / "out").mkdir()
+    assert pbrtool("env", "sky", "--width", "64", "-o", "out/environment_ibl.exr", "-q", cwd=tmp_path).returncode == 0
+    before = sha256(tmp_path / "out" / "environment_ibl.exr")
+    (tmp_path / "s.json").write_text(json.dumps({"environment": {"path": "out/environment_ibl.exr"},
+                                                 "materials": [{}], "camera": {"size": 16}, "quality": "draft"}))
+    for command in ("plan", "lint", "bake"):
+        result = pbrtool(command, "s.json", cwd=tmp_path)
+        assert result.returncode == 1 and "would be replaced" in result.stdout + result.stderr, command
+        assert "Traceback" not in result.stderr
+    assert sha256(tmp_path / "out" / "environment_ibl.exr") == before
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["environment_ibl.exr"]
+
+
+def test_a_material_path_that_is_a_folder_is_one_line(tmp_path):
+    import json
+
+    (tmp_path / "matdir").mkdir()
+    (tmp_path / "s.json").write_text(json.dumps({"environment": {"path": "white"}, "materials": ["matdir"]}))
+    for command in ("plan", "lint"):
+        result = pbrtool(command, "s.json", cwd=tmp_path)
+        assert result.returncode == 1 and "not a regular file" in result.stdout + result.stderr, command
+        assert "Traceback" not in result.stderr
