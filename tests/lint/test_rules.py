@@ -82,6 +82,34 @@ CASES = [
         {"sheenRoughness": 0.3, "baseColor": [0.5] * 3},
         {"sheenColor": [0.5] * 3, "sheenRoughness": 0.3, "baseColor": [0.5] * 3},
     ),
+    (
+        "PBR211",
+        {"anisotropyDirection": [1, 0, 0], "baseColor": [0.5] * 3},
+        {"anisotropy": 0.5, "anisotropyDirection": [1, 0, 0], "baseColor": [0.5] * 3},
+    ),
+]
+
+# what each triggering case above says: (pointer, words of the message, words of the fix), written by
+# hand: sRGB 0.1 is 26/255; f0 = 0.16 r^2 = 1.44 % at r = 0.3; f0 = (0.2/2.2)^2 = 0.83 % at IOR 1.2;
+# |(1, 1, 0)| = 1.414; IOR 1.5 is reflectance sqrt(0.04/0.16) = 0.5
+SAYS = [
+    ("/baseColor", "darker than 50", "raise every channel"), ("/baseColor", "brighter than 240", "lower every channel"),
+    ("/baseColor", "darker than 50", "raise every channel"), ("/baseColor", "darker than 50", "raise every channel"),
+    ("/baseColor", "below 170", "measured metal"), ("/metallic", "metallic is 0.5", "use 0 or 1"),
+    ("/reflectance", "f0 1.44 %", "reflectance >= 0.35"), ("/ior", "f0 0.83 %", "reflectance >= 0.35"),
+    ("/roughness", "roughness 0.02 is below the desktop renderer's clamp", "set roughness to 0.045"),
+    ("/clearCoatRoughness", "clearCoatRoughness 0 is below", "set clearCoatRoughness to 0.045"),
+    ("/clearCoat", "clearCoat is 0.5", "use 0 or 1"),
+    ("/reflectance", "ior 1.5 means reflectance 0.500, but reflectance is 0.7", "remove one of them"),
+    ("/reflectance", "reflectance is ignored by a pure metal", "remove reflectance"),
+    ("/ior", "ior is ignored by a pure metal", "remove ior"),
+    ("/anisotropyDirection", "length 1.414", "[0.7071, 0.7071, 0]"),
+    ("/anisotropyDirection/2", "z = 0.8", "set z to 0"), ("/anisotropyDirection", "zero vector", "[1, 0, 0]"),
+    ("/metallic", "ignored by the 'cloth' shading model", "remove metallic"),
+    ("/roughness", "ignored by the 'unlit' shading model", "remove roughness"),
+    ("/clearCoatRoughness", "clearCoat is 0", "remove clearCoatRoughness"),
+    ("/sheenRoughness", "there is no sheenColor", "remove sheenRoughness"),
+    ("/anisotropyDirection", "anisotropy is 0", "remove anisotropyDirection"),
 ]
 
 
@@ -89,6 +117,16 @@ CASES = [
 def test_rule_triggers_and_does_not(rule_id, triggers, clean):
     assert rule_id in rule_ids(triggers)
     assert rule_id not in rule_ids(clean)
+
+
+@pytest.mark.parametrize("case, says", list(zip(CASES, SAYS, strict=True)))
+def test_each_finding_points_at_its_property_and_says_why(case, says):
+    rule_id, triggers, _ = case
+    pointer, message, fix = says
+    report = lint_bytes("m.json", json.dumps(triggers).encode(), LintConfig())
+    found = [f for f in report.findings if f.rule == rule_id]
+    assert [f.pointer for f in found] == [pointer]
+    assert message in found[0].message and fix in found[0].fix and found[0].line >= 1
 
 
 def test_every_lint_rule_has_a_case():
