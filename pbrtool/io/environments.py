@@ -25,7 +25,7 @@ import OpenImageIO as oiio
 
 from pbrtool.errors import InputError, OutputError
 from pbrtool.io.files import atomic_path, ensure_room
-from pbrtool.io.images import HEADER_ROOM, ImageWriteError, _set_attribute, oiio_error
+from pbrtool.io.images import HEADER_ROOM, ImageWriteError, _set_attribute, check_finite, oiio_error
 from pbrtool.io.limits import HALF_MAX
 from pbrtool.material.color import srgb_to_linear
 
@@ -242,6 +242,8 @@ def write_environment_levels(
     """
     path = Path(path)
     chain = full_chain(levels)
+    for level in chain:
+        check_finite(path, level)
     if half:
         peak = max(float(level.max()) for level in chain)
         if peak > HALF_MAX:

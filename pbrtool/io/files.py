@@ -37,7 +37,13 @@ def read_input(path: str, limit: int = MAX_INPUT_BYTES) -> bytes:
             raise OSError(errno.EBADF, "standard input is closed")
         data = sys.stdin.buffer.read(limit + 1)
     else:
-        if not stat.S_ISREG(os.stat(path).st_mode):
+        mode = os.stat(path).st_mode
+        if stat.S_ISDIR(mode):
+            if not os.access(path, os.R_OK | os.X_OK):
+                raise OSError(errno.EACCES, "it is a folder that cannot be listed (permission denied), so its "
+                                            "files were not linted")
+            raise OSError(errno.EISDIR, "it is a folder, not a file; name a JSON file")
+        if not stat.S_ISREG(mode):
             raise OSError(errno.EINVAL, "it is not a regular file (a device, FIFO or socket); name a JSON file")
         with open(path, "rb") as handle:
             data = handle.read(limit + 1)
@@ -96,7 +102,11 @@ class _GitIgnore:
 
 def _walk(folder: Path, gitignore: _GitIgnore | None, exclude) -> list[Path]:
     found = []
-    for entry in sorted(folder.iterdir()):
+    try:
+        entries = sorted(folder.iterdir())
+    except OSError:  # unreadable: reported as a file that cannot be read, not skipped in silence
+        return [folder]
+    for entry in entries:
         if entry.name == ".git":
             continue
         is_dir = entry.is_dir()

@@ -61,8 +61,10 @@ def write_exr(
     attributes: Mapping[str, object] | None = None,
     half: bool = False,
 ) -> None:
-    """Write an [H, W, C] linear image as OpenEXR (float32, or half with `half=True`), atomically."""
+    """Write an [H, W, C] linear image as OpenEXR (float32, or half with `half=True`), atomically;
+    never one holding NaN or infinity (ImageWriteError: a value no renderer can use)."""
     image = np.ascontiguousarray(image, dtype=np.float32)
+    check_finite(path, image)
     if image.ndim == 2:
         image = image[..., None]
     height, width, count = image.shape
@@ -74,6 +76,14 @@ def write_exr(
     for name, value in (attributes or {}).items():
         _set_attribute(spec, name, value)
     _write(Path(path), spec, image)
+
+
+def check_finite(path: Path, image: np.ndarray) -> None:
+    """ImageWriteError, before anything is written, if an output would hold NaN or infinity."""
+    bad = int(np.count_nonzero(~np.isfinite(image)))
+    if bad:
+        raise ImageWriteError(f"{path}: not written: {bad} values are NaN or infinite (pbrtool's inputs were finite "
+                              "or sanitized, so this is a bug: please report it with the command)")
 
 
 def write_png(path: Path, image: np.ndarray) -> None:

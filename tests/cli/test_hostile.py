@@ -351,5 +351,5 @@ def test_a_material_path_that_is_a_folder_is_one_line(tmp_path):
     (tmp_path / "s.json").write_text(json.dumps({"environment": {"path": "white"}, "materials": ["matdir"]}))
     for command in ("plan", "lint"):
         result = pbrtool(command, "s.json", cwd=tmp_path)
-        assert result.returncode == 1 and "not a regular file" in result.stdout + result.stderr, command
+        assert result.returncode == 1 and "it is a folder" in result.stdout + result.stderr, command
         assert "Traceback" not in result.stderr

@@ -10,6 +10,7 @@ from click.testing import CliRunner
 from pbrtool.cli.main import main
 from pbrtool.ibl import envmap, procedural
 from pbrtool.io.images import read_attributes, read_image, write_exr
+from tests.common import write_raw_exr
 
 
 def run(*args):
@@ -120,7 +121,7 @@ def test_half_output_with_a_sun_needs_clamp(tmp_path):
 def test_bad_inputs_exit_one_with_a_message(tmp_path):
     image = np.ones((8, 16, 3), np.float32)
     image[1, 2] = np.nan
-    write_exr(tmp_path / "nan.exr", image)
+    write_raw_exr(tmp_path / "nan.exr", image)
     result = run(str(tmp_path / "nan.exr"), "-o", str(tmp_path / "o.exr"))
     assert result.exit_code == 1 and "first at x=2, y=1" in result.output and "Traceback" not in result.output
     sanitized = run(str(tmp_path / "nan.exr"), "-o", str(tmp_path / "o.exr"), "--size", "8", "--sanitize", "-q")

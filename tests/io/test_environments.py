@@ -10,11 +10,15 @@ from pbrtool.io.environments import (
     write_environment_levels,
 )
 from pbrtool.io.images import ImageWriteError, read_image, write_exr
+from tests.common import write_raw_exr
 
 
 def latlong(tmp_path, image, name="env.exr", **attributes):
     path = tmp_path / name
-    write_exr(path, image, channels=["R", "G", "B", "A"][: image.shape[-1]], attributes=attributes)
+    if np.all(np.isfinite(image)):
+        write_exr(path, image, channels=["R", "G", "B", "A"][: image.shape[-1]], attributes=attributes)
+    else:  # pbrtool's writer refuses NaN and infinity
+        write_raw_exr(path, image, channels=["R", "G", "B", "A"][: image.shape[-1]])
     return path
 
 
@@ -176,3 +180,28 @@ def test_a_sound_prefiltered_header_reads(monkeypatch):
     monkeypatch.setattr(prefiltered, "read_attributes", lambda path: {k: v for k, v in GOOD_HEADER.items()
                                                                       if k != "pbrtool:sh"})
     assert prefiltered.read_prefiltered_header("x_ibl.exr").sh is None  # from before pbrtool:sh: projected
+
+
+def test_an_output_with_nan_or_infinity_is_never_written(tmp_path):
+    bad = np.ones((4, 8, 3), np.float32)
+    bad[1, 2, 0], bad[3, 3, 1] = np.nan, np.inf
+    with pytest.raises(ImageWriteError, match="2 values are NaN or infinite"):
+        write_exr(tmp_path / "x.exr", bad)
+    small = np.ones((6, 1, 3), np.float32)
+    small[2, 0, 0] = np.nan
+    with pytest.raises(ImageWriteError, match="1 values are NaN or infinite"):
+        write_environment_levels(tmp_path / "e.exr", [np.ones((12, 2, 3), np.float32), small], "cube")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_full_disk_is_refused_before_writing(tmp_path, monkeypatch):
+    import shutil
+    from collections import namedtuple
+
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage(10**9, 10**9 - 1000, 1000))
+    from pbrtool.errors import OutputError
+
+    with pytest.raises(OutputError, match="needed, 1000 bytes free"):
+        write_exr(tmp_path / "x.exr", np.ones((64, 64, 3), np.float32))
+    assert list(tmp_path.iterdir()) == []

@@ -51,3 +51,30 @@ def test_schema_rules_cannot_be_switched_off():
     config = LintConfig(select=frozenset({"PBR203"}), ignore=frozenset({"PBR100"}))
     assert config.enabled(RULES["PBR100"]) and config.enabled(RULES["PBR203"])
     assert not config.enabled(RULES["PBR201"])
+
+
+def test_a_folder_that_cannot_be_listed_is_collected_to_be_reported(tmp_path, monkeypatch):
+    """lint DIR once skipped an unreadable subfolder in silence: it is handed on as an input, and
+    reading it says it cannot be listed."""
+    import errno
+    import os
+    from pathlib import Path
+
+    from pbrtool.io.files import collect_json_files, read_input
+
+    (tmp_path / "ok.json").write_text("{}")
+    (tmp_path / "locked").mkdir()
+    (tmp_path / "locked" / "hidden.json").write_text("{}")
+    real = Path.iterdir
+
+    def iterdir(self):
+        if self.name == "locked":
+            raise PermissionError(errno.EACCES, "Permission denied", str(self))
+        return real(self)
+
+    monkeypatch.setattr(Path, "iterdir", iterdir)
+    found = [c.path for c in collect_json_files([str(tmp_path)], respect_gitignore=False)]
+    assert found == [str(tmp_path / "locked"), str(tmp_path / "ok.json")]
+    monkeypatch.setattr(os, "access", lambda path, mode: False)
+    with pytest.raises(OSError, match="cannot be listed"):
+        read_input(str(tmp_path / "locked"))

@@ -93,7 +93,8 @@ CASES = [
 # hand: sRGB 0.1 is 26/255; f0 = 0.16 r^2 = 1.44 % at r = 0.3; f0 = (0.2/2.2)^2 = 0.83 % at IOR 1.2;
 # |(1, 1, 0)| = 1.414; IOR 1.5 is reflectance sqrt(0.04/0.16) = 0.5
 SAYS = [
-    ("/baseColor", "darker than 50", "raise every channel"), ("/baseColor", "brighter than 240", "lower every channel"),
+    ("/baseColor", "darker than 50", "raise every channel"),
+    ("/baseColor", "brighter than 240 sRGB; no real non-metal reflects that much diffusely", "lower every channel"),
     ("/baseColor", "darker than 50", "raise every channel"), ("/baseColor", "darker than 50", "raise every channel"),
     ("/baseColor", "below 170", "measured metal"), ("/metallic", "metallic is 0.5", "use 0 or 1"),
     ("/reflectance", "f0 1.44 %", "reflectance >= 0.35"), ("/ior", "f0 0.83 %", "reflectance >= 0.35"),
@@ -108,7 +109,7 @@ SAYS = [
     ("/metallic", "ignored by the 'cloth' shading model", "remove metallic"),
     ("/roughness", "ignored by the 'unlit' shading model", "remove roughness"),
     ("/clearCoatRoughness", "clearCoat is 0", "remove clearCoatRoughness"),
-    ("/sheenRoughness", "there is no sheenColor", "remove sheenRoughness"),
+    ("/sheenRoughness", "has no effect: there is no sheenColor", "remove sheenRoughness"),
     ("/anisotropyDirection", "anisotropy is 0", "remove anisotropyDirection"),
 ]
 
