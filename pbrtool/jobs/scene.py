@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pbrtool import __version__
-from pbrtool.errors import PbrtoolError
-from pbrtool.io.files import folder_lock
+from pbrtool.errors import OutputError, PbrtoolError
+from pbrtool.io.files import folder_lock, output_errors
 from pbrtool.io.manifest import read_manifest, write_manifest
 from pbrtool.jobs.distributed import DEFAULT_TIMEOUT, bake_distributed
 from pbrtool.jobs.progress import Progress
@@ -48,8 +48,12 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log: Callable[[str],
                progress: Progress | None = None) -> dict:
     """Run the plan into the output folder; return the manifest (also written as manifest.json)."""
     out = loaded.output
-    out.mkdir(parents=True, exist_ok=True)
-    with folder_lock(out):
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise OutputError(f"{out}: cannot make the output folder: {error.strerror or error}"
+                          + (" (a file has that name)" if out.exists() and not out.is_dir() else "")) from None
+    with output_errors(), folder_lock(out):
         return _bake_locked(loaded, out, force=force, log=log, progress=progress)
 
 

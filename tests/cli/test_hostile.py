@@ -353,3 +353,16 @@ def test_a_material_path_that_is_a_folder_is_one_line(tmp_path):
         result = pbrtool(command, "s.json", cwd=tmp_path)
         assert result.returncode == 1 and "it is a folder" in result.stdout + result.stderr, command
         assert "Traceback" not in result.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("output", ["outfile", "outfile/sub"])
+def test_an_output_folder_that_cannot_be_made_is_one_line(tmp_path, output):
+    import json
+
+    (tmp_path / "outfile").write_text("x")
+    (tmp_path / "s.json").write_text(json.dumps({"environment": {"path": "white"}, "materials": [{}],
+                                                 "camera": {"size": 16}, "quality": "draft", "output": output}))
+    result = pbrtool("bake", "s.json", cwd=tmp_path)
+    assert result.returncode == 1 and "cannot make the output folder" in result.stderr
+    assert "Traceback" not in result.stderr and (tmp_path / "outfile").read_text() == "x"
