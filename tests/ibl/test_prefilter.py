@@ -195,3 +195,16 @@ def test_bilinear_holds_the_edge_values_outside_the_image():
     image = np.arange(12.0).reshape(3, 4, 1)
     x, y = np.array([-2.0, 3.0, 7.5, 1.5]), np.array([0.0, 2.0, 1.0, 9.0])
     assert envmap.bilinear(image, x, y)[:, 0].tolist() == [0.0, 11.0, 7.0, 9.5]
+
+
+@pytest.mark.parametrize("width, size", [(32, 16), (64, 16)])
+def test_a_coarse_source_is_resampled_smoothly_not_by_nearest_texels(width, size):
+    """A source coarser than the cube is read by bilinear lookups spread over each cell, within 0.02 of
+    a smooth field here; summing its few texels into cells would leave most cells empty and the rest
+    at their nearest texel's value (0.07 off)."""
+    f = lambda d: 1.5 + d[..., 0] + 0.5 * d[..., 1] ** 2
+    env = Environment("latlong", f(envmap.latlong_directions(width, width // 2))[..., None].repeat(3, -1)
+                      .astype(np.float32))
+    d = envmap.cube_directions(size)
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    assert np.abs(resample_to_cube(env, size)[..., 0] - f(d)).max() < 0.03
