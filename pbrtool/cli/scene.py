@@ -43,13 +43,15 @@ def _plan_text(scene: Path, planned: PlannedScene) -> list[str]:
               help="text: one line a step; json: one object.")
 @click.option("--accuracy", type=ACCURACY, default=None,
               help="Error target (overrides the scene's): sample counts come from the measured error curves.")
+@click.option("--allow-outside", is_flag=True,
+              help="Let the output folder lie outside the scene's folder (never a root, home or a folder above it).")
 @quiet_option
-def plan(scene, output_format, accuracy, quiet):
+def plan(scene, output_format, accuracy, allow_outside, quiet):
     """Print what `pbrtool bake` will compute for a scene, why, and what it skips.
 
     Example: pbrtool plan lookdev/sky.json
     """
-    planned = plan_scene(scene, accuracy)
+    planned = plan_scene(scene, accuracy, allow_outside)
     if quiet:  # the exit status says whether the scene can be baked
         return
     if output_format == "json":
@@ -70,9 +72,11 @@ def plan(scene, output_format, accuracy, quiet):
               help="How long to wait for --scheduler to answer.")
 @click.option("--accuracy", type=ACCURACY, default=None,
               help="Error target for every scene (overrides the scenes' own).")
+@click.option("--allow-outside", is_flag=True,
+              help="Let output folders lie outside their scene's folder (never a root, home or a folder above it).")
 @quiet_option
 @json_option
-def bake(scenes, force, workers, scheduler, timeout, accuracy, quiet, as_json):
+def bake(scenes, force, workers, scheduler, timeout, accuracy, allow_outside, quiet, as_json):
     """Bake what each scene needs (DFG, prefiltered levels, SH) and render its previews, into the
     scene's output folder with a manifest.json; unchanged inputs are not recomputed. Folders bake
     every *.json scene in them; with --workers or --scheduler the scenes bake in parallel through
@@ -95,6 +99,7 @@ def bake(scenes, force, workers, scheduler, timeout, accuracy, quiet, as_json):
 
     start = time.perf_counter()
     result = bake_scenes(scenes, force=force, accuracy=accuracy, workers=workers, scheduler=scheduler, timeout=timeout,
+                         allow_outside=allow_outside,
                          log=lambda message: say(message, silent), progress=progress_factory(silent),
                          on_done=done)
     if as_json:

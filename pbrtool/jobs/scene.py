@@ -3,6 +3,7 @@ skipping outputs whose inputs have not changed."""
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -30,16 +31,16 @@ class PlannedScene:
     status: dict[str, tuple[str, str]] = field(default_factory=dict)  # output -> ("up to date" | "compute", why)
 
 
-def _load(path: Path, accuracy: float | None) -> LoadedScene:
-    loaded = load_scene(Path(path))
+def _load(path: Path, accuracy: float | None, allow_outside: bool = False) -> LoadedScene:
+    loaded = load_scene(Path(path), allow_outside)
     if accuracy is not None:
         loaded.scene = loaded.scene.model_copy(update={"accuracy": accuracy})
     return loaded
 
 
-def plan_scene(path: Path, accuracy: float | None = None) -> PlannedScene:
+def plan_scene(path: Path, accuracy: float | None = None, allow_outside: bool = False) -> PlannedScene:
     """What a bake of the scene computes, why, and what it skips (`accuracy` overrides the scene's)."""
-    loaded = _load(path, accuracy)
+    loaded = _load(path, accuracy, allow_outside)
     plan = loaded.plan()
     return PlannedScene(loaded, plan, step_status(loaded, plan))
 
@@ -89,15 +90,16 @@ def _bake_locked(loaded: LoadedScene, out: Path, *, force: bool, log: Callable[[
 
 
 def bake_one(path: str, force: bool = False, accuracy: float | None = None,
-             log: Callable[[str], None] = lambda message: None, progress: Progress | None = None) -> dict:
+             log: Callable[[str], None] = lambda message: None, progress: Progress | None = None,
+             allow_outside: bool = False) -> dict:
     """One scene's bake from its file (a task for Dask workers too): the manifest, or SceneError."""
-    return bake_scene(_load(Path(path), accuracy), force=force, log=log, progress=progress)
+    return bake_scene(_load(Path(path), accuracy, allow_outside), force=force, log=log, progress=progress)
 
 
-def bake_task(path: str, force: bool = False, accuracy: float | None = None) -> dict:
+def bake_task(path: str, force: bool = False, accuracy: float | None = None, allow_outside: bool = False) -> dict:
     """bake_one as a Dask task: a scene that fails as users' scenes fail comes back as {"error": message}."""
     try:
-        return bake_one(path, force, accuracy)
+        return bake_one(path, force, accuracy, allow_outside=allow_outside)
     except PbrtoolError as problem:
         return {"error": str(problem)}
 
@@ -117,7 +119,7 @@ class BatchResult:
 
 
 def bake_scenes(paths: Sequence[Path], *, force: bool = False, accuracy: float | None = None, workers: int = 1,
-                scheduler: str | None = None, timeout: float = DEFAULT_TIMEOUT,
+                scheduler: str | None = None, timeout: float = DEFAULT_TIMEOUT, allow_outside: bool = False,
                 log: Callable[[str], None] = lambda message: None,
                 progress: Progress | None = None,
                 on_done: Callable[[Path, dict | None, str | None], None] | None = None) -> BatchResult:
@@ -138,9 +140,10 @@ def bake_scenes(paths: Sequence[Path], *, force: bool = False, accuracy: float |
     if workers == 1 and scheduler is None:
         for path in files:
             try:
-                done(path, bake_one(str(path), force, accuracy, log, progress), None)
+                done(path, bake_one(str(path), force, accuracy, log, progress, allow_outside), None)
             except PbrtoolError as problem:
                 done(path, None, str(problem))
     else:
-        bake_distributed(bake_task, files, force, accuracy, workers, scheduler, progress, done, timeout)
+        task = functools.partial(bake_task, allow_outside=allow_outside)
+        bake_distributed(task, files, force, accuracy, workers, scheduler, progress, done, timeout)
     return result

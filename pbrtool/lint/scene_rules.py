@@ -157,7 +157,8 @@ def scene_hits(path: str, document, material_lint) -> list[tuple[str, Hit, str |
     except ValidationError as error:
         return _schema_hits(error)
     folder = Path(path).parent if path != "-" else Path.cwd()
-    problem = output_problem(folder / "scene.json" if path == "-" else Path(path), scene)
+    # outside the scene's tree is allowed here: `bake --allow-outside` may be how the scene is baked
+    problem = output_problem(folder / "scene.json" if path == "-" else Path(path), scene, allow_outside=True)
     unsafe = [] if problem is None else [("unsafe-output", Hit(problem[0] or "/output", problem[1],
                                                                 "give the scene an output folder of its own"), None)]
     return (

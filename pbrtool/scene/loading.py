@@ -98,11 +98,12 @@ def _material_file(path: Path, entry: str) -> tuple[Material, str, str]:
 BAKE_OUTPUTS = ("dfg.exr", "environment_ibl.exr", "environment_sh.json", "preview.exr", "preview.png", MANIFEST)
 
 
-def output_problem(scene_path: Path, scene: Scene) -> tuple[str, str] | None:
+def output_problem(scene_path: Path, scene: Scene, allow_outside: bool = False) -> tuple[str, str] | None:
     """(JSON pointer, message) when the scene's output folder is unsafe to bake into, else None: the
     scene's own folder, one above it, the home folder or a filesystem root (the bake replaces what
     is in it), or a folder holding an input under the name of a file the bake writes
-    (out/environment_ibl.exr as the environment, the scene itself as out/manifest.json)."""
+    (out/environment_ibl.exr as the environment, the scene itself as out/manifest.json); and, unless
+    `allow_outside`, a folder outside the scene's own folder tree (`../renders`)."""
     folder = Path(scene_path).parent.resolve()
     output = (folder / scene.output).resolve()
     home = Path.home().resolve()
@@ -111,6 +112,9 @@ def output_problem(scene_path: Path, scene: Scene) -> tuple[str, str] | None:
             "the home folder" if output == home else "the scene's folder or one above it")
         return "/output", (f"{scene.output!r} is {where}; the bake writes and replaces files there, so give it a "
                            "folder of its own, such as \"out\"")
+    if not allow_outside and folder not in output.parents:
+        return "/output", (f"{scene.output!r} is outside the scene's folder; the bake writes and replaces files "
+                           "there: give a folder under the scene's (such as \"out\"), or pass --allow-outside")
     written = {(output / name).resolve() for name in BAKE_OUTPUTS}
     inputs = [("/environment/path", folder / scene.environment.path), ("", Path(scene_path))]
     inputs += [(f"/materials/{i}", folder / m) for i, m in enumerate(scene.materials) if isinstance(m, str)]
@@ -121,16 +125,17 @@ def output_problem(scene_path: Path, scene: Scene) -> tuple[str, str] | None:
     return None
 
 
-def _check_output(loaded: LoadedScene, document) -> None:
-    problem = output_problem(loaded.path, loaded.scene)
+def _check_output(loaded: LoadedScene, document, allow_outside: bool) -> None:
+    problem = output_problem(loaded.path, loaded.scene, allow_outside)
     if problem is not None:
         pointer, message = problem
         line, column = document.position(pointer) if pointer else (1, 1)
         raise SceneError(f"{loaded.path}:{line}:{column}: {pointer or 'the scene'}: {message}")
 
 
-def load_scene(path: Path) -> LoadedScene:
-    """Parse and validate a scene and the materials it names (SceneError on any problem)."""
+def load_scene(path: Path, allow_outside: bool = False) -> LoadedScene:
+    """Parse and validate a scene and the materials it names (SceneError on any problem);
+    `allow_outside` lets its output folder lie outside the scene's folder tree."""
     path = Path(path)
     document, scene = _parse(path)
     names, materials, hashes = [], [], []
@@ -144,7 +149,7 @@ def load_scene(path: Path) -> LoadedScene:
         materials.append(material)
         hashes.append(digest)
     loaded = LoadedScene(path, scene, names, materials, hashes)
-    _check_output(loaded, document)
+    _check_output(loaded, document, allow_outside)
     env = loaded.environment_path()
     if env is not None and not env.exists():
         raise SceneError(f"{path}: environment {scene.environment.path!r} not found (looked for {env}); "

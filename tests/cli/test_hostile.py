@@ -366,3 +366,19 @@ def test_an_output_folder_that_cannot_be_made_is_one_line(tmp_path, output):
     result = pbrtool("bake", "s.json", cwd=tmp_path)
     assert result.returncode == 1 and "cannot make the output folder" in result.stderr
     assert "Traceback" not in result.stderr and (tmp_path / "outfile").read_text() == "x"
+
+
+@pytest.mark.slow
+def test_an_output_outside_the_scenes_folder_needs_allow_outside(tmp_path):
+    import json
+
+    (tmp_path / "shots").mkdir()
+    (tmp_path / "shots" / "s.json").write_text(json.dumps({"environment": {"path": "white"}, "materials": [{}],
+                                                           "camera": {"size": 16}, "quality": "draft",
+                                                           "output": "../renders"}))
+    for command in ("plan", "bake"):
+        refused = pbrtool(command, "shots/s.json", cwd=tmp_path)
+        assert refused.returncode == 1 and "--allow-outside" in refused.stderr and "Traceback" not in refused.stderr
+    assert not (tmp_path / "renders").exists()
+    assert pbrtool("bake", "-q", "--allow-outside", "shots/s.json", cwd=tmp_path).returncode == 0
+    assert (tmp_path / "renders" / "manifest.json").exists()

@@ -223,4 +223,8 @@ def test_an_output_folder_that_would_mix_with_the_inputs_is_refused(tmp_path, ou
         load_scene(scene)
     assert where in str(caught.value) and "/output" in str(caught.value)
     scene.write_text(scene.read_text().replace(f'"output": "{output}"', '"output": "../renders/shot1"'))
-    assert load_scene(scene).output.resolve() == (tmp_path / "renders" / "shot1").resolve()
+    with pytest.raises(SceneError, match="outside the scene's folder.*--allow-outside"):
+        load_scene(scene)  # a sibling folder: only when asked for
+    assert load_scene(scene, allow_outside=True).output.resolve() == (tmp_path / "renders" / "shot1").resolve()
+    scene.write_text(scene.read_text().replace('"output": "../renders/shot1"', '"output": "renders/shot1"'))
+    assert load_scene(scene).output.resolve() == (tmp_path / "shots" / "renders" / "shot1").resolve()
