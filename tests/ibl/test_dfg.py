@@ -180,3 +180,16 @@ def test_the_scene_planners_dfg_curve_holds_against_scipy(references):
             table = dfg.evaluate(nv, r, cloth=True, quality=dfg.DfgQuality("quadrature", samples))
             error = np.abs(table - references)[:, channels].max()
             assert error <= claimed * 1.05, (samples, error, claimed)
+
+
+def test_the_estimated_error_of_a_coarse_table_is_its_measured_error():
+    """bake-dfg's estimate (the table against 16x the samples at a subset of texels) is what a
+    direct comparison with the fine quadrature at those texels gives: here every texel of a 6^2 table."""
+    coarse = dfg.DfgQuality("quadrature", 36)
+    table = dfg.bake(6, quality=coarse)
+    estimate = dfg.estimate_error(6, table, cloth=False, quality=coarse)
+    centers = (np.arange(6) + 0.5) / 6
+    nv, r = np.meshgrid(centers, centers)
+    fine = dfg.evaluate(nv.ravel(), r.ravel(), quality=dfg.DfgQuality("quadrature", 16 * dfg.DEFAULT_SAMPLES))
+    truth = np.abs(table.reshape(-1, 2) - fine).max(axis=0)
+    assert np.all(np.isfinite(estimate)) and np.allclose(estimate, truth, rtol=0.05)

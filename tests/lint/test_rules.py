@@ -22,9 +22,13 @@ CASES = [
     # an unlit material's color is emitted as it is, not reflected: no albedo range applies
     ("PBR201", {"shadingModel": "cloth", "baseColor": [0.1] * 3}, {"shadingModel": "unlit", "baseColor": [0.1] * 3}),
     ("PBR202", {"metallic": 1, "baseColor": [0.5, 0.5, 0.5]}, {"metallic": 1, "baseColor": [0.7, 0.7, 0.7]}),
+    ("PBR202", {"metallic": 1, "baseColor": "#a9a9a9"}, {"metallic": 1, "baseColor": "#aaaaaa"}),  # 169 < 170 <= 170
     ("PBR203", {"metallic": 0.5, "baseColor": [0.8, 0.8, 0.8]}, {"metallic": 1, "baseColor": [0.8, 0.8, 0.8]}),
     ("PBR204", {"reflectance": 0.3, "baseColor": [0.5] * 3}, {"reflectance": 0.35, "baseColor": [0.5] * 3}),
     ("PBR204", {"ior": 1.2, "baseColor": [0.5] * 3}, {"ior": 1.4, "baseColor": [0.5] * 3}),
+    # a pure metal's f0 is its baseColor: its reflectance is ignored (PBR208 says so), not too low
+    ("PBR204", {"metallic": 0.99, "reflectance": 0.2, "baseColor": [0.9] * 3},
+     {"metallic": 1, "reflectance": 0.2, "baseColor": [0.9] * 3}),
     ("PBR205", {"roughness": 0.02, "baseColor": [0.5] * 3}, {"roughness": 0.045, "baseColor": [0.5] * 3}),
     (
         "PBR205",
@@ -56,6 +60,11 @@ CASES = [
         "PBR209",
         {"anisotropy": 0.5, "anisotropyDirection": [0.6, 0, 0.8], "baseColor": [0.5] * 3},
         {"anisotropy": 0.5, "anisotropyDirection": [1, 0, 0], "baseColor": [0.5] * 3},
+    ),
+    (  # z within the 1e-3 tolerance, the tolerance itself included
+        "PBR209",
+        {"anisotropy": 0.5, "anisotropyDirection": [1, 0, 0.0011], "baseColor": [0.5] * 3},
+        {"anisotropy": 0.5, "anisotropyDirection": [1, 0, 0.001], "baseColor": [0.5] * 3},
     ),
     (
         "PBR209",
@@ -96,8 +105,10 @@ SAYS = [
     ("/baseColor", "darker than 50", "raise every channel"),
     ("/baseColor", "brighter than 240 sRGB; no real non-metal reflects that much diffusely", "lower every channel"),
     ("/baseColor", "darker than 50", "raise every channel"), ("/baseColor", "darker than 50", "raise every channel"),
-    ("/baseColor", "below 170", "measured metal"), ("/metallic", "metallic is 0.5", "use 0 or 1"),
+    ("/baseColor", "below 170 (67 %); only oxidized or dirty metal is that dark", "measured metal"),
+    ("/baseColor", "luminosity is 169 sRGB", "measured metal"), ("/metallic", "metallic is 0.5", "use 0 or 1"),
     ("/reflectance", "f0 1.44 %", "reflectance >= 0.35"), ("/ior", "f0 0.83 %", "reflectance >= 0.35"),
+    ("/reflectance", "reflectance 0.200 (f0 0.64 %", "reflectance >= 0.35"),
     ("/roughness", "roughness 0.02 is below the desktop renderer's clamp", "set roughness to 0.045"),
     ("/clearCoatRoughness", "clearCoatRoughness 0 is below", "set clearCoatRoughness to 0.045"),
     ("/clearCoat", "clearCoat is 0.5", "use 0 or 1"),
@@ -105,7 +116,8 @@ SAYS = [
     ("/reflectance", "reflectance is ignored by a pure metal", "remove reflectance"),
     ("/ior", "ior is ignored by a pure metal", "remove ior"),
     ("/anisotropyDirection", "length 1.414", "[0.7071, 0.7071, 0]"),
-    ("/anisotropyDirection/2", "z = 0.8", "set z to 0"), ("/anisotropyDirection", "zero vector", "[1, 0, 0]"),
+    ("/anisotropyDirection/2", "z = 0.8", "set z to 0"), ("/anisotropyDirection/2", "z = 0.0011", "set z to 0"),
+    ("/anisotropyDirection", "zero vector", "[1, 0, 0]"),
     ("/metallic", "ignored by the 'cloth' shading model", "remove metallic"),
     ("/roughness", "ignored by the 'unlit' shading model", "remove roughness"),
     ("/clearCoatRoughness", "clearCoat is 0", "remove clearCoatRoughness"),

@@ -119,6 +119,7 @@ def srgb_encode(v):
 @pytest.mark.parametrize("x", [0.0, 0.05, 0.18, 0.5, 1.0, 3.0, 20.0])
 def test_aces_filmic_is_narkowiczs_fit(x):
     assert float(aces_filmic(np.array([x]))[0]) == pytest.approx(float(narkowicz(x)), abs=1e-6)
+    assert aces_filmic(np.array([x], np.float64)).dtype == np.float32  # "float32 is enough here": half the memory
 
 
 def test_exposure_and_ev100_follow_filaments_camera():

@@ -252,3 +252,24 @@ def test_perspective_rays_frame_the_sphere_like_the_orthographic_camera():
         assert np.allclose(np.arccos(-directions[..., 2]), np.arctan(r * half / 1.05))
         assert np.allclose(np.sign(directions[..., 0]), np.sign(x)[None, :])
         assert np.allclose(np.sign(directions[..., 1]), np.sign(y)[:, None])
+
+
+def test_heatmap_scale_rounds_up_to_one_two_or_five():
+    from pbrtool.render.heatmap import nice_maximum
+
+    assert [nice_maximum(np.full(10, v)) for v in (0.07, 0.3, 1.0, 3.2, 7.0)] == pytest.approx([0.1, 0.5, 1, 5, 10])
+    assert nice_maximum(np.zeros(5)) == 1.0 and nice_maximum(np.zeros(0)) == 1.0
+    assert nice_maximum(np.r_[np.zeros(1000), 4.0]) == 5.0  # the 99th percentile is 0: the maximum sets it
+
+
+def test_preview_reports_progress_and_masks_the_spheres_in_both_modes():
+    """Progress counts every row of every cell once; the sphere mask is the disk, not the cell."""
+    for mode in ("fast", "reference"):
+        done = []
+        settings = PreviewSettings(cell=16, columns=2, mode=mode, spp=4)
+        image = render_preview([inputs(roughness=0.5), inputs(metallic=1)], settings, WHITE, DFG,
+                               lighting(WHITE) if mode == "fast" else None, progress=done.append)
+        assert sum(done) == pytest.approx(2 * 16), mode
+        mask = image.sphere_mask
+        assert mask.shape == (16, 32) and not mask[0, 0] and mask[8, 8] and mask[8, 24]
+        assert 0.6 < mask.mean() < 0.75  # pi / (4 1.05^2) = 0.71 of each cell

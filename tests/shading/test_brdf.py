@@ -153,3 +153,11 @@ def test_kernels_are_finite_on_the_unit_cube(name, dtype):
         out = KERNELS[name](a, b, c, d)
     assert out.dtype == dtype
     assert np.all(np.isfinite(out))
+
+
+def test_kelemen_and_neubelt_visibility_closed_forms():
+    """V_Kelemen = 1 / (4 LoH^2); V_Neubelt = 1 / (4 (NoL + NoV - NoL NoV)) (Filament.md)."""
+    l_dot_h = np.array([0.2, 0.5, 0.9, 1.0])
+    assert np.allclose(brdf.v_kelemen(l_dot_h), 1 / (4 * l_dot_h**2), rtol=1e-12)
+    n_dot_v, n_dot_l = np.array([0.1, 0.5, 1.0]), np.array([0.3, 0.5, 0.2])
+    assert np.allclose(brdf.v_neubelt(n_dot_v, n_dot_l), 1 / (4 * (n_dot_l + n_dot_v - n_dot_l * n_dot_v)), rtol=1e-12)
