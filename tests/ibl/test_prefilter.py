@@ -208,3 +208,16 @@ def test_a_coarse_source_is_resampled_smoothly_not_by_nearest_texels(width, size
     d = envmap.cube_directions(size)
     d = d / np.linalg.norm(d, axis=-1, keepdims=True)
     assert np.abs(resample_to_cube(env, size)[..., 0] - f(d)).max() < 0.03
+
+
+def test_gpu_layout_levels_are_the_lobe_at_gpu_texel_centers():
+    """layout="gpu" (the KTX outputs) evaluates each level at OpenGL's texel centers (gpu_cube)."""
+    from pbrtool.ibl.gpu_cube import face_directions
+
+    env = Environment("latlong", procedural.sky_with_sun(128))
+    result = prefilter.prefilter_levels(env, 8, 3, layout="gpu")
+    for k in (1, 2):
+        d = face_directions(8 >> k).reshape(-1, 3)
+        expected = prefiltered_reference(d, env, result.roughness[k] ** 2)
+        error = np.abs(result.levels[k].reshape(-1, 3) - expected).max(axis=-1) / expected.max(axis=-1)
+        assert np.median(error) < 0.01, k

@@ -161,3 +161,9 @@ def test_kelemen_and_neubelt_visibility_closed_forms():
     assert np.allclose(brdf.v_kelemen(l_dot_h), 1 / (4 * l_dot_h**2), rtol=1e-12)
     n_dot_v, n_dot_l = np.array([0.1, 0.5, 1.0]), np.array([0.3, 0.5, 0.2])
     assert np.allclose(brdf.v_neubelt(n_dot_v, n_dot_l), 1 / (4 * (n_dot_l + n_dot_v - n_dot_l * n_dot_v)), rtol=1e-12)
+
+
+def test_integer_inputs_are_computed_in_float64():
+    """_float: NumPy integer arrays become float64, so 1 / (4 LoH^2) is not integer arithmetic."""
+    assert brdf.v_kelemen(np.array([1, 2])).tolist() == [0.25, 0.0625]
+    assert brdf.d_ggx(np.array([1]), np.array([1])).dtype == np.float64
