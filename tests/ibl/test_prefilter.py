@@ -221,3 +221,13 @@ def test_gpu_layout_levels_are_the_lobe_at_gpu_texel_centers():
         expected = prefiltered_reference(d, env, result.roughness[k] ** 2)
         error = np.abs(result.levels[k].reshape(-1, 3) - expected).max(axis=-1) / expected.max(axis=-1)
         assert np.median(error) < 0.01, k
+
+
+def test_light_bands_may_use_coarser_clusters_and_heavy_ones_may_not():
+    """_coarsening: a band carrying little of the lobe's mass may use clusters up to COARSER times
+    coarser; one carrying a large share (SHARE or more) uses the finest clusters its distance allows."""
+    from pbrtool.ibl.convolution import COARSER, SHARE, _coarsening
+
+    masses = [1e-9, 1e-4, 1e-2, SHARE, 0.5, 1.0]
+    factors = [_coarsening(m) for m in masses]
+    assert factors == sorted(factors, reverse=True) and factors[0] == COARSER and factors[-1] == factors[-3] == 1.0
