@@ -90,16 +90,21 @@ def recheck_survivors(limit: float = 600.0) -> None:
     for name, code in sorted(results().items()):
         if code not in SURVIVED:
             continue
-        tests = MODULE_TESTS[module_of(name)]
-        try:
-            run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-m",
-                                  "not slow", *tests], cwd=WORK / "mutants", capture_output=True, timeout=limit,
-                                 env={**ENVIRONMENT, "MUTANT_UNDER_TEST": name})
-            rechecked[name] = 0 if run.returncode == 0 else 1
-        except subprocess.TimeoutExpired:
-            rechecked[name] = 36
-        print(f"rechecked {name}: {({0: 'survived', 1: 'killed'}).get(rechecked[name], 'timeout')}", flush=True)
-        RECHECKED.write_text(json.dumps(rechecked, indent=1))
+        _recheck(name, MODULE_TESTS[module_of(name)], limit, rechecked)
+
+
+def _recheck(name: str, tests: list[str], limit: float, rechecked: dict) -> None:
+    """Run `tests` (fast lane only) with mutant `name` on, in a fresh pytest process under a
+    wall-clock limit; record 0 (survived), 1 (killed) or 36 (timeout) in `rechecked` and on disk."""
+    try:
+        run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-m", "not slow",
+                              *tests], cwd=WORK / "mutants", capture_output=True, timeout=limit,
+                             env={**ENVIRONMENT, "MUTANT_UNDER_TEST": name})
+        rechecked[name] = 0 if run.returncode == 0 else 1
+    except subprocess.TimeoutExpired:
+        rechecked[name] = 36
+    print(f"rechecked {name}: {({0: 'survived', 1: 'killed'}).get(rechecked[name], 'timeout')}", flush=True)
+    RECHECKED.write_text(json.dumps(rechecked, indent=1))
 
 
 def recheck_timeouts(limit: float = 300.0) -> None:
@@ -112,17 +117,7 @@ def recheck_timeouts(limit: float = 300.0) -> None:
         if code not in TIMEOUT or name in rechecked:
             continue
         listed = mutmut("tests-for-mutant", name, capture_output=True, text=True).stdout.split()
-        tests = [t for t in listed if "::" in t]
-        try:
-            run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-m",
-                                  "not slow", *tests], cwd=WORK / "mutants", capture_output=True, timeout=limit,
-                                 env={**ENVIRONMENT, "MUTANT_UNDER_TEST": name})
-            rechecked[name] = 0 if run.returncode == 0 else 1
-        except subprocess.TimeoutExpired:
-            rechecked[name] = 36
-        verdict = {0: "survived", 1: "killed"}.get(rechecked[name], "timeout")
-        print(f"rechecked {name}: {verdict}")
-        RECHECKED.write_text(json.dumps(rechecked, indent=1))
+        _recheck(name, [t for t in listed if "::" in t], limit, rechecked)
 
 
 def equivalent() -> dict[str, str]:

@@ -95,11 +95,16 @@ def _level_count(path: Path, value) -> int:
     return int(value)
 
 
-def _roughness(path: Path, value, count: int) -> list[float]:
+def _numbers(value) -> np.ndarray:
+    """An attribute's numbers as a flat float64 array; empty for a string or anything not numeric."""
     try:
-        values = np.asarray(value, np.float64).ravel()
+        return np.asarray(value, np.float64).ravel()
     except (TypeError, ValueError):
-        values = np.zeros(0)
+        return np.zeros(0)
+
+
+def _roughness(path: Path, value, count: int) -> list[float]:
+    values = _numbers(value)
     ok = values.size >= count and np.all(np.isfinite(values[:count])) and np.all((values[:count] >= 0)
                                                                                   & (values[:count] <= 1))
     if not ok:
@@ -111,10 +116,7 @@ def _sh(path: Path, value) -> np.ndarray | None:
     """The 27 stored SH numbers, or None for a file from before pbrtool:sh (projected from level 0)."""
     if value is None:
         return None
-    try:
-        values = np.asarray(value, np.float64).ravel()
-    except (TypeError, ValueError):
-        values = np.zeros(0)
+    values = _numbers(value)
     if values.size != 27 or not np.all(np.isfinite(values)):
         raise _damaged(path, "pbrtool:sh should be 27 finite numbers (9 coefficients x RGB)")
     return values.reshape(9, 3)

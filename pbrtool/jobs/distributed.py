@@ -33,6 +33,12 @@ def _host_port(address: str) -> tuple[str, int]:
     return host.strip("[]"), int(port)
 
 
+def _handshake_incomplete(data: bytes) -> bool:
+    """Whether more of a plausible handshake is to come (a length past MAX_HANDSHAKE is not Dask's)."""
+    length = int.from_bytes(data[:8], "little")
+    return length <= MAX_HANDSHAKE and len(data) < 8 + length
+
+
 def check_scheduler(address: str, timeout: float = DEFAULT_TIMEOUT) -> None:
     """InputError unless a Dask scheduler answers at `address` within `timeout` seconds: a refused or
     silent port, or a peer that is not Dask (an HTTP server waits for a request; anything else sends
@@ -45,7 +51,7 @@ def check_scheduler(address: str, timeout: float = DEFAULT_TIMEOUT) -> None:
         with socket.create_connection((host, port), timeout=timeout) as peer:
             peer.settimeout(timeout)
             data = b""
-            while len(data) < 8 or len(data) < 8 + int.from_bytes(data[:8], "little") <= 8 + MAX_HANDSHAKE:
+            while len(data) < 8 or _handshake_incomplete(data):
                 chunk = peer.recv(4096)
                 if not chunk:
                     break

@@ -93,7 +93,6 @@ def _dfg(step: Step, target: Path, state: BakeState) -> dict:
     p = step.parameters
     result = bake_dfg(DfgSettings(size=p["size"], cloth=p["cloth"], samples=p["samples"], output=target,
                                   command=state.command), progress=state.progress)
-    state.values["dfg"] = result.table
     return {"max_abs": float(result.estimated_error.max()), "measured": True}
 
 
@@ -105,12 +104,10 @@ def _prefilter(step: Step, target: Path, state: BakeState) -> dict:
                                  half=half, clamp=half, output=target, command=state.command)
     result = prefilter_environment(state.environment, settings, state.loaded.scene.environment.path, sh=state.sh,
                                    progress=state.progress, inputs=state.inputs(materials=False))
-    state.values["ibl"] = result.levels
     return _measure_prefilter(state.environment, result, computed, step.expected_error)
 
 
 def _sh(step: Step, target: Path, state: BakeState) -> None:
-    state.values["sh"] = state.sh
     write_sh_json(target, state.sh, state.command)
 
 

@@ -8,6 +8,7 @@ from pbrtool.ibl.gpu_cube import face_directions
 from pbrtool.ibl.irradiance import irradiance_cube, irradiance_faces, sh_irradiance
 from pbrtool.shading import sh
 from tests.common import unit_vectors
+from tests.tolerances import EXACT
 
 
 def test_constant_environment():
@@ -50,7 +51,7 @@ def test_latlong_sh_is_the_texel_by_texel_sum(width, rotation):
     d = envmap.rotate_y(envmap.latlong_directions(width, image.shape[0]), rotation).reshape(-1, 3)
     omega = envmap.latlong_solid_angles(width, image.shape[0]).reshape(-1)
     total = (sh.sh_basis(d) * omega[:, None]).T @ image.reshape(-1, 3).astype(np.float64)
-    assert np.allclose(sh_irradiance(env), sh.irradiance_coefficients(total), rtol=1e-12, atol=1e-12)
+    assert np.allclose(sh_irradiance(env), sh.irradiance_coefficients(total), rtol=EXACT, atol=EXACT)
 
 
 def test_gpu_irradiance_faces_of_a_linear_map():

@@ -10,6 +10,7 @@ from pbrtool.ibl.convolution import ClusterPyramid
 from pbrtool.ibl.environment import Environment, resample_to_cube, split_bright
 from pbrtool.shading.brdf import d_ggx
 from tests.common import unit_vectors
+from tests.tolerances import PREFILTER_GOALS
 
 LEVELS = 5
 
@@ -94,13 +95,14 @@ def sky_errors():
 def test_sky_with_sun_meets_the_accuracy_goal(sky_errors, level):
     """Goal: median <= 0.5 %, 90th percentile <= 2 % at every level (the real maps: test_real_maps.py)."""
     errors = sky_errors[level]
-    assert np.median(errors) <= 0.005
-    assert np.percentile(errors, 90) <= 0.02
+    median_goal, p90_goal = PREFILTER_GOALS["default"]
+    assert np.median(errors) <= median_goal
+    assert np.percentile(errors, 90) <= p90_goal
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("preset", ["studio", "sky"])
-@pytest.mark.parametrize("quality, goal", [("default", (0.005, 0.02)), ("high", (0.001, 0.005))])
+@pytest.mark.parametrize("quality, goal", list(PREFILTER_GOALS.items()))
 def test_presets_meet_the_accuracy_goals(preset, quality, goal):
     env = Environment("latlong", procedural.PRESETS[preset](256))
     for k, errors in level_errors(env, 64, quality, unit_vectors(200, seed=9)).items():
@@ -176,7 +178,8 @@ def test_a_texel_near_the_float32_maximum_stays_finite_and_exact():
         value = prefilter.prefilter_directions(d, alpha, pyramid, prefilter.PrefilterQuality(),
                                                prefilter.level_spacing("cube", 16 >> k))
         errors = np.abs(value - prefiltered_reference(d, env, alpha)).max(axis=1) / value.max(axis=1)
-        assert np.median(errors) <= 0.005 and np.percentile(errors, 90) <= 0.02  # the default goals
+        goal = PREFILTER_GOALS["default"]
+        assert np.median(errors) <= goal[0] and np.percentile(errors, 90) <= goal[1]
 
 
 def test_rough_levels_alone_use_coarse_clusters():

@@ -17,11 +17,11 @@ from pbrtool.ibl import prefilter
 from pbrtool.ibl.convolution import ClusterPyramid
 from pbrtool.jobs.prefilter import read_source
 from tests.common import DATA, unit_vectors
+from tests.tolerances import PREFILTER_GOALS
 
 MAPS = ["KernerEnvLatLong.exr", "KernerEnvCube.exr", "StageEnvLatLong.exr", "StageEnvCube.exr"]
 FACE = 64
 LEVELS = 5
-GOALS = {"default": (0.005, 0.02), "high": (0.001, 0.005)}  # median, 90th percentile
 
 
 def read_pixels(path: Path) -> np.ndarray:
@@ -119,10 +119,10 @@ def test_the_reference_reads_the_maps_as_pbrtool_does():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("quality", list(GOALS))
+@pytest.mark.parametrize("quality", list(PREFILTER_GOALS))
 def test_every_level_meets_the_accuracy_goal(real_map, quality):
     pyramid, d, references = real_map
-    median_goal, p90_goal = GOALS[quality]
+    median_goal, p90_goal = PREFILTER_GOALS[quality]
     roughness = prefilter.level_roughness(LEVELS)
     for k in range(1, LEVELS):
         spacing = prefilter.level_spacing("cube", FACE >> k)

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from pbrtool.shading import brdf
+from tests.tolerances import EXACT
 
 TOLERANCE_NORMALIZATION = 1e-6
 
@@ -58,7 +59,7 @@ def smith_lambda(mu, alpha):
 def test_height_correlated_smith_matches_heitz(alpha):
     mu_v, mu_l = np.meshgrid(np.linspace(0.02, 1, 50), np.linspace(0.02, 1, 50))
     g2 = 1 / (1 + smith_lambda(mu_v, alpha) + smith_lambda(mu_l, alpha))
-    assert np.allclose(brdf.v_smith_ggx_correlated(mu_v, mu_l, alpha), g2 / (4 * mu_v * mu_l), rtol=1e-12)
+    assert np.allclose(brdf.v_smith_ggx_correlated(mu_v, mu_l, alpha), g2 / (4 * mu_v * mu_l), rtol=EXACT)
 
 
 def test_fast_visibility_error_is_bounded():
@@ -158,9 +159,9 @@ def test_kernels_are_finite_on_the_unit_cube(name, dtype):
 def test_kelemen_and_neubelt_visibility_closed_forms():
     """V_Kelemen = 1 / (4 LoH^2); V_Neubelt = 1 / (4 (NoL + NoV - NoL NoV)) (Filament.md)."""
     l_dot_h = np.array([0.2, 0.5, 0.9, 1.0])
-    assert np.allclose(brdf.v_kelemen(l_dot_h), 1 / (4 * l_dot_h**2), rtol=1e-12)
+    assert np.allclose(brdf.v_kelemen(l_dot_h), 1 / (4 * l_dot_h**2), rtol=EXACT)
     n_dot_v, n_dot_l = np.array([0.1, 0.5, 1.0]), np.array([0.3, 0.5, 0.2])
-    assert np.allclose(brdf.v_neubelt(n_dot_v, n_dot_l), 1 / (4 * (n_dot_l + n_dot_v - n_dot_l * n_dot_v)), rtol=1e-12)
+    assert np.allclose(brdf.v_neubelt(n_dot_v, n_dot_l), 1 / (4 * (n_dot_l + n_dot_v - n_dot_l * n_dot_v)), rtol=EXACT)
 
 
 def test_integer_inputs_are_computed_in_float64():

@@ -3,6 +3,7 @@ import pytest
 
 from pbrtool.shading import sh
 from tests.common import unit_vectors
+from tests.tolerances import EXACT, FLOAT32
 
 
 def sphere_rule(n_theta=64, n_phi=128):
@@ -30,7 +31,7 @@ def test_basis_constants_are_the_published_ones():
     x, y, z = 0.36, 0.48, 0.8
     values = sh.sh_basis(np.array([x, y, z]))
     written = [eval(formula, {"x": x, "y": y, "z": z}) for _, _, formula in sh.BASIS]
-    assert np.allclose(values, written, rtol=2e-6)
+    assert np.allclose(values, written, rtol=FLOAT32)
 
 
 def test_constant_radiance_gives_constant_irradiance():
@@ -38,7 +39,7 @@ def test_constant_radiance_gives_constant_irradiance():
     d, w = sphere_rule()
     coefficients = sh.project(d, w, np.ones((len(d), 1)))
     assert coefficients[0, 0] == pytest.approx(np.sqrt(4 * np.pi))
-    assert np.allclose(coefficients[1:], 0, atol=1e-12)
+    assert np.allclose(coefficients[1:], 0, atol=EXACT)
     irradiance = sh.irradiance_coefficients(coefficients)
     assert np.allclose(sh.evaluate(irradiance, d), 1.0)
 
@@ -76,12 +77,12 @@ def filament_shader(sh, n):
 def test_shader_coefficients_are_what_filaments_shader_expects():
     c = np.random.default_rng(5).normal(size=(9, 3))
     n = unit_vectors(300, seed=6)
-    assert np.allclose(filament_shader(sh.to_shader(c), n), sh.evaluate(c, n), atol=1e-12)
+    assert np.allclose(filament_shader(sh.to_shader(c), n), sh.evaluate(c, n), atol=EXACT)
     assert np.allclose(sh.from_shader(sh.to_shader(c)), c, atol=1e-15)
 
 
 def test_mirroring_the_coefficients_is_mirroring_the_map():
     c = np.random.default_rng(7).normal(size=(9, 3))
     n = unit_vectors(300, seed=8)
-    assert np.allclose(sh.evaluate(sh.mirror_x(c), n), sh.evaluate(c, n * [-1, 1, 1]), atol=1e-12)
+    assert np.allclose(sh.evaluate(sh.mirror_x(c), n), sh.evaluate(c, n * [-1, 1, 1]), atol=EXACT)
     assert np.array_equal(c, np.random.default_rng(7).normal(size=(9, 3)))  # the input is not changed
