@@ -28,6 +28,7 @@ METAL_MIN_LUMA = 170  # sRGB 0-255 (67 %)
 MIN_REFLECTANCE = 0.35  # f0 = 2 % (water)
 REFLECTANCE_TOLERANCE = 0.005
 UNIT_TOLERANCE = 1e-3
+GAMUT_TOLERANCE = 1e-6  # rounding of a converted in-gamut color
 
 # Properties each shading model ignores (Filament's material models).
 IGNORED_BY_MODEL = {
@@ -215,6 +216,22 @@ def unused_property(material: Material, context: Context):
             yield Hit(f"/{name}", f"{name} has no effect: {why}", f"remove {name}, or enable its lobe")
 
 
+def out_of_gamut(material: Material, context: Context):
+    for name in ("baseColor", "sheenColor"):
+        color = getattr(material, name)
+        if color is None or color.gamut_excess() <= GAMUT_TOLERANCE:
+            continue
+        written = ", ".join(f"{v:.3f}" for v in color.rec709())
+        clamped = ", ".join(f"{v:.3f}" for v in color.linear())
+        excess = color.gamut_excess()
+        yield Hit(
+            f"/{name}",
+            f"{name} is linear Rec.709 [{written}], outside [0, 1]: the renderer shades with [{clamped}] (clamped), "
+            f"{excess:.3f} away in the furthest channel",
+            f"use [{clamped}] to see what the renderer shows, or a renderer working in a wider gamut",
+        )
+
+
 # Registered here rather than by decorators, so that mutation testing (mutmut skips decorated
 # functions) reaches the checks themselves.
 for _args, _check in (
@@ -240,5 +257,7 @@ for _args, _check in (
      ignored_by_model),
     (("PBR211", "unused-property", "info", "A property whose lobe is switched off."),
      unused_property),
+    (("PBR212", "out-of-gamut", "warning", "A linear color outside [0, 1] in Rec.709: the renderer clamps it."),
+     out_of_gamut),
 ):
     rule(*_args)(_check)

@@ -101,7 +101,12 @@ def _describe(error: dict, pointer: str, known: list[str]) -> tuple[str, str, st
             "use one of the listed values",
         )
     if kind_of == "color_type":
-        return "wrong-type", f"{name} is {value!r}, not a color", 'write "#rrggbb", [r, g, b], or {"linear": [r, g, b]}'
+        return ("wrong-type", f"{name} is {value!r}, not a color",
+                'write "#rrggbb", [r, g, b], {"linear"|"acescg": [r, g, b]} or {"space": NAME, "rgb": [r, g, b]}')
+    if kind_of == "value_error":
+        text = str(ctx.get("error", error["msg"]))
+        message, _, fix = text.partition("; ")
+        return "invalid-value", f"{name}: {message}", fix or "see the material format in the README"
     if kind_of in ("float_type", "float_parsing"):
         return "wrong-type", f"{name} is {value!r}, not a number", "write a JSON number (no quotes, not true/false)"
     if kind_of in ("string_type",):

@@ -8,11 +8,12 @@ file actually set, which the lint rules use (a default is never "set on a metal"
 
 from __future__ import annotations
 
+import difflib
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_serializer, field_validator
 
-from pbrtool.material.color import Color
+from pbrtool.material.color import Color, colourspace_names
 
 __all__ = ["Material", "SHADING_MODELS", "COLOR_TAGS", "PROPERTY_NAMES"]
 
@@ -39,12 +40,34 @@ class _SrgbColor(BaseModel):
 
 class _LinearColor(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    linear: UnitTriple
+    linear: NonNegativeTriple
+
+
+class _AcescgColor(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    acescg: NonNegativeTriple
+
+
+class _SpaceColor(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    space: str = Field(min_length=1)
+    rgb: NonNegativeTriple
+    encoded: bool = False
+
+    @field_validator("space")
+    @classmethod
+    def _known_space(cls, name: str) -> str:
+        known = colourspace_names()
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=3, cutoff=0.5)
+            hint = f"did you mean {', '.join(repr(c) for c in close)}?" if close else "see colour.RGB_COLOURSPACES"
+            raise ValueError(f"{name!r} is not an RGB colourspace colour-science knows; {hint}")
+        return name
 
 
 # Union members are tagged so that error locations say which form was meant; loc entries in
 # angle brackets are these tags, not JSON keys (loading strips them from pointers).
-COLOR_TAGS = ("<hex>", "<rgb>", "<srgb>", "<linear>")
+COLOR_TAGS = ("<hex>", "<rgb>", "<srgb>", "<linear>", "<acescg>", "<space>")
 
 
 def _color_form(value: Any) -> str | None:
@@ -53,7 +76,10 @@ def _color_form(value: Any) -> str | None:
     if isinstance(value, list):
         return "<rgb>"
     if isinstance(value, dict):
-        return "<linear>" if "linear" in value and "srgb" not in value else "<srgb>"
+        for key in ("linear", "acescg", "space"):
+            if key in value and "srgb" not in value:
+                return f"<{key}>"
+        return "<srgb>"
     return None
 
 
@@ -61,11 +87,14 @@ ColorInput = Annotated[
     Annotated[HexColor, Tag("<hex>")]
     | Annotated[UnitTriple, Tag("<rgb>")]
     | Annotated[_SrgbColor, Tag("<srgb>")]
-    | Annotated[_LinearColor, Tag("<linear>")],
+    | Annotated[_LinearColor, Tag("<linear>")]
+    | Annotated[_AcescgColor, Tag("<acescg>")]
+    | Annotated[_SpaceColor, Tag("<space>")],
     Discriminator(
         _color_form,
         custom_error_type="color_type",
-        custom_error_message='a color is "#rrggbb", [r, g, b] or {"srgb"|"linear": [r, g, b]}',
+        custom_error_message='a color is "#rrggbb", [r, g, b], {"srgb"|"linear"|"acescg": [r, g, b]} or '
+                             '{"space": NAME, "rgb": [r, g, b]}',
     ),
 ]
 
@@ -77,6 +106,10 @@ def _to_color(value: Any) -> Color | None:
         return Color.from_hex(value)
     if isinstance(value, _LinearColor):
         return Color(tuple(value.linear), "linear")
+    if isinstance(value, _AcescgColor):
+        return Color(tuple(value.acescg), "acescg")
+    if isinstance(value, _SpaceColor):
+        return Color(tuple(value.rgb), "space", value.space, value.encoded)
     if isinstance(value, _SrgbColor):
         return Color(tuple(value.srgb), "srgb")
     return Color(tuple(value), "srgb")

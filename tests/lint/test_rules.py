@@ -96,6 +96,10 @@ CASES = [
         {"anisotropyDirection": [1, 0, 0], "baseColor": [0.5] * 3},
         {"anisotropy": 0.5, "anisotropyDirection": [1, 0, 0], "baseColor": [0.5] * 3},
     ),
+    ("PBR212", {"metallic": 1, "baseColor": {"linear": [1.01, 0.8, 0.4]}},
+     {"metallic": 1, "baseColor": {"linear": [1.0, 0.8, 0.4]}}),
+    ("PBR212", {"sheenColor": {"acescg": [0.02, 0.3, 0.9]}, "baseColor": [0.5] * 3},
+     {"sheenColor": {"acescg": [0.3, 0.3, 0.3]}, "baseColor": [0.5] * 3}),
 ]
 
 # what each triggering case above says: (pointer, words of the message, words of the fix), written by
@@ -123,6 +127,8 @@ SAYS = [
     ("/clearCoatRoughness", "clearCoat is 0", "remove clearCoatRoughness"),
     ("/sheenRoughness", "has no effect: there is no sheenColor", "remove sheenRoughness"),
     ("/anisotropyDirection", "anisotropy is 0", "remove anisotropyDirection"),
+    ("/baseColor", "[1.010, 0.800, 0.400], outside [0, 1]", "use [1.000, 0.800, 0.400]"),
+    ("/sheenColor", "the renderer shades with [0.000,", "to see what the renderer shows"),
 ]
 
 
