@@ -16,6 +16,7 @@ from pbrtool.jobs.lint import (
     format_report,
     parse_rules,
     parse_severities,
+    parse_share,
     save_report,
 )
 from pbrtool.jobs.lint import lint as lint_job
@@ -35,6 +36,15 @@ def _severity_overrides(ctx, param, values):
         return parse_severities(values) or None
     except UsageError as error:
         raise click.BadParameter(str(error)) from None
+
+
+def _share(ctx, param, value):
+    if value is None:
+        return None
+    try:
+        return parse_share(value, "--texel-tolerance")
+    except UsageError as error:
+        raise click.BadParameter(str(error).split(": ", 1)[1]) from None
 
 
 @click.command("lint")
@@ -57,16 +67,23 @@ def _severity_overrides(ctx, param, values):
               help="Leave out files and folders found in folders that match (gitignore-style, relative to each "
                    "folder given); repeatable.")
 @click.option("--no-gitignore", is_flag=True, help="Lint files in folders even where .gitignore leaves them out.")
+@click.option("--texel-tolerance", callback=_share, default=None, metavar="SHARE",
+              help="Share of a material's texels a texture rule lets pass, e.g. 2% or 0.02 (default 1%).")
+@click.option("--heatmap", type=click.Path(file_okay=False, path_type=Path), default=None, metavar="DIR",
+              help="Write, per checked texture, a PNG overlay of the texels that break a rule (red too dark or too "
+                   "smooth, blue too bright, yellow not a pure metal).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the report to this file instead of standard output.")
 @quiet_option
 def lint(paths, output_format, profile, target, select, ignore, severity, fail_on, no_config, exclude, no_gitignore,
-         output, quiet):
-    """Check material files (or folders of *.json, or - for stdin) for physically plausible values.
+         texel_tolerance, heatmap, output, quiet):
+    """Check material files and glTF assets (or folders of *.json, *.gltf and *.glb, or - for stdin)
+    for physically plausible values, textures texel by texel.
 
     \b
     Examples:
       pbrtool lint materials/
+      pbrtool lint model.glb --heatmap heatmaps/
       pbrtool lint --format sarif -o lint.sarif materials/
       pbrtool lint --profile tolerant --ignore metallic-not-binary wet_rock.json
 
@@ -78,7 +95,7 @@ def lint(paths, output_format, profile, target, select, ignore, severity, fail_o
     """
     settings = LintSettings(profile=profile, target=target, select=select, ignore=ignore, severity=severity,
                             fail_on=fail_on, use_config=not no_config, exclude=tuple(exclude),
-                            respect_gitignore=not no_gitignore)
+                            respect_gitignore=not no_gitignore, texel_tolerance=texel_tolerance, heatmap=heatmap)
     if output is not None:
         check_report_path(output, paths)
     result = lint_job(paths, settings)

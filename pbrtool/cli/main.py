@@ -37,7 +37,8 @@ SUMMARIES = {
     "bake": "Bake what each scene needs (DFG, prefiltered levels, SH) and render its previews.",
     "bake-dfg": "Bake the split-sum DFG table (with the multiscatter term) for image-based lighting.",
     "env": "Write a procedural HDR environment (linear radiance in nits, lat-long, OpenEXR envmap).",
-    "lint": "Check material files (or folders of *.json, or - for stdin) for physically plausible values.",
+    "lint": "Check material files and glTF assets (or folders of *.json, *.gltf and *.glb, or - for stdin) for "
+            "physically plausible values, textures texel by texel.",
     "plan": "Print what `pbrtool bake` will compute for a scene, why, and what it skips.",
     "prefilter": "Prefilter an HDR environment for split-sum image-based lighting.",
     "preview": "Render material spheres under an environment, to a linear EXR and a tone-mapped PNG.",

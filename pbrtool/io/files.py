@@ -25,6 +25,7 @@ __all__ = ["read_input", "collect_json_files", "Collected", "atomic_path", "writ
            "content_hash", "inputs_record"]
 
 
+LINTED_SUFFIXES = (".json", ".gltf", ".glb")  # what lint finds in folders
 MAX_INPUT_BYTES = 64 << 20  # a material or scene file; no real one comes near
 
 
@@ -117,14 +118,14 @@ def _walk(folder: Path, gitignore: _GitIgnore | None, exclude) -> list[Path]:
             continue
         if is_dir:
             found.extend(_walk(entry, gitignore, exclude))
-        elif entry.suffix == ".json" and entry.is_file():
+        elif entry.suffix.lower() in LINTED_SUFFIXES and entry.is_file():
             found.append(entry)
     return found
 
 
 def collect_json_files(paths: list[str], exclude: tuple[str, ...] = (),
                        respect_gitignore: bool = True) -> list[Collected]:
-    """Files as given, folders expanded to their `*.json` files (recursively, sorted), leaving
+    """Files as given, folders expanded to their `*.json`, `*.gltf` and `*.glb` files (recursively, sorted), leaving
     out what `exclude` (gitignore-style patterns, relative to each folder given) and, with
     `respect_gitignore`, the .gitignore files of the folder's repository leave out."""
     found: list[Collected] = []

@@ -17,7 +17,8 @@ from pbrtool.errors import OutputError
 from pbrtool.io.files import atomic_path, ensure_room
 from pbrtool.io.limits import HALF_MAX
 
-__all__ = ["ImageWriteError", "write_exr", "write_png", "read_image", "read_attributes", "HALF_MAX", "draw_text"]
+__all__ = ["ImageWriteError", "write_exr", "write_png", "read_image", "read_texture", "read_attributes", "HALF_MAX",
+           "draw_text"]
 
 def oiio_error(source=None) -> str:
     """OpenImageIO's last error (of `source`, an ImageInput/ImageOutput, or global), as text even
@@ -129,6 +130,25 @@ def read_image(path: Path) -> tuple[np.ndarray, oiio.ImageSpec]:
         if pixels is None:
             raise OSError(f"{path}: cannot read its pixels: {oiio_error(image_input)}")
         return np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels), spec
+    finally:
+        image_input.close()
+
+
+def read_texture(path: Path) -> np.ndarray:
+    """A texture's texels [H, W, C] in the file's own type: uint8 or uint16 for 8- and 16-bit
+    files (so that sRGB decoding can be a table lookup), float32 otherwise. OSError if unreadable."""
+    image_input = oiio.ImageInput.open(str(path))
+    if image_input is None:
+        raise OSError(f"cannot read it as an image: {oiio_error()}")
+    try:
+        spec = image_input.spec()
+        if spec.deep:
+            raise OSError("it is a deep image; a texture is flat")
+        kind = {oiio.UINT8: oiio.UINT8, oiio.UINT16: oiio.UINT16}.get(spec.format.basetype, oiio.FLOAT)
+        pixels = image_input.read_image(kind)
+        if pixels is None:
+            raise OSError(f"cannot read its pixels: {oiio_error(image_input)}")
+        return np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels)
     finally:
         image_input.close()
 

@@ -11,8 +11,8 @@ import pathspec
 
 from pbrtool.errors import InputError, OutputError, UsageError
 from pbrtool.io.files import collect_json_files, read_input, write_text_atomic
-from pbrtool.lint.config import ConfigError, LintConfig, find_project_config, parse_rule_tokens
-from pbrtool.lint.engine import FileReport, lint_bytes, severity_at_least
+from pbrtool.lint.config import ConfigError, LintConfig, find_project_config, parse_rule_tokens, parse_share
+from pbrtool.lint.engine import FileReport, lint_asset, lint_bytes, severity_at_least
 from pbrtool.lint.registry import SEVERITIES
 from pbrtool.lint.report import FORMATS, format_json, format_sarif, format_text
 
@@ -23,6 +23,7 @@ __all__ = [
     "lint",
     "parse_rules",
     "parse_severities",
+    "parse_share",
     "format_report",
     "save_report",
     "FORMATS",
@@ -43,6 +44,8 @@ class LintSettings:
     use_config: bool = True  # read [tool.pbrtool.lint]
     exclude: tuple[str, ...] = ()  # gitignore-style patterns for files found in folders
     respect_gitignore: bool = True  # folders: leave out what their repository's .gitignore files do
+    texel_tolerance: float | None = None  # share of texels a texture rule lets pass
+    heatmap: Path | None = None  # folder for the texture rules' overlays (PNG)
 
 
 @dataclass
@@ -50,6 +53,7 @@ class LintResult:
     reports: list[FileReport]
     failed: bool  # some finding at or above its file's fail-on level
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (path, why) of files left out
+    heatmaps: list[Path] = field(default_factory=list)  # overlays written (lint --heatmap)
 
 
 def is_pbrtool_output(data: bytes) -> bool:
@@ -117,11 +121,13 @@ def _config_for(path: str, settings: LintSettings, cache: dict) -> LintConfig:
         ignore=settings.ignore,
         severity=settings.severity,
         fail_on=settings.fail_on,
+        texel_tolerance=settings.texel_tolerance,
+        heatmaps=True if settings.heatmap is not None else None,
     )
 
 
 def lint(paths: Sequence[str | Path], settings: LintSettings = LintSettings()) -> LintResult:
-    """Lint files (folders: their *.json files, recursively; '-': standard input)."""
+    """Lint files (folders: their *.json, *.gltf and *.glb files, recursively; '-': standard input)."""
     result, cache = LintResult([], False), {}
     for found in collect_json_files([str(p) for p in paths], settings.exclude, settings.respect_gitignore):
         path = found.path
@@ -129,17 +135,42 @@ def lint(paths: Sequence[str | Path], settings: LintSettings = LintSettings()) -
         if found.from_folder and _excluded_by_config(path, config):
             result.skipped.append((path, f"excluded by {config.source}"))
             continue
-        try:
-            data = read_input(path)
-        except OSError as error:
-            raise InputError(f"{path}: cannot read it: {error.strerror}") from None
-        if found.from_folder and is_pbrtool_output(data):
-            result.skipped.append((path, "written by pbrtool"))
-            continue
-        report = lint_bytes(path, data, config)
+        if path != "-" and Path(path).suffix.lower() in (".gltf", ".glb"):
+            report = lint_asset(path, config)
+        else:
+            try:
+                data = read_input(path)
+            except OSError as error:
+                raise InputError(f"{path}: cannot read it: {error.strerror}") from None
+            if found.from_folder and is_pbrtool_output(data):
+                result.skipped.append((path, "written by pbrtool"))
+                continue
+            report = lint_bytes(path, data, config)
         result.failed |= any(severity_at_least(f.severity, config.fail_on) for f in report.findings)
+        if settings.heatmap is not None:
+            result.heatmaps.extend(_write_heatmaps(report, Path(settings.heatmap), result.heatmaps))
         result.reports.append(report)
     return result
+
+
+def _write_heatmaps(report: FileReport, folder: Path, written: list[Path]) -> list[Path]:
+    """The report's overlays as FOLDER/NAME.png (NAME-2.png, ... where two files share a name)."""
+    from pbrtool.io.images import write_png  # lazy: OpenImageIO, only with --heatmap
+
+    out = []
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise OutputError(f"{folder}: cannot make the heatmap folder: {error.strerror or error}") from None
+    for name, image in report.heatmaps:
+        target, number = folder / f"{name}.png", 1
+        while target in written or target in out:
+            number += 1
+            target = folder / f"{name}-{number}.png"
+        write_png(target, image)
+        out.append(target)
+    report.heatmaps.clear()  # written: do not keep 4K images for the whole run
+    return out
 
 
 def format_report(result: LintResult, output_format: str = "text",

@@ -11,6 +11,7 @@ from each linted file (as ruff does); command-line options override it.
     fail-on = "warning"             # error (default), warning, info, never
     severity = { PBR205 = "warning" }
     exclude = ["out/", "*_sh.json"]  # gitignore-style, relative to this file's folder
+    texel-tolerance = "2%"          # share of texels a texture rule allows (default 1 %)
 """
 
 from __future__ import annotations
@@ -22,14 +23,28 @@ from pathlib import Path
 from pbrtool.errors import UsageError
 from pbrtool.lint import rules as _rules  # noqa: F401  (registers the material rules)
 from pbrtool.lint import scene_rules as _scene_rules  # noqa: F401  (and the scene rules)
+from pbrtool.lint import texel_rules as _texel_rules  # noqa: F401  (and the asset rules)
 from pbrtool.lint.registry import RULES, SEVERITIES, Rule, find_rule
 
-__all__ = ["LintConfig", "ConfigError", "find_project_config", "parse_rule_tokens", "FAIL_ON"]
+__all__ = ["LintConfig", "ConfigError", "find_project_config", "parse_rule_tokens", "parse_share", "FAIL_ON"]
 
 FAIL_ON = (*SEVERITIES, "never")
 PROFILES = ("strict", "tolerant")
 TARGETS = ("desktop", "mobile")
-_KEYS = {"profile", "target", "select", "ignore", "fail-on", "severity", "exclude"}
+_KEYS = {"profile", "target", "select", "ignore", "fail-on", "severity", "exclude", "texel-tolerance"}
+DEFAULT_TEXEL_TOLERANCE = 0.01
+
+
+def parse_share(value, where: str) -> float:
+    """A share of texels: "2%", 2 % written as 0.02, in [0, 1]; ConfigError otherwise."""
+    text = str(value).strip()
+    try:
+        share = float(text[:-1]) / 100.0 if text.endswith("%") else float(text)
+    except ValueError:
+        share = float("nan")
+    if isinstance(value, bool) or not 0.0 <= share <= 1.0:
+        raise ConfigError(f"{where}: texel tolerance {value!r} is not a share: write e.g. \"1%\" or 0.01")
+    return share
 
 
 class ConfigError(UsageError):
@@ -64,6 +79,8 @@ class LintConfig:
     severity: dict[str, str] = field(default_factory=dict)
     exclude: tuple[str, ...] = ()  # gitignore-style patterns, relative to the pyproject.toml's folder
     source: Path | None = None  # the pyproject.toml it came from
+    texel_tolerance: float = DEFAULT_TEXEL_TOLERANCE  # share of covered texels a texel rule lets pass
+    heatmaps: bool = False  # keep the texel rules' overlays in the reports (lint --heatmap)
 
     def enabled(self, item: Rule) -> bool:
         if item.is_schema:
@@ -105,6 +122,7 @@ class LintConfig:
         if not isinstance(exclude, list) or not all(isinstance(p, str) for p in exclude):
             raise ConfigError(f"{where}: exclude must be a list of patterns, e.g. exclude = [\"out/\"]")
         return cls(
+            texel_tolerance=parse_share(table.get("texel-tolerance", DEFAULT_TEXEL_TOLERANCE), where),
             exclude=tuple(exclude),
             profile=profile,
             target=target,

@@ -34,10 +34,11 @@ class Rule:
     severity: str
     summary: str
     check: Callable[..., Iterable[Hit]] | None = None  # None for schema rules
+    kind: str = "material"  # "schema" (a file that cannot be used), "material", "texel" (texture statistics)
 
     @property
     def is_schema(self) -> bool:
-        return self.check is None
+        return self.kind == "schema"
 
 
 RULES: dict[str, Rule] = {}
@@ -52,14 +53,15 @@ def _register(item: Rule) -> Rule:
 
 def schema_rule(rule_id: str, name: str, summary: str) -> Rule:
     """Register a schema rule: an impossible value, always an error, never ignored."""
-    return _register(Rule(rule_id, name, "error", summary))
+    return _register(Rule(rule_id, name, "error", summary, kind="schema"))
 
 
-def rule(rule_id: str, name: str, severity: str, summary: str):
-    """Decorator registering a lint check `check(material, context) -> Iterable[Hit]`."""
+def rule(rule_id: str, name: str, severity: str, summary: str, kind: str = "material"):
+    """Decorator registering a lint check `check(material, context) -> Iterable[Hit]` (kind
+    "material"), or `check(statistics, context)` over a material's texels (kind "texel")."""
 
     def wrap(check):
-        _register(Rule(rule_id, name, severity, summary, check))
+        _register(Rule(rule_id, name, severity, summary, check, kind))
         return check
 
     return wrap

@@ -84,6 +84,8 @@ class Color:
 
     def gamut_excess(self) -> float:
         """How far the Rec.709 values lie outside [0, 1] (0 when inside)."""
+        if self.encoding == "srgb":
+            return 0.0  # encoded values in [0, 1] decode into [0, 1]
         return max(max(v - 1.0, -v, 0.0) for v in self._rec709)
 
     def srgb(self) -> tuple[float, float, float]:

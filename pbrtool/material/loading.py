@@ -88,6 +88,8 @@ def _describe(error: dict, pointer: str, known: list[str]) -> tuple[str, str, st
         expected = ctx.get("min_length") if kind_of == "too_short" else ctx.get("max_length")
         actual = ctx.get("actual_length", len(value) if isinstance(value, list) else "?")
         return "wrong-length", f"{name} has {actual} components; it needs {expected}", "write [r, g, b] / [x, y, z]"
+    if kind_of == "string_pattern_mismatch" and pointer.endswith("Texture"):
+        return "invalid-value", f"{name} is {value!r}: a path cannot hold control characters", "remove them"
     if kind_of == "string_pattern_mismatch":
         return (
             "invalid-value",

@@ -15,7 +15,7 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_ser
 
 from pbrtool.material.color import Color, colourspace_names
 
-__all__ = ["Material", "SHADING_MODELS", "COLOR_TAGS", "PROPERTY_NAMES"]
+__all__ = ["Material", "SHADING_MODELS", "COLOR_TAGS", "PROPERTY_NAMES", "TEXTURE_PROPERTIES"]
 
 SHADING_MODELS = ("lit", "cloth", "unlit")
 
@@ -30,6 +30,7 @@ NonNegative = _number(ge=0.0)
 UnitTriple = Annotated[list[Unit], Field(min_length=3, max_length=3)]
 FiniteTriple = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 NonNegativeTriple = Annotated[list[NonNegative], Field(min_length=3, max_length=3)]
+TexturePath = Annotated[str, Field(min_length=1, pattern=r"^[^\x00-\x1f\x7f]+$")]
 HexColor = Annotated[str, Field(pattern=r"^#[0-9a-fA-F]{6}$")]
 
 
@@ -138,6 +139,11 @@ class Material(BaseModel):
     sheenRoughness: Unit = 0.0
     emissive: NonNegativeTriple = Field([0.0, 0.0, 0.0], description="Linear RGB emitted luminance, nits (cd/m^2).")
     ambientOcclusion: Unit = 1.0
+    baseColorTexture: TexturePath | None = Field(
+        None, description="sRGB image multiplying baseColor (its alpha: coverage), relative to the file.")
+    metallicRoughnessTexture: TexturePath | None = Field(
+        None, description="Linear image: G multiplies roughness, B metallic (glTF's layout; ORM works).")
+    normalTexture: TexturePath | None = Field(None, description="Tangent-space normal map (glTF's +Y up).")
 
     @field_validator("baseColor", "sheenColor", mode="after")
     @classmethod
@@ -158,3 +164,4 @@ class Material(BaseModel):
 
 
 PROPERTY_NAMES = tuple(Material.model_fields)
+TEXTURE_PROPERTIES = ("baseColorTexture", "metallicRoughnessTexture", "normalTexture")

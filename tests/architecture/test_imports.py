@@ -37,6 +37,9 @@ LAZY_PLACES = {
     ("pbrtool.lazy", "dask"),
     ("pbrtool.lazy", "distributed"),
     ("pbrtool.lazy", "pbrtool.io.environments"),
+    # textures and glTF assets need NumPy, OpenImageIO and pygltflib: linting constant materials does not
+    ("pbrtool.lint.engine", "pbrtool.lint.assets"),
+    ("pbrtool.jobs.lint", "pbrtool.io.images"),
 }
 
 

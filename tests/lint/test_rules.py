@@ -149,7 +149,7 @@ def test_each_finding_points_at_its_property_and_says_why(case, says):
 
 
 def test_every_lint_rule_has_a_case():
-    lint_rules = {r.id for r in RULES.values() if not r.is_schema and r.id < "PBR300"}  # PBR3xx: scenes
+    lint_rules = {r.id for r in RULES.values() if r.kind == "material" and r.id < "PBR300"}  # PBR3xx: scenes
     assert lint_rules == {case[0] for case in CASES}
 
 
