@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pbrtool.colour_science import start_import
 from pbrtool.io.gltf import GltfAsset, GltfError, read_gltf
 from pbrtool.io.images import read_texture
 from pbrtool.lint.config import LintConfig
@@ -108,6 +109,7 @@ def _label(text: str) -> str:
 
 def lint_material_textures(path: str, loaded: LoadedMaterial, config: LintConfig, report: FileReport) -> None:
     """The texture rules of a pbrtool material with texture paths (relative to its file)."""
+    start_import()  # colour-science loads while the textures are read
     material = loaded.material
     folder = Path.cwd() if path == "-" else Path(path).parent
     position = loaded.document.position
@@ -181,6 +183,7 @@ def _gltf_textures(report: FileReport, mapped: GltfMaterial, material: Material,
 def lint_gltf(path: str, config: LintConfig) -> FileReport:
     """Every material of a glTF asset, and its textures."""
     report = FileReport(path)
+    start_import()  # colour-science loads while the asset is read
     try:
         asset = read_gltf(path)
     except GltfError as error:

@@ -16,8 +16,9 @@ cutoff; BLEND and pbrtool files: alpha > 0), each texel weighing the same:
     transition  metallic neither within 0.1 of 0 nor of 1
     smooth      roughness below the renderer's clamp (0.045 desktop, 0.089 mobile)
 
-8- and 16-bit texels are decoded by table lookup, in bands of rows, so a 4K texture takes a
-few hundred milliseconds and its float copies never exist whole.
+8- and 16-bit texels go through tables over their codes (one decode and encode per code, not
+per texel), in bands of rows, so a 4K texture takes a few hundred milliseconds and no float copy
+of it exists whole.
 """
 
 from __future__ import annotations
@@ -77,12 +78,12 @@ def _unit(values: NDArray) -> NDArray:
     return np.clip(values.astype(np.float32), 0.0, 1.0)
 
 
-def _decoder(dtype) -> NDArray | None:
-    """The sRGB decode of every 8- or 16-bit code (None for float texels)."""
+def _codes(dtype) -> NDArray | None:
+    """Every code of an 8- or 16-bit channel as a value in [0, 1] (None for float texels)."""
     if dtype == np.uint8:
-        return srgb_to_linear(np.arange(256) / 255.0).astype(np.float32)
+        return np.arange(256) / 255.0
     if dtype == np.uint16:
-        return srgb_to_linear(np.arange(65536) / 65535.0).astype(np.float32)
+        return np.arange(65536) / 65535.0
     return None
 
 
@@ -93,37 +94,85 @@ def _nearest(rows: NDArray, height: int, width: int, source: NDArray) -> NDArray
     return source[r][:, c]
 
 
-class _Encoder:
-    """Linear -> sRGB-encoded by interpolation in a table of the exact curve (error < 1e-5)."""
-
-    def __init__(self):
-        self.grid = np.linspace(0.0, 1.0, _ENCODE_STEPS + 1)
-        self.table = np.asarray(linear_to_srgb(self.grid), np.float64)
-
-    def __call__(self, linear: NDArray) -> NDArray:
-        return np.interp(linear, self.grid, self.table).astype(np.float32)
+def _encoded(values: NDArray, factor: float) -> NDArray:
+    """sRGB-encoded values of factor x decode(values) (values sRGB-encoded in [0, 1]), clamped."""
+    if factor == 1.0:
+        return np.asarray(values, np.float64)
+    return np.asarray(linear_to_srgb(np.clip(factor * srgb_to_linear(values), 0.0, 1.0)), np.float64)
 
 
-def _base_band(inputs: TexelInputs, band: NDArray, decoder, encoder) -> NDArray:
-    """The band's base color, sRGB-encoded float32 [h, W, 3], of the clamped linear product."""
-    factor = np.asarray(inputs.base_factor, np.float32)
-    rgb = band[..., :3]
-    if np.all(factor == 1.0):
-        return _unit(rgb)
-    linear = (decoder[rgb] if decoder is not None else srgb_to_linear(_unit(rgb)).astype(np.float32)) * factor
-    return encoder(np.clip(linear, 0.0, 1.0))
+class _BaseTables:
+    """Per channel, over a texel's codes: its 0-255 sRGB value and its share of the luma (Rec.709
+    weights on encoded values, as the constant rule), of factor x the decoded texel. Both grow
+    with the code, so "a channel below 50 sRGB" is "a code below some code": the masks compare
+    codes. Float texels go through the same functions value by value."""
+
+    WEIGHTS = (0.2126, 0.7152, 0.0722)
+
+    def __init__(self, dtype, factor, low: int, high: int):
+        self.factor = [float(f) for f in factor]
+        self.low, self.high = low, high
+        codes = _codes(dtype)
+        self.tables = codes is not None
+        if self.tables:
+            encoded = [_encoded(codes, f) for f in self.factor]
+            srgb8 = [np.rint(255.0 * e) for e in encoded]
+            # dark: code < first code reaching `low`; bright: code > last code not above `high`
+            self.dark_below = [int(np.searchsorted(v, low, side="left")) for v in srgb8]
+            self.bright_above = [int(np.searchsorted(v, high, side="right")) - 1 for v in srgb8]
+            self.luma_tables = [(255.0 * w * e).astype(np.float32) for w, e in zip(self.WEIGHTS, encoded, strict=True)]
+
+    def dark_bright(self, band: NDArray) -> tuple[NDArray, NDArray]:
+        """[h, W] bool: some channel darker than `low`, some channel brighter than `high`."""
+        if self.tables:
+            channels = [band[..., c] for c in range(3)]
+            dark = (channels[0] < self.dark_below[0]) | (channels[1] < self.dark_below[1]) | (
+                channels[2] < self.dark_below[2])
+            bright = (channels[0] > self.bright_above[0]) | (channels[1] > self.bright_above[1]) | (
+                channels[2] > self.bright_above[2])
+            return dark, bright
+        srgb8 = np.stack([np.rint(255.0 * _encoded(_unit(band[..., c]), self.factor[c])) for c in range(3)], -1)
+        return srgb8.min(-1) < self.low, srgb8.max(-1) > self.high
+
+    def luma(self, band: NDArray) -> NDArray:
+        """[h, W] float32 luma (0-255) of the encoded color."""
+        if self.tables:
+            return sum(np.take(self.luma_tables[c], band[..., c]) for c in range(3))
+        encoded = [_encoded(_unit(band[..., c]), self.factor[c]) for c in range(3)]
+        return sum(255.0 * w * e for w, e in zip(self.WEIGHTS, encoded, strict=True)).astype(np.float32)
 
 
 def _covered(inputs: TexelInputs, band: NDArray | None, shape) -> NDArray:
-    if band is None or band.shape[-1] < 4 or inputs.alpha_mode == "OPAQUE":
+    if inputs.alpha_mode == "OPAQUE":
+        return np.ones(shape, bool)
+    if band is None or band.shape[-1] < 4:
         alpha = np.full(shape, inputs.alpha_factor, np.float32)
     else:
         alpha = _unit(band[..., 3]) * inputs.alpha_factor
-    if inputs.alpha_mode == "OPAQUE":
-        return np.ones(shape, bool)
     if inputs.alpha_mode == "MASK":
         return alpha >= inputs.alpha_cutoff
     return alpha > 0.0
+
+
+def _metallic_roughness(inputs: TexelInputs, part, rows, height, width, clamp: float) -> dict[str, NDArray]:
+    """Per texel of the band: metal (metallic >= 0.5), transition and smooth, as bool [h, W]."""
+    mr = inputs.metallic_roughness
+    mr = mr[part] if mr.shape[:2] == (height, width) else _nearest(rows, height, width, mr)
+    codes = _codes(mr.dtype)
+    if codes is None:
+        metallic = _unit(mr[..., 2]) * inputs.metallic_factor
+        roughness = _unit(mr[..., 1]) * inputs.roughness_factor
+        return {"metal": metallic >= 0.5, "transition": (metallic > METALLIC_NEAR) & (metallic < 1 - METALLIC_NEAR),
+                "smooth": roughness < clamp}
+    # factor x code / max grows with the code: each flag is a range of codes
+    metallic, roughness = codes * inputs.metallic_factor, codes * inputs.roughness_factor
+    first_metal = int(np.searchsorted(metallic, 0.5, side="left"))
+    first_transition = int(np.searchsorted(metallic, METALLIC_NEAR, side="right"))
+    end_transition = int(np.searchsorted(metallic, 1.0 - METALLIC_NEAR, side="left"))
+    end_smooth = int(np.searchsorted(roughness, clamp, side="left"))
+    b, g = mr[..., 2], mr[..., 1]
+    return {"metal": b >= first_metal, "transition": (b >= first_transition) & (b < end_transition),
+            "smooth": g < end_smooth}
 
 
 def texel_counts(inputs: TexelInputs, profile: str = "strict", clamp: float = 0.045) -> TexelCounts:
@@ -131,56 +180,69 @@ def texel_counts(inputs: TexelInputs, profile: str = "strict", clamp: float = 0.
     grid = inputs.base if inputs.base is not None else inputs.metallic_roughness
     height, width = grid.shape[:2]
     masks = {name: np.zeros((height, width), bool) for name in MASKS}
-    decoder = _decoder(inputs.base.dtype) if inputs.base is not None else None
-    encoder = _Encoder()
     low, high = DIELECTRIC_RANGE[profile]
-    base_constant = encoder(np.clip(np.asarray(inputs.base_factor, np.float64), 0.0, 1.0))
+    constant = np.ones((1, 1, 3), np.float32)
+    tables = _BaseTables(inputs.base.dtype if inputs.base is not None else constant.dtype,
+                         inputs.base_factor, low, high)
     covered_total = 0
+    lit = inputs.shading_model == "lit"
     for start in range(0, height, BAND_ROWS):
         rows = np.arange(start, min(start + BAND_ROWS, height))
-        part = slice(rows[0], rows[-1] + 1)
+        part = slice(int(rows[0]), int(rows[-1]) + 1)
         base_band = inputs.base[part] if inputs.base is not None else None
         covered = _covered(inputs, base_band, (len(rows), width))
-        covered_total += int(covered.sum())
+        covered_total += int(np.count_nonzero(covered))
         if inputs.metallic_roughness is not None:
-            mr = inputs.metallic_roughness
-            mr = mr[part] if mr.shape[:2] == (height, width) else _nearest(rows, height, width, mr)
-            metallic = _unit(mr[..., 2]) * inputs.metallic_factor
-            roughness = _unit(mr[..., 1]) * inputs.roughness_factor
-            if inputs.shading_model == "lit":
-                masks["transition"][part] = covered & (metallic > METALLIC_NEAR) & (metallic < 1.0 - METALLIC_NEAR)
+            flags = _metallic_roughness(inputs, part, rows, height, width, clamp)
+            if lit:
+                masks["transition"][part] = covered & flags["transition"]
             if inputs.shading_model != "unlit":
-                masks["smooth"][part] = covered & (roughness < clamp)
+                masks["smooth"][part] = covered & flags["smooth"]
+            metal = flags["metal"] if lit else np.zeros_like(covered)
         else:
-            metallic = np.full((len(rows), width), inputs.metallic_factor, np.float32)
+            metal = np.full_like(covered, lit and inputs.metallic_factor >= 0.5)
         if inputs.shading_model == "unlit":
             continue
-        encoded = (_base_band(inputs, base_band, decoder, encoder) if base_band is not None
-                   else np.broadcast_to(base_constant, (len(rows), width, 3)))
-        srgb8 = np.rint(encoded * 255.0)
-        metal = metallic >= 0.5 if inputs.shading_model == "lit" else np.zeros_like(covered)
+        texels = base_band if base_band is not None else constant
+        dark, bright = tables.dark_bright(texels)
         dielectric = covered & ~metal
-        masks["dark"][part] = dielectric & (srgb8.min(-1) < low)
-        masks["bright"][part] = dielectric & (srgb8.max(-1) > high)
-        luma = 255.0 * (0.2126 * encoded[..., 0] + 0.7152 * encoded[..., 1] + 0.0722 * encoded[..., 2])
-        masks["metal-dark"][part] = covered & metal & (luma < METAL_MIN_LUMA)
+        masks["dark"][part] = dielectric & dark
+        masks["bright"][part] = dielectric & bright
+        metals = covered & metal
+        if metals.any():
+            masks["metal-dark"][part] = metals & (tables.luma(texels) < METAL_MIN_LUMA)
     return TexelCounts((height, width), covered_total, masks)
 
 
 def worst_region(mask: NDArray) -> tuple[int, int, int, int, int]:
-    """(x0, y0, x1, y1, count): the bounding box, inclusive, of the flagged texels in the tile of
-    an 8 x 8 grid that holds the most of them, and how many it holds."""
+    """(x0, y0, x1, y1, count): the worst region of the flagged texels. The texture is cut into an
+    8 x 8 grid of tiles; from the tile holding the most flagged texels, the region grows over
+    edge-sharing tiles holding at least half as many; it is the bounding box (inclusive) of the
+    flagged texels in those tiles, and `count` how many they hold."""
     height, width = mask.shape
     tile_h, tile_w = -(-height // TILES), -(-width // TILES)
-    row_starts, col_starts = np.arange(0, height, tile_h), np.arange(0, width, tile_w)
-    per_tile = np.add.reduceat(np.add.reduceat(mask.astype(np.int64), row_starts, axis=0), col_starts, axis=1)
-    ty, tx = np.unravel_index(int(np.argmax(per_tile)), per_tile.shape)
-    y0, x0 = int(row_starts[ty]), int(col_starts[tx])
-    tile = mask[y0:y0 + tile_h, x0:x0 + tile_w]
-    ys, xs = np.nonzero(tile.any(axis=1))[0], np.nonzero(tile.any(axis=0))[0]
-    if not len(ys):
+    tiles = {(ty, tx): (slice(ty * tile_h, (ty + 1) * tile_h), slice(tx * tile_w, (tx + 1) * tile_w))
+             for ty in range(-(-height // tile_h)) for tx in range(-(-width // tile_w))}
+    per_tile = {key: int(np.count_nonzero(mask[rows, cols])) for key, (rows, cols) in tiles.items()}
+    start = max(per_tile, key=lambda key: (per_tile[key], -key[0], -key[1]))
+    if per_tile[start] == 0:
         return (0, 0, 0, 0, 0)
-    return (x0 + int(xs[0]), y0 + int(ys[0]), x0 + int(xs[-1]), y0 + int(ys[-1]), int(per_tile[ty, tx]))
+    region, frontier = {start}, [start]
+    while frontier:
+        ty, tx = frontier.pop()
+        for near in ((ty - 1, tx), (ty + 1, tx), (ty, tx - 1), (ty, tx + 1)):
+            if near in per_tile and near not in region and 2 * per_tile[near] >= per_tile[start]:
+                region.add(near)
+                frontier.append(near)
+    x0 = y0 = 1 << 62
+    x1 = y1 = -1
+    for key in region:
+        rows, cols = tiles[key]
+        ys, xs = np.nonzero(mask[rows, cols].any(axis=1))[0], np.nonzero(mask[rows, cols].any(axis=0))[0]
+        if len(ys):
+            y0, y1 = min(y0, rows.start + int(ys[0])), max(y1, rows.start + int(ys[-1]))
+            x0, x1 = min(x0, cols.start + int(xs[0])), max(x1, cols.start + int(xs[-1]))
+    return (x0, y0, x1, y1, sum(per_tile[key] for key in region))
 
 
 HEAT_RED = (255, 0, 0)  # too dark, or too low (roughness under the clamp)
