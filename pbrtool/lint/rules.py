@@ -28,7 +28,7 @@ METAL_MIN_LUMA = 170  # sRGB 0-255 (67 %)
 MIN_REFLECTANCE = 0.35  # f0 = 2 % (water)
 REFLECTANCE_TOLERANCE = 0.005
 UNIT_TOLERANCE = 1e-3
-GAMUT_TOLERANCE = 1e-6  # rounding of a converted in-gamut color
+GAMUT_TOLERANCE = 1e-3  # below a 10-bit code step: the rounding of 3-digit values through a conversion
 
 # Properties each shading model ignores (Filament's material models).
 IGNORED_BY_MODEL = {
