@@ -22,6 +22,7 @@ from pbrtool.errors import PbrtoolError
 COMMANDS = {
     "lint": "pbrtool.cli.lint:lint",
     "show": "pbrtool.cli.show:show",
+    "convert": "pbrtool.cli.convert:convert",
     "bake-dfg": "pbrtool.cli.bake_dfg:bake_dfg",
     "prefilter": "pbrtool.cli.prefilter:prefilter",
     "preview": "pbrtool.cli.preview:preview",
@@ -36,6 +37,7 @@ COMMANDS = {
 SUMMARIES = {
     "bake": "Bake what each scene needs (DFG, prefiltered levels, SH) and render its previews.",
     "bake-dfg": "Bake the split-sum DFG table (with the multiscatter term) for image-based lighting.",
+    "convert": "Convert a material between pbrtool's JSON and glTF 2.0 (one material on a sphere).",
     "env": "Write a procedural HDR environment (linear radiance in nits, lat-long, OpenEXR envmap).",
     "lint": "Check material files and glTF assets (or folders of *.json, *.gltf and *.glb, or - for stdin) for "
             "physically plausible values, textures texel by texel.",

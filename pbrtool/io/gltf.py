@@ -183,6 +183,14 @@ def read_gltf(path: str | Path) -> GltfAsset:
     return GltfAsset(path, document, binary)
 
 
+def _mime(file: Path) -> str:
+    suffix = Path(file).suffix.lower()
+    mime = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}.get(suffix)
+    if mime is None:
+        raise GltfError(f"{file}: a glTF image is PNG or JPEG; convert the texture first")
+    return mime
+
+
 def sphere_mesh(rings: int = 48, segments: int = 96):
     """A UV sphere of radius 1: positions, normals, tangents (xyzw), uvs [n, ...] float32 and
     triangle indices uint32. u runs with longitude, v from the north pole (glTF's uv origin is the
@@ -203,17 +211,32 @@ def sphere_mesh(rings: int = 48, segments: int = 96):
             uvs.astype(np.float32), np.asarray(quads, np.uint32).reshape(-1))
 
 
-def write_sphere_gltf(target: Path, material: dict, images: list[dict], extensions: list[str]) -> None:
+def write_sphere_gltf(target: Path, material: dict, images: list[tuple[Path, str]], extensions: list[str]) -> None:
     """Write a glTF (.gltf with the mesh in a data URI, or .glb) holding one sphere with
-    `material` (a glTF material object), `images` (glTF image objects, one texture each) and
-    `extensions` (extensionsUsed), atomically."""
+    `material` (a glTF material object), `images` ((file, uri) per texture: a .gltf links the uri,
+    a .glb embeds the file's bytes) and `extensions` (extensionsUsed), atomically."""
     positions, normals, tangents, uvs, indices = sphere_mesh()
     blobs = [positions.tobytes(), normals.tobytes(), tangents.tobytes(), uvs.tobytes(), indices.tobytes()]
+    binary = target.suffix.lower() == ".glb"
+    image_objects = []
+    for file, uri in images:
+        _mime(file)
+        if binary:
+            try:
+                data = read_input(str(file), MAX_ASSET_BYTES)
+            except OSError as error:
+                raise GltfError(f"{file}: cannot read the texture: {error.strerror or error}") from None
+            image_objects.append(pygltflib.Image(bufferView=len(blobs), mimeType=_mime(file)))
+            blobs.append(data + b"\0" * (-len(data) % 4))
+        else:
+            image_objects.append(pygltflib.Image(uri=uri))
     offsets = np.cumsum([0] + [len(b) for b in blobs])
     blob = b"".join(blobs)
     views = [pygltflib.BufferView(buffer=0, byteOffset=int(offsets[i]), byteLength=len(blobs[i]),
                                   target=pygltflib.ARRAY_BUFFER if i < 4 else pygltflib.ELEMENT_ARRAY_BUFFER)
              for i in range(5)]
+    views += [pygltflib.BufferView(buffer=0, byteOffset=int(offsets[i]), byteLength=len(blobs[i]))
+              for i in range(5, len(blobs))]
     accessors = [
         pygltflib.Accessor(bufferView=0, componentType=pygltflib.FLOAT, count=len(positions), type=pygltflib.VEC3,
                            min=positions.min(0).tolist(), max=positions.max(0).tolist()),
@@ -231,13 +254,13 @@ def write_sphere_gltf(target: Path, material: dict, images: list[dict], extensio
                                                                               material=0)])],
         accessors=accessors, bufferViews=views, buffers=[pygltflib.Buffer(byteLength=len(blob))],
         textures=[pygltflib.Texture(source=i) for i in range(len(images))],
-        images=[pygltflib.Image(**image) for image in images],
+        images=image_objects,
         extensionsUsed=extensions or [],
     )
     # the material goes in as plain JSON, extensions and all
     gltf.materials = [pygltflib.Material.from_dict(material)]
     gltf.materials[0].extensions = material.get("extensions", {})
-    if target.suffix.lower() == ".glb":
+    if binary:
         gltf.set_binary_blob(blob)
         data = b"".join(gltf.save_to_bytes())
     else:

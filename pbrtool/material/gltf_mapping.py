@@ -154,7 +154,7 @@ def _map_specular(out: GltfMaterial, specular: dict, pointer: str) -> None:
 def _map_one(index: int, entry: dict) -> GltfMaterial:
     base = f"/materials/{index}"
     name = entry.get("name") if isinstance(entry.get("name"), str) and entry.get("name") else f"material {index}"
-    out = GltfMaterial(index, name, {"name": name}, {})
+    out = GltfMaterial(index, name, {"name": entry["name"]} if name == entry.get("name") else {}, {})
     values, pointers = out.values, out.pointers
     pbr = entry.get("pbrMetallicRoughness", {})
     if not isinstance(pbr, dict):
@@ -168,7 +168,7 @@ def _map_one(index: int, entry: dict) -> GltfMaterial:
     for key, prop in (("metallicFactor", "metallic"), ("roughnessFactor", "roughness")):
         values[prop] = pbr.get(key, 1.0)  # glTF's defaults: a rough metal
         pointers[prop] = f"{base}/pbrMetallicRoughness/{key}"
-    if "emissiveFactor" in entry:
+    if "emissiveFactor" in entry and entry["emissiveFactor"] != [0, 0, 0]:
         values["emissive"], pointers["emissive"] = entry["emissiveFactor"], f"{base}/emissiveFactor"
     for slot, (parent, key) in TEXTURE_SLOTS.items():
         holder = pbr if parent else entry
