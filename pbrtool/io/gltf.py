@@ -13,6 +13,7 @@ import base64
 import binascii
 import math
 import struct
+import tempfile
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,10 +24,11 @@ import pygltflib
 
 from pbrtool.errors import InputError
 from pbrtool.io.files import atomic_path, read_input
+from pbrtool.io.images import read_texture
 from pbrtool.material.jsonpos import JsonSyntaxError, ParsedJson, parse_json
 
-__all__ = ["GltfAsset", "GltfError", "read_gltf", "is_gltf_path", "write_sphere_gltf", "GLTF_SUFFIXES",
-           "sphere_mesh"]
+__all__ = ["GltfAsset", "GltfError", "read_gltf", "texture_texels", "is_gltf_path", "write_sphere_gltf",
+           "GLTF_SUFFIXES", "sphere_mesh"]
 
 GLTF_SUFFIXES = (".gltf", ".glb")
 GLB_MAGIC = b"glTF"
@@ -132,6 +134,20 @@ class GltfAsset:
             raise GltfError(f"{self.path}: texture {texture_index} has no image source pbrtool can read "
                             "(KHR_texture_basisu and EXT_texture_webp sources are not read)")
         return source
+
+
+def texture_texels(asset: GltfAsset, texture_index) -> np.ndarray:
+    """The texels of texture `texture_index` (pbrtool.io.images.read_texture's types); GltfError
+    if it cannot be found or decoded."""
+    image = asset.texture_image(texture_index)
+    data, suffix = asset.image_bytes(image)
+    with tempfile.TemporaryDirectory(prefix="pbrtool-texture-") as folder:
+        target = Path(folder) / f"image{image}{suffix}"
+        target.write_bytes(data)
+        try:
+            return read_texture(target)
+        except OSError as error:
+            raise GltfError(f"{asset.path}: image {image}: {error.strerror or error}") from None
 
 
 def _glb_json_text(path: Path, data: bytes) -> str:

@@ -135,8 +135,9 @@ def read_image(path: Path) -> tuple[np.ndarray, oiio.ImageSpec]:
 
 
 def read_texture(path: Path) -> np.ndarray:
-    """A texture's texels [H, W, C] in the file's own type: uint8 or uint16 for 8- and 16-bit
-    files (so that sRGB decoding can be a table lookup), float32 otherwise. OSError if unreadable."""
+    """A texture's texels [H, W, C >= 3] in the file's own type: uint8 or uint16 for 8- and 16-bit
+    files (so that sRGB decoding can be a table lookup), float32 otherwise; grey (and grey with
+    alpha) files are spread to RGB (RGBA). OSError if unreadable."""
     image_input = oiio.ImageInput.open(str(path))
     if image_input is None:
         raise OSError(f"cannot read it as an image: {oiio_error()}")
@@ -148,9 +149,13 @@ def read_texture(path: Path) -> np.ndarray:
         pixels = image_input.read_image(kind)
         if pixels is None:
             raise OSError(f"cannot read its pixels: {oiio_error(image_input)}")
-        return np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels)
+        texels = np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels)
     finally:
         image_input.close()
+    if texels.shape[-1] < 3:
+        grey = np.repeat(texels[..., :1], 3, axis=-1)
+        texels = np.concatenate([grey, texels[..., 1:2]], axis=-1) if texels.shape[-1] == 2 else grey
+    return texels
 
 
 def read_attributes(path: Path) -> dict:

@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import json
 import re
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from pbrtool.colour_science import start_import
-from pbrtool.io.gltf import GltfAsset, GltfError, read_gltf
+from pbrtool.io.gltf import GltfAsset, GltfError, read_gltf, texture_texels
 from pbrtool.io.images import read_texture
 from pbrtool.lint.config import LintConfig
 from pbrtool.lint.findings import FileReport, Finding
@@ -46,28 +45,16 @@ class _TextureProblem(Exception):
 
 def _texture_from_file(path: Path) -> np.ndarray:
     try:
-        texels = read_texture(path)
+        return read_texture(path)
     except OSError as error:
         raise _TextureProblem(f"{path}: {error.strerror or error}") from None
-    if texels.shape[-1] < 3 and texels.ndim == 3:
-        texels = np.repeat(texels[..., :1], 3, axis=-1) if texels.shape[-1] == 1 else np.concatenate(
-            [np.repeat(texels[..., :1], 3, axis=-1), texels[..., 1:2]], axis=-1)  # grey, grey + alpha
-    return texels
 
 
 def _texture_from_gltf(asset: GltfAsset, texture: int) -> np.ndarray:
     try:
-        image = asset.texture_image(texture)
-        data, suffix = asset.image_bytes(image)
+        return texture_texels(asset, texture)
     except GltfError as error:
         raise _TextureProblem(str(error).split(": ", 1)[-1]) from None
-    with tempfile.TemporaryDirectory(prefix="pbrtool-texture-") as folder:
-        target = Path(folder) / f"image{image}{suffix}"
-        target.write_bytes(data)
-        try:
-            return _texture_from_file(target)
-        except _TextureProblem as problem:
-            raise _TextureProblem(f"image {image}: " + str(problem).split(": ", 1)[-1]) from None
 
 
 def _finding(item, config: LintConfig, position, pointer: str, message: str, fix: str, counts=None) -> Finding:

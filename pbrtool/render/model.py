@@ -78,6 +78,9 @@ class SurfaceModel:
     energy_compensation: bool = True
     diffuse_model: str = "lambert"  # or "burley"
     lobes: tuple[str, ...] = field(default=())
+    # per pixel [n, 3], for textured materials: f0 and the diffuse color replace the inputs' constants
+    f0_px: NDArray | None = None
+    diffuse_px: NDArray | None = None
 
     def __post_init__(self):
         s = self.inputs
@@ -89,15 +92,29 @@ class SurfaceModel:
                 lobes = ["diffuse", "sheen"]
             else:
                 lobes.append("specular")
-                if max(s.diffuse_color) > 0:
+                if max(s.diffuse_color) > 0 or (self.diffuse_px is not None and self.diffuse_px.max() > 0):
                     lobes.append("diffuse")
                 if s.clear_coat > 0:
                     lobes.append("clearcoat")
                 if max(s.sheen_color) > 0:
                     lobes.append("sheen")
             self.lobes = tuple(lobes)
-        self.f0 = np.asarray(s.f0)
-        self.diffuse_color = np.asarray(s.diffuse_color)
+        self.f0 = np.asarray(s.f0) if self.f0_px is None else self.f0_px
+        self.diffuse_color = np.asarray(s.diffuse_color) if self.diffuse_px is None else self.diffuse_px
+
+    @property
+    def emitted_color(self) -> NDArray:
+        """What an unlit material shows: its base color (per pixel where textured)."""
+        return np.asarray(self.inputs.base_color) if self.diffuse_px is None else self.diffuse_px
+
+    def take(self, rows) -> SurfaceModel:
+        """This model for a subset (or repetition) of its pixels: per-pixel colors are indexed by
+        `rows` (a slice or index array); a constant model is returned as it is."""
+        if self.f0_px is None and self.diffuse_px is None:
+            return self
+        return SurfaceModel(self.inputs, self.dfg, self.energy_compensation, self.diffuse_model, self.lobes,
+                            None if self.f0_px is None else self.f0_px[rows],
+                            None if self.diffuse_px is None else self.diffuse_px[rows])
 
     @property
     def anisotropic(self) -> bool:
@@ -125,7 +142,7 @@ class SurfaceModel:
         return e, ec
 
     def cloth_albedo(self, n_dot_v: NDArray) -> NDArray:
-        return self.dfg.lookup(n_dot_v, self.inputs.perceptual_roughness)[:, 2:3] * np.asarray(self.inputs.f0)
+        return self.dfg.lookup(n_dot_v, self.inputs.perceptual_roughness)[:, 2:3] * self.f0
 
     def sheen_terms(self, n_dot_v: NDArray) -> tuple[NDArray, NDArray]:
         """Lit sheen (Filament.md "Sheen"): its albedo sheenColor DFG_cloth(NoV, sheenRoughness)
@@ -151,7 +168,7 @@ class SurfaceModel:
         if s.shading_model == "cloth":
             d = brdf.d_charlie(n_dot_h, s.alpha, cross)
             vis = brdf.v_neubelt(n_dot_v, n_dot_l)
-            out += (d * vis)[:, None] * np.asarray(s.f0)
+            out += (d * vis)[:, None] * self.f0
             out += self.diffuse_color / np.pi
             return out * n_dot_l[:, None]
         e, ec = albedo if albedo is not None else self.albedo_terms(n_dot_v)

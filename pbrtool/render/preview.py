@@ -13,12 +13,14 @@ from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment
-from pbrtool.material.derived import ShadingInputs
+from pbrtool.material.derived import ShadingInputs, shading_inputs
+from pbrtool.material.schema import Material
 from pbrtool.render.camera import intersect_unit_sphere, primary_rays
 from pbrtool.render.model import DfgTable, SurfaceModel
 from pbrtool.render.reference import EnvironmentSampler, render_reference
 from pbrtool.render.split_sum import IblLighting, shade_split_sum
 from pbrtool.render.sun import Sun
+from pbrtool.render.textured import SphereTextures, perturbed_normals, sphere_uv, texel_groups
 
 __all__ = ["Sun", "PreviewSettings", "PreviewImage", "render_preview", "error_metrics", "BLOCK_PIXELS"]
 
@@ -76,13 +78,46 @@ def _shade_cell(model: SurfaceModel, hits, settings: PreviewSettings, ibl: IblLi
     return shaded, error
 
 
+@dataclass
+class _Pixels:
+    normal: NDArray
+    view: NDArray
+
+
+def _shade_textured(material: Material, textures: SphereTextures, hits, settings: PreviewSettings,
+                    ibl: IblLighting | None, sampler: EnvironmentSampler | None, dfg: DfgTable, seed: tuple,
+                    progress: Callable[[float], None] | None) -> tuple[NDArray, NDArray | None]:
+    """A textured sphere's visible pixels (pbrtool.render.textured): per-pixel colors and normals,
+    shaded in groups of one roughness (each group's seed holds its roughness step)."""
+    uv = sphere_uv(hits.normal)
+    normals = perturbed_normals(hits.normal, uv, textures)
+    count = len(uv)
+    out = np.zeros((count, 3))
+    error = np.zeros((count, 3)) if settings.mode == "reference" else None
+    for group in texel_groups(material, textures, uv):
+        model = SurfaceModel(shading_inputs(group.material), dfg, settings.energy_compensation,
+                             settings.diffuse_model, f0_px=group.f0, diffuse_px=group.diffuse)
+        pixels = _Pixels(normals[group.rows], hits.view[group.rows])
+        step = int(round(group.material.roughness * 1000))
+        shaded, group_error = _shade_cell(model, pixels, settings, ibl, sampler, (*seed, step))
+        out[group.rows] = shaded
+        if error is not None:
+            error[group.rows] = group_error
+        if progress is not None:
+            progress(len(group.rows) / count)
+    return out, error
+
+
 def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, environment: NDArray | Environment,
                    dfg: DfgTable, ibl: IblLighting | None = None,
-                   progress: Callable[[int], None] | None = None) -> PreviewImage:
+                   progress: Callable[[int], None] | None = None,
+                   textured: dict[int, tuple[Material, SphereTextures]] | None = None) -> PreviewImage:
     """Render spheres in a grid (row-major, `settings.columns` wide) under an environment (a
     lat-long image, or an Environment of either layout): the background, and in reference mode
     the light (a cube is resampled to lat-long for the sampler). Cells are shaded in blocks of
-    rows of about BLOCK_PIXELS pixels, which bounds memory at any size."""
+    rows of about BLOCK_PIXELS pixels, which bounds memory at any size. `textured` gives, by
+    sphere index, the material and textures of the spheres that have textures."""
+    textured = textured or {}
     if isinstance(environment, np.ndarray):
         environment = Environment("latlong", environment)
     cell = settings.cell
@@ -107,8 +142,14 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
             rows = band.stop - band.start
             report = None if progress is None else (lambda share, rows=rows: progress(rows * share))
             if hits.mask.any():
-                tile[hits.mask], cell_error = _shade_cell(model, hits, settings, ibl, sampler,
-                                                          (settings.seed, index, block), report if reference else None)
+                seed = (settings.seed, index, block)
+                if index in textured:
+                    material, textures = textured[index]
+                    tile[hits.mask], cell_error = _shade_textured(material, textures, hits, settings, ibl, sampler,
+                                                                  dfg, seed, report if reference else None)
+                else:
+                    tile[hits.mask], cell_error = _shade_cell(model, hits, settings, ibl, sampler, seed,
+                                                              report if reference else None)
                 if reference:
                     tile_error[hits.mask] = cell_error
             if progress is not None and not (reference and hits.mask.any()):

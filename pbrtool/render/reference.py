@@ -183,7 +183,7 @@ def render_reference(
     out = np.zeros((count, 3))
     error = np.zeros((count, 3))
     if model.inputs.shading_model == "unlit":
-        out[:] = np.asarray(model.inputs.base_color) + np.asarray(model.inputs.emissive)
+        out[:] = model.emitted_color + np.asarray(model.inputs.emissive)
         if progress is not None:
             progress(1.0)
         return ReferenceResult(out, error)
@@ -199,7 +199,8 @@ def render_reference(
         nn, vv = n[part], v[part]
         t, b = tangent_frame(nn)
         shift = shifts[part]
-        e_px, ec_px = model.exact_albedo_terms(np.clip(np.sum(nn * vv, -1), 1e-5, 1.0))
+        pixels = model.take(part)  # per-pixel colors of textured materials, else the model itself
+        e_px, ec_px = pixels.exact_albedo_terms(np.clip(np.sum(nn * vv, -1), 1e-5, 1.0))
         total = np.zeros((len(nn), 3))
         variance = np.zeros((len(nn), 3))
         for strategy, samples in enumerate(counts):
@@ -216,7 +217,8 @@ def render_reference(
                 l = environment.sample(u_texel, u_cell)
             flat_l = l.reshape(-1, 3)
             albedo = (np.repeat(e_px, samples, axis=0), np.repeat(ec_px, samples, axis=0))
-            f = model.evaluate(np.repeat(nn, samples, axis=0), np.repeat(vv, samples, axis=0), flat_l, albedo)
+            each = pixels.take(np.repeat(np.arange(len(nn)), samples))
+            f = each.evaluate(np.repeat(nn, samples, axis=0), np.repeat(vv, samples, axis=0), flat_l, albedo)
             f = f.reshape(-1, samples, 3)
             p_brdf = counts[0] * sampler.pdf(_to_local(l, t[:, None], b[:, None], nn[:, None]), v_local)
             p_env = counts[1] * environment.pdf(flat_l).reshape(-1, samples)

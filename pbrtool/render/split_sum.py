@@ -70,7 +70,7 @@ def shade_split_sum(model: SurfaceModel, n: NDArray, v: NDArray, ibl: IblLightin
     s = model.inputs
     out = np.zeros(n.shape[:-1] + (3,)) + np.asarray(s.emissive)
     if s.shading_model == "unlit":
-        return out + np.asarray(s.base_color)
+        return out + model.emitted_color
     n_dot_v = np.clip(np.sum(n * v, axis=-1), 1e-5, 1.0)
     r = bent_reflection(model, n, v) if model.anisotropic else _reflect(v, n)
     if s.shading_model == "cloth":
