@@ -80,6 +80,8 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
 
 @click.command("preview")
 @click.argument("materials", nargs=-1, type=click.Path(exists=True, dir_okay=False, allow_dash=True))
+@click.option("--material", "gltf_materials", multiple=True, metavar="NAME",
+              help="Of the glTF assets given, draw only this material (name or index); repeatable.")
 @click.option("--env", "env", default=None,
               help="Environment: an EXR/HDR file, or a preset (studio, sky, white) [default: studio; "
                    "with --ibl, the --ibl file's own level 0].")
@@ -130,6 +132,7 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
 @json_option
 def preview(
     materials,
+    gltf_materials,
     env,
     output,
     png,
@@ -157,7 +160,9 @@ def preview(
     quiet, as_json):
     """Render material spheres under an environment, to a linear EXR and a tone-mapped PNG.
 
-    With no material, renders a neutral chart swept over roughness and metallic.
+    Materials are pbrtool files or glTF assets (.gltf, .glb: every material, or those named by
+    --material), textures included. With no material, renders a neutral chart swept over
+    roughness and metallic.
 
     \b
     Examples:
@@ -166,9 +171,11 @@ def preview(
       pbrtool preview materials/gold.json --ibl studio_ibl.exr   (from pbrtool prefilter)
       pbrtool preview materials/plastic.json --grid roughness=0,0.25,0.5,0.75,1 --env sky
       pbrtool preview materials/copper.json --mode reference --spp 256 --compare
+      pbrtool preview model.glb --material Brass --env sky
     """
     options = PreviewOptions(
         materials=materials,
+        gltf_materials=gltf_materials,
         env=env,
         ibl=ibl,
         grid=grid,

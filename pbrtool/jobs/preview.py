@@ -22,6 +22,7 @@ from pbrtool.io.files import inputs_record, output_errors, read_input
 from pbrtool.io.images import draw_text, write_exr, write_png
 from pbrtool.jobs.lighting import load_environment, prefilter_for_preview, read_ibl
 from pbrtool.jobs.progress import Progress, stage
+from pbrtool.jobs.textures import load_sphere_sources
 from pbrtool.material.derived import shading_inputs, uses_cloth_dfg
 from pbrtool.material.loading import MaterialError, load_material
 from pbrtool.material.schema import Material
@@ -54,7 +55,8 @@ COMPARE_MAX_SPP = 4096
 class PreviewOptions:
     """A preview: which materials, under what light, how, and where to write it."""
 
-    materials: Sequence[Path | str] = ()  # files ('-' for stdin); none: the neutral chart
+    materials: Sequence[Path | str] = ()  # files ('-' for stdin), .gltf/.glb assets; none: the neutral chart
+    gltf_materials: Sequence[str] = ()  # which materials of the glTF assets (names or indices); none: all
     env: str | Path | None = None  # file or preset; None: studio, or the --ibl file's level 0
     ibl: Path | None = None  # a prefiltered cube file for the fast mode's light
     grid: Sequence[tuple[str, tuple[float, ...]]] = ()  # at most two (parameter, values) sweeps
@@ -262,16 +264,21 @@ def _environment(options: PreviewOptions, prebaked: IblLighting | None) -> Envir
 
 
 def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int,
-                  progress: Progress | None) -> tuple[dict[str, PreviewImage], int, np.ndarray, Sun | None]:
+                  progress: Progress | None, textured: dict | None = None,
+                  ) -> tuple[dict[str, PreviewImage], int, np.ndarray, Sun | None]:
     # colour-science (material colors, PNG) imports on a thread meanwhile: this first part
     # (files, prefiltering, DFG rows) converts no color
     start_import()
-    prebaked = read_ibl(options.ibl, spheres, options.env_scale) if options.ibl is not None else None
+    textured = textured or {}
+    # the prefiltered levels every roughness of the textures reads, too
+    planned = spheres + [material.with_changes(roughness=r) for material, textures in textured.values()
+                         for r in textures.roughness_values(material)]
+    prebaked = read_ibl(options.ibl, planned, options.env_scale) if options.ibl is not None else None
     environment = _environment(options, prebaked)
     modes = ["fast", "reference"] if options.compare else [options.mode]
     lighting = None
     if "fast" in modes:
-        lighting = prebaked if prebaked is not None else prefilter_for_preview(environment, options.size, spheres)
+        lighting = prebaked if prebaked is not None else prefilter_for_preview(environment, options.size, planned)
     dfg = DfgTable.on_demand(DFG_PREVIEW_SIZE, cloth=any(uses_cloth_dfg(m) for m in spheres),
                              quality=DFG_PREVIEW_QUALITY)
     inputs = [shading_inputs(m) for m in spheres]
@@ -286,9 +293,11 @@ def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int
         settings.mode = current
         with stage(progress, current, options.size * len(inputs)) as advance:  # rows of the cells
             images[current] = render_preview(inputs, settings, environment, dfg,
-                                             lighting if current == "fast" else None, progress=advance)
+                                             lighting if current == "fast" else None, progress=advance,
+                                             textured=textured)
     if options.compare:
-        images["reference"], settings.spp = _refine_reference(images, inputs, settings, environment, dfg, progress)
+        images["reference"], settings.spp = _refine_reference(images, inputs, settings, environment, dfg, progress,
+                                                              textured)
     sh = lighting.sh_coefficients if lighting is not None else sh_irradiance(environment)
     return images, settings.spp, sh, sun
 
@@ -301,7 +310,7 @@ def _noise_and_error(images: dict[str, PreviewImage]) -> tuple[float, float]:
     return noise, error
 
 
-def _refine_reference(images, inputs, settings: PreviewSettings, environment, dfg, progress):
+def _refine_reference(images, inputs, settings: PreviewSettings, environment, dfg, progress, textured=None):
     """The reference of --compare with enough samples that its noise is below a third of the
     error it measures: 4x the samples at a time, up to COMPARE_MAX_FACTOR x the requested count
     (and COMPARE_MAX_SPP); returns the image and the samples per pixel it used."""
@@ -315,7 +324,7 @@ def _refine_reference(images, inputs, settings: PreviewSettings, environment, df
         spp *= 4
         settings.mode, settings.spp = "reference", spp
         with stage(progress, f"reference, {spp} spp", settings.cell * len(inputs)) as advance:
-            reference = render_preview(inputs, settings, environment, dfg, None, progress=advance)
+            reference = render_preview(inputs, settings, environment, dfg, None, progress=advance, textured=textured)
 
 
 def _compare_metrics(images: dict[str, PreviewImage], mask: np.ndarray, spp: int) -> dict:
@@ -435,11 +444,16 @@ def _check_memory(options: PreviewOptions, spheres: int, columns: int) -> None:
 def preview(options: PreviewOptions, progress: Progress | None = None) -> PreviewResult:
     """Render, expose and write a preview (progress in rows of the cells, per mode)."""
     options.check()
-    loaded = load_materials(options.materials)
-    spheres, columns, labels = sphere_materials([m for _, m in loaded], options.grid,
-                                                [m.name or name for name, m in loaded])
+    loaded = load_sphere_sources(options.materials, options.gltf_materials)
+    if options.materials and not loaded:
+        raise InputError("the glTF assets given have no materials")
+    spheres, columns, labels = sphere_materials([m for _, m, _ in loaded], options.grid,
+                                                [m.name or name for name, m, _ in loaded])
     _check_memory(options, len(spheres), columns)
-    images, reference_spp, sh, sun = _render_modes(options, spheres, columns, progress)
+    per_source = len(spheres) // max(len(loaded), 1)  # the sweeps' spheres of each source, in order
+    textured = {i: (sphere, loaded[i // per_source][2]) for i, sphere in enumerate(spheres)
+                if loaded and loaded[i // per_source][2] is not None}
+    images, reference_spp, sh, sun = _render_modes(options, spheres, columns, progress, textured)
     ev100 = choose_ev100(sh, sun, options.ev100, options.camera)
     metrics = _compare_metrics(images, images["fast"].sphere_mask, reference_spp) if options.compare else None
     result = PreviewResult(images, options.mode, ev100, len(spheres), metrics=metrics,

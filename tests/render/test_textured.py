@@ -1,0 +1,123 @@
+"""Textured spheres: the uv mapping and glTF's tangent-space convention worked out by hand,
+a uniform texture shading exactly as the constant it stands for, a Lambert sphere under a white
+furnace showing its texture's albedo, and textured pixels through both integrators."""
+
+import numpy as np
+import pytest
+
+from pbrtool.ibl import dfg, procedural
+from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.irradiance import sh_irradiance
+from pbrtool.ibl.prefilter import prefilter_levels
+from pbrtool.material.derived import shading_inputs
+from pbrtool.material.schema import Material
+from pbrtool.render.camera import intersect_unit_sphere, primary_rays
+from pbrtool.render.model import DfgTable
+from pbrtool.render.preview import PreviewSettings, render_preview
+from pbrtool.render.split_sum import IblLighting
+from pbrtool.render.textured import (
+    ROUGHNESS_STEPS,
+    SphereTextures,
+    linear_texels,
+    perturbed_normals,
+    sample,
+    sphere_uv,
+    texel_groups,
+)
+
+DFG = DfgTable(dfg.bake(32, cloth=True))
+STUDIO = procedural.studio(64, 32)
+
+
+def lighting(image):
+    env = Environment("latlong", image)
+    result = prefilter_levels(env, 16, 5)
+    return IblLighting(result.levels, result.roughness, sh_irradiance(env))
+
+
+def render(materials, textured, mode="fast", image=STUDIO, cell=24, spp=16):
+    settings = PreviewSettings(cell=cell, columns=len(materials), mode=mode, spp=spp)
+    ibl = lighting(image) if mode == "fast" else None
+    return render_preview([shading_inputs(m) for m in materials], settings, image, DFG, ibl, textured=textured)
+
+
+def test_uv_of_known_normals():
+    # n = (sin t sin p, cos t, sin t cos p), u = p / 2pi, v = t / pi: +z is (0, 0.5), +x (0.25, 0.5), +y the pole
+    n = np.array([[0, 0, 1.0], [1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0], [-1.0, 0, 0]])
+    assert sphere_uv(n) == pytest.approx(np.array([[0, 0.5], [0.25, 0.5], [0.5, 0.5], [0, 0], [0.75, 0.5]]))
+
+
+def test_normal_map_follows_gltf_tangent_space():
+    n = np.array([[0.0, 0.0, 1.0]])
+    uv = sphere_uv(n)
+    # +X of the map is the tangent (increasing u, here +x); +Y is towards the image's top, the north pole
+    for encoded, expected in (((1.0, 0.5, 0.5), (1, 0, 0)), ((0.5, 1.0, 0.5), (0, 1, 0)), ((0.5, 0.5, 1.0), (0, 0, 1))):
+        texture = np.full((4, 8, 3), encoded, np.float32)
+        assert perturbed_normals(n, uv, SphereTextures(normal=texture))[0] == pytest.approx(expected, abs=1e-6)
+    half = np.full((4, 8, 3), (0.75, 0.5, 0.5), np.float32)  # (0.5, 0, 0) before normalizing, with z = 0
+    tilted = perturbed_normals(n, uv, SphereTextures(normal=half, normal_scale=1.0))[0]
+    assert tilted == pytest.approx((1, 0, 0), abs=1e-6)
+
+
+def test_bilinear_lookup_wraps_in_u_and_clamps_in_v():
+    texture = np.arange(8, dtype=np.float32).reshape(2, 4, 1)  # rows [0 1 2 3], [4 5 6 7]
+    uv = np.array([[0.0, 0.25], [1.0 / 8, 0.25], [0.5, 1.0], [0.5, 0.0]])
+    # u = 0 lies halfway between the last and the first texel of the row (it wraps)
+    assert sample(texture, uv)[:, 0] == pytest.approx([1.5, 0.0, 5.5, 1.5])
+
+
+def test_srgb_decoding_of_eight_bit_texels():
+    codes = np.array([[[0, 128, 255]]], np.uint8)
+    expected = [0.0, ((128 / 255 + 0.055) / 1.055) ** 2.4, 1.0]  # IEC 61966-2-1
+    assert linear_texels(codes, srgb=True)[0, 0] == pytest.approx(expected, abs=1e-6)
+    assert linear_texels(codes, srgb=False)[0, 0] == pytest.approx([0, 128 / 255, 1], abs=1e-6)
+
+
+@pytest.mark.parametrize("mode", ["fast", "reference"])
+def test_a_uniform_texture_shades_as_its_constant(mode):
+    """baseColor 0.5 x a texture of 0.6, metallic 1 x 0.25, roughness 32/63 x 1 is the constant
+    material (0.3, 0.25, 32/63): the same pixels, the same samples."""
+    step = 32 / (ROUGHNESS_STEPS - 1)
+    textured = Material.model_validate({"baseColor": {"linear": [0.5, 0.5, 0.5]}, "metallic": 1.0, "roughness": step})
+    constant = Material.model_validate({"baseColor": {"linear": [0.3, 0.3, 0.3]}, "metallic": 0.25, "roughness": step})
+    mr = np.zeros((4, 4, 3), np.float32)
+    mr[..., 1], mr[..., 2] = 1.0, 0.25
+    textures = SphereTextures(base=np.full((4, 4, 3), 0.6, np.float32), metallic_roughness=mr)
+    got = render([textured], {0: (textured, textures)}, mode).radiance
+    want = render([constant], {}, mode).radiance
+    if mode == "fast":
+        assert np.allclose(got, want, rtol=1e-5, atol=1e-6)
+    else:  # the groups' seeds differ from the constant sphere's: equal within the noise
+        mask = np.any(want > 0, axis=-1)
+        assert abs(got[mask].mean() - want[mask].mean()) < 0.02 * want[mask].mean()
+
+
+@pytest.mark.parametrize("mode", ["fast", "reference"])
+def test_an_unlit_sphere_shows_its_texture_where_the_uv_says(mode):
+    """An unlit sphere emits its base color: the texture's left half (u < 0.5, 0.2) and right half
+    (0.8), at the pixels whose uv (worked out from their normals) falls there."""
+    white = procedural.uniform(32, 16)
+    material = Material.model_validate({"shadingModel": "unlit", "baseColor": {"linear": [1, 1, 1]}})
+    base = np.full((8, 16, 3), 0.2, np.float32)
+    base[:, 8:] = 0.8
+    image = render([material], {0: (material, SphereTextures(base=base))}, mode, image=white, cell=32).radiance
+    hits = intersect_unit_sphere(*primary_rays(32, 32))
+    u = sphere_uv(hits.normal)[:, 0]
+    radiance = image[hits.mask][:, 1]
+    texel = 1 / 16  # away from the seams, where the bilinear lookup blends the halves
+    left = (u > texel) & (u < 0.5 - texel)
+    right = (u > 0.5 + texel) & (u < 1 - texel)
+    assert left.sum() > 50 and right.sum() > 50
+    assert radiance[left] == pytest.approx(0.2, rel=1e-6) and radiance[right] == pytest.approx(0.8, rel=1e-6)
+
+
+def test_roughness_groups_are_the_rounded_texel_roughness():
+    material = Material.model_validate({"roughness": 1.0})
+    mr = np.zeros((1, 4, 3), np.float32)
+    mr[0, :, 1] = [0.0, 0.25, 0.5, 1.0]
+    uv = np.array([[(i + 0.5) / 4, 0.5] for i in range(4)])
+    groups = texel_groups(material, SphereTextures(metallic_roughness=mr), uv)
+    got = [(float(g.material.roughness), list(g.rows)) for g in groups]
+    expected = [(round(r * 63) / 63, [i]) for i, r in enumerate([0.0, 0.25, 0.5, 1.0])]
+    assert [rows for _, rows in got] == [rows for _, rows in expected]
+    assert [r for r, _ in got] == pytest.approx([r for r, _ in expected])
