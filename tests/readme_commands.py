@@ -3,7 +3,8 @@
 Every line of every ```sh block of README.md is a command a user may type. `readme_commands`
 returns them in order (comments stripped); `make_workspace` builds the folder they run in: the
 shipped material library, the procedural maps the examples name (`studio.exr`, `sky.exr`,
-`sky.hdr`) and the small material files the lint examples name (`wet_rock.json`, `shot42/`).
+`sky.hdr`), the small material files the lint examples name (`wet_rock.json`, `shot42/`) and
+Khronos' BoxTextured.glb from tests/data/gltf.
 Commands that install or run the test suite itself are not re-run by the tests.
 """
 
@@ -51,6 +52,7 @@ def make_workspace(folder: Path, run) -> None:
     """The documented setup: materials/, the maps, wet_rock.json and shot42/ (run(cmd) runs a
     shell command in `folder` and returns its CompletedProcess)."""
     shutil.copytree(ROOT / "materials", folder / "materials")
+    shutil.copy(ROOT / "tests" / "data" / "gltf" / "BoxTextured.glb", folder / "BoxTextured.glb")
     (folder / "wet_rock.json").write_text(
         '{"name": "wet rock", "baseColor": "#3a3a38", "metallic": 0.3, "roughness": 0.2}\n')
     (folder / "shot42").mkdir()

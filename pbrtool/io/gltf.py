@@ -36,7 +36,13 @@ MAX_ASSET_BYTES = 1 << 30  # a .glb with its textures; far beyond a material lib
 
 
 class GltfError(InputError):
-    """A glTF file that cannot be read (the container, not its materials)."""
+    """A glTF file that cannot be read (the container, not its materials); `reason` is the
+    message without the file's name, `line` and `column` where in the JSON (1, 1 if nowhere)."""
+
+    def __init__(self, path, reason: str, line: int = 1, column: int = 1):
+        where = f"{path}:{line}:{column}" if (line, column) != (1, 1) else f"{path}"
+        super().__init__(f"{where}: {reason}")
+        self.reason, self.line, self.column = reason, line, column
 
 
 def is_gltf_path(path: str | Path) -> bool:
@@ -65,11 +71,11 @@ class GltfAsset:
             return self._buffers[index]
         buffers = self._list("buffers")
         if not 0 <= index < len(buffers) or not isinstance(buffers[index], dict):
-            raise GltfError(f"{self.path}: buffer {index} does not exist")
+            raise GltfError(self.path, f"buffer {index} does not exist")
         uri = buffers[index].get("uri")
         if uri is None:
             if index != 0 or self.binary is None:
-                raise GltfError(f"{self.path}: buffer {index} has no uri and there is no GLB binary chunk")
+                raise GltfError(self.path, f"buffer {index} has no uri and there is no GLB binary chunk")
             data = self.binary
         else:
             data = self._uri_bytes(str(uri), f"buffer {index}")
@@ -80,23 +86,23 @@ class GltfAsset:
         if uri.startswith("data:"):
             header, _, payload = uri.partition(",")
             if not header.endswith(";base64"):
-                raise GltfError(f"{self.path}: {what}'s data URI is not base64 encoded")
+                raise GltfError(self.path, f"{what}'s data URI is not base64 encoded")
             try:
                 return base64.b64decode(payload, validate=True)
             except (binascii.Error, ValueError):
-                raise GltfError(f"{self.path}: {what}'s data URI is not valid base64") from None
+                raise GltfError(self.path, f"{what}'s data URI is not valid base64") from None
         target = self.path.parent / unquote(uri)
         try:
             return read_input(str(target), MAX_ASSET_BYTES)
         except OSError as error:
             reason = error.strerror or error
-            raise GltfError(f"{self.path}: {what} is {target}, which cannot be read: {reason}") from None
+            raise GltfError(self.path, f"{what} is {target}, which cannot be read: {reason}") from None
 
     def image_bytes(self, index: int) -> tuple[bytes, str]:
         """The encoded bytes of image `index` and a file suffix for its format ('.png', '.jpg')."""
         images = self._list("images")
         if not 0 <= index < len(images) or not isinstance(images[index], dict):
-            raise GltfError(f"{self.path}: image {index} does not exist")
+            raise GltfError(self.path, f"image {index} does not exist")
         image = images[index]
         mime = str(image.get("mimeType", ""))
         if "uri" in image:
@@ -108,7 +114,7 @@ class GltfAsset:
         elif "bufferView" in image:
             data, suffix = self.buffer_view(image["bufferView"]), ""
         else:
-            raise GltfError(f"{self.path}: image {index} has neither a uri nor a bufferView")
+            raise GltfError(self.path, f"image {index} has neither a uri nor a bufferView")
         suffix = suffix or {"image/png": ".png", "image/jpeg": ".jpg", "image/webp": ".webp",
                             "image/ktx2": ".ktx2"}.get(mime, ".png")
         return data, suffix
@@ -116,22 +122,22 @@ class GltfAsset:
     def buffer_view(self, index) -> bytes:
         views = self._list("bufferViews")
         if not isinstance(index, int) or not 0 <= index < len(views) or not isinstance(views[index], dict):
-            raise GltfError(f"{self.path}: bufferView {index} does not exist")
+            raise GltfError(self.path, f"bufferView {index} does not exist")
         view = views[index]
         data = self._buffer(int(view.get("buffer", -1)))
         start, length = int(view.get("byteOffset", 0)), int(view.get("byteLength", -1))
         if start < 0 or length < 0 or start + length > len(data):
-            raise GltfError(f"{self.path}: bufferView {index} lies outside its buffer")
+            raise GltfError(self.path, f"bufferView {index} lies outside its buffer")
         return data[start:start + length]
 
     def texture_image(self, texture_index) -> int:
         """The image a texture samples (its `source`)."""
         textures = self._list("textures")
         if not isinstance(texture_index, int) or not 0 <= texture_index < len(textures):
-            raise GltfError(f"{self.path}: texture {texture_index} does not exist")
+            raise GltfError(self.path, f"texture {texture_index} does not exist")
         source = textures[texture_index].get("source") if isinstance(textures[texture_index], dict) else None
         if not isinstance(source, int):
-            raise GltfError(f"{self.path}: texture {texture_index} has no image source pbrtool can read "
+            raise GltfError(self.path, f"texture {texture_index} has no image source pbrtool can read "
                             "(KHR_texture_basisu and EXT_texture_webp sources are not read)")
         return source
 
@@ -147,23 +153,23 @@ def texture_texels(asset: GltfAsset, texture_index) -> np.ndarray:
         try:
             return read_texture(target)
         except OSError as error:
-            raise GltfError(f"{asset.path}: image {image}: {error.strerror or error}") from None
+            raise GltfError(asset.path, f"image {image}: {error.strerror or error}") from None
 
 
 def _glb_json_text(path: Path, data: bytes) -> str:
     """The JSON chunk of a .glb (spec 4.4.3: the first chunk, type 'JSON')."""
     if len(data) < 20:
-        raise GltfError(f"{path}: not a GLB file: {len(data)} bytes, shorter than its 20-byte header")
+        raise GltfError(path, f"not a GLB file: {len(data)} bytes, shorter than its 20-byte header")
     _, version, length = struct.unpack_from("<4sII", data)
     if version != 2:
-        raise GltfError(f"{path}: GLB version {version}; pbrtool reads glTF 2.0")
+        raise GltfError(path, f"GLB version {version}; pbrtool reads glTF 2.0")
     chunk_length, chunk_type = struct.unpack_from("<I4s", data, 12)
     if chunk_type != b"JSON" or 20 + chunk_length > len(data) or length > len(data):
-        raise GltfError(f"{path}: damaged GLB: its first chunk is not a complete JSON chunk")
+        raise GltfError(path, "damaged GLB: its first chunk is not a complete JSON chunk")
     try:
         return data[20:20 + chunk_length].decode("utf-8")
     except UnicodeDecodeError:
-        raise GltfError(f"{path}: damaged GLB: its JSON chunk is not UTF-8") from None
+        raise GltfError(path, "damaged GLB: its JSON chunk is not UTF-8") from None
 
 
 def read_gltf(path: str | Path) -> GltfAsset:
@@ -172,7 +178,7 @@ def read_gltf(path: str | Path) -> GltfAsset:
     try:
         data = read_input(str(path), MAX_ASSET_BYTES)
     except OSError as error:
-        raise GltfError(f"{path}: cannot read it: {error.strerror or error}") from None
+        raise GltfError(path, f"cannot read it: {error.strerror or error}") from None
     binary = None
     if data[:4] == GLB_MAGIC:
         text = _glb_json_text(path, data)
@@ -181,21 +187,24 @@ def read_gltf(path: str | Path) -> GltfAsset:
                 warnings.simplefilter("ignore")  # unknown chunk types: pbrtool needs only JSON and BIN
                 binary = pygltflib.GLTF2.load_from_bytes(data).binary_blob()
         except Exception as error:  # noqa: BLE001 - pygltflib raises anything for damaged input
-            raise GltfError(f"{path}: damaged GLB: {error}") from None
+            raise GltfError(path, f"damaged GLB: {error}") from None
     else:
         try:
             text = data.decode("utf-8-sig")
         except UnicodeDecodeError:
-            raise GltfError(f"{path}: neither a GLB file nor UTF-8 glTF JSON") from None
+            raise GltfError(path, "neither a GLB file nor UTF-8 glTF JSON") from None
     try:
         document = parse_json(text)
     except JsonSyntaxError as error:
-        raise GltfError(f"{path}:{error.line}:{error.column}: not valid glTF JSON: {error.message}") from None
+        stripped = text.lstrip()
+        if stripped.startswith("<"):
+            raise GltfError(path, "it is an HTML or XML page, not glTF (a failed download?)") from None
+        raise GltfError(path, f"not valid glTF JSON: {error.message}", error.line, error.column) from None
     if not isinstance(document.value, dict):
-        raise GltfError(f"{path}: a glTF document is a JSON object")
+        raise GltfError(path, "a glTF document is a JSON object")
     version = document.value.get("asset", {}).get("version") if isinstance(document.value.get("asset"), dict) else None
     if not isinstance(version, str) or not version.startswith("2."):
-        raise GltfError(f"{path}: asset.version is {version!r}; pbrtool reads glTF 2.0 (\"2.0\")")
+        raise GltfError(path, f"asset.version is {version!r}; pbrtool reads glTF 2.0 (\"2.0\")")
     return GltfAsset(path, document, binary)
 
 
@@ -203,7 +212,7 @@ def _mime(file: Path) -> str:
     suffix = Path(file).suffix.lower()
     mime = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}.get(suffix)
     if mime is None:
-        raise GltfError(f"{file}: a glTF image is PNG or JPEG; convert the texture first")
+        raise GltfError(file, "a glTF image is PNG or JPEG; convert the texture first")
     return mime
 
 
@@ -241,7 +250,7 @@ def write_sphere_gltf(target: Path, material: dict, images: list[tuple[Path, str
             try:
                 data = read_input(str(file), MAX_ASSET_BYTES)
             except OSError as error:
-                raise GltfError(f"{file}: cannot read the texture: {error.strerror or error}") from None
+                raise GltfError(file, f"cannot read the texture: {error.strerror or error}") from None
             image_objects.append(pygltflib.Image(bufferView=len(blobs), mimeType=_mime(file)))
             blobs.append(data + b"\0" * (-len(data) % 4))
         else:

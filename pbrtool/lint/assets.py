@@ -54,7 +54,7 @@ def _texture_from_gltf(asset: GltfAsset, texture: int) -> np.ndarray:
     try:
         return texture_texels(asset, texture)
     except GltfError as error:
-        raise _TextureProblem(str(error).split(": ", 1)[-1]) from None
+        raise _TextureProblem(error.reason) from None
 
 
 def _finding(item, config: LintConfig, position, pointer: str, message: str, fix: str, counts=None) -> Finding:
@@ -174,8 +174,8 @@ def lint_gltf(path: str, config: LintConfig) -> FileReport:
     try:
         asset = read_gltf(path)
     except GltfError as error:
-        report.findings.append(Finding("PBR107", "invalid-gltf", "error", "", 1, 1,
-                                       str(error).removeprefix(f"{path}: "), "export the asset again as glTF 2.0"))
+        report.findings.append(Finding("PBR107", "invalid-gltf", "error", "", error.line, error.column, error.reason,
+                                       "export the asset again as glTF 2.0"))
         return report
     for mapped in map_materials(asset.json):
         for pointer, message in mapped.problems:

@@ -29,6 +29,7 @@ def rock(tmp_path):
     return tmp_path
 
 
+@pytest.mark.slow
 def test_lint_a_glb_with_heatmaps(rock):
     result = run_pbrtool("lint", "rock.glb", "--heatmap", "maps", "--format", "json", cwd=rock)
     assert result.returncode == 0, result.stderr  # warnings only
@@ -41,6 +42,7 @@ def test_lint_a_glb_with_heatmaps(rock):
     assert tuple(heat[5, 3]) == (255, 0, 0) and tuple(heat[5, 20]) == (63, 63, 63)
 
 
+@pytest.mark.slow
 def test_texel_tolerance_on_the_command_line_and_in_pyproject(rock):
     assert "PBR221" not in run_pbrtool("lint", "rock.glb", "--texel-tolerance", "30%", cwd=rock).stdout
     (rock / "pyproject.toml").write_text('[tool.pbrtool.lint]\ntexel-tolerance = "30%"\n')
@@ -50,6 +52,7 @@ def test_texel_tolerance_on_the_command_line_and_in_pyproject(rock):
     assert bad.returncode == 2 and "is not a share" in bad.stderr and "Traceback" not in bad.stderr
 
 
+@pytest.mark.slow
 def test_lint_a_folder_finds_gltf_and_glb(rock):
     (rock / "sub").mkdir()
     (rock / "sub" / "a.gltf").write_text(json.dumps({"asset": {"version": "2.0"}, "materials": [
@@ -59,6 +62,7 @@ def test_lint_a_folder_finds_gltf_and_glb(rock):
     assert "2 files linted" in result.stdout
 
 
+@pytest.mark.slow
 def test_preview_a_glb_material_by_name(rock):
     result = run_pbrtool("preview", "rock.glb", "--material", "rock", "--size", "32", "-o", "rock.exr", cwd=rock)
     assert result.returncode == 0, result.stderr
@@ -70,6 +74,7 @@ def test_preview_a_glb_material_by_name(rock):
     assert missing.returncode == 2 and "no glTF material named 'marble'" in missing.stderr
 
 
+@pytest.mark.slow
 def test_a_textured_pbrtool_material(rock):
     png_bytes(np.full((4, 4, 3), 10, np.uint8), rock, "dark.png")
     (rock / "m.json").write_text(json.dumps({"baseColor": [1, 1, 1], "baseColorTexture": "dark.png"}))

@@ -40,6 +40,7 @@ def accessor(document, blob, index):
     return values.reshape(acc["count"], width)
 
 
+@pytest.mark.slow
 def test_json_to_glb_and_back_keeps_the_shared_values(tmp_path):
     (tmp_path / "coated.json").write_text(json.dumps(SHARED))
     first = run_pbrtool("convert", "coated.json", "-o", "coated.glb", cwd=tmp_path)
@@ -54,6 +55,7 @@ def test_json_to_glb_and_back_keeps_the_shared_values(tmp_path):
         assert getattr(again, name) == pytest.approx(getattr(original, name), abs=1e-6), name
 
 
+@pytest.mark.slow
 def test_reflectance_travels_as_an_ior(tmp_path):
     (tmp_path / "plastic.json").write_text(json.dumps({"baseColor": [0.5, 0.5, 0.5], "reflectance": 0.35}))
     assert run_pbrtool("convert", "plastic.json", "-o", "plastic.gltf", cwd=tmp_path).returncode == 0
@@ -65,6 +67,7 @@ def test_reflectance_travels_as_an_ior(tmp_path):
     assert ((back["ior"] - 1) / (back["ior"] + 1)) ** 2 == pytest.approx(f0)
 
 
+@pytest.mark.slow
 def test_the_glb_is_a_sphere_with_its_textures(tmp_path):
     texels = np.zeros((8, 8, 3), np.uint8)
     texels[..., 1] = 128

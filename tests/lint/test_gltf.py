@@ -34,7 +34,8 @@ def test_metallic_defaults_to_one_as_in_gltf(tmp_path):
     ({"pbrMetallicRoughness": {"metallicFactor": 0.0}, "extensions": {"KHR_materials_ior": {"ior": 1.2}}},
      "PBR204", "/materials/0/extensions/KHR_materials_ior/ior"),
     # specular 0.3 of f0 4 %: f0 1.2 %, reflectance sqrt(0.012 / 0.16) = 0.27 < 0.35
-    ({"pbrMetallicRoughness": {"metallicFactor": 0.0}, "extensions": {"KHR_materials_specular": {"specularFactor": 0.3}}},
+    ({"pbrMetallicRoughness": {"metallicFactor": 0.0},
+      "extensions": {"KHR_materials_specular": {"specularFactor": 0.3}}},
      "PBR204", "/materials/0/extensions/KHR_materials_specular"),
     ({"pbrMetallicRoughness": {"metallicFactor": 0.0},
       "extensions": {"KHR_materials_clearcoat": {"clearcoatFactor": 0.5, "clearcoatRoughnessFactor": 0.2}}},
