@@ -114,7 +114,7 @@ def lint_material_textures(path: str, loaded: LoadedMaterial, config: LintConfig
     _drop_textured(report, set(textures), lambda p: p)
     if "baseColorTexture" in textures or "metallicRoughnessTexture" in textures:
         inputs = TexelInputs(textures.get("baseColorTexture"), textures.get("metallicRoughnessTexture"),
-                             base_factor=material.baseColor.linear(), metallic_factor=material.metallic,
+                             base_factor=material.baseColor.linear(), metallic_factor=material.metallic_factor,
                              roughness_factor=material.roughness, alpha_mode="BLEND",
                              shading_model=material.shadingModel)
         pointers = {k: f"/{k}" for k in ("baseColorTexture", "metallicRoughnessTexture") if k in textures}

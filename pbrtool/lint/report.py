@@ -90,6 +90,7 @@ def format_sarif(reports: list[FileReport]) -> str:
                     },
                     "logicalLocations": [{"fullyQualifiedName": f.pointer or "/", "kind": "member"}],
                 }],
+                **({"properties": {"texels": f.counts}} if f.counts else {}),
             })
     document = {
         "$schema": SARIF_SCHEMA,

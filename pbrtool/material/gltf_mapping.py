@@ -91,6 +91,9 @@ def _texture(material: GltfMaterial, info, pointer: str) -> None:
         return
     key = pointer.rsplit("/", 1)[-1]
     scale = _number(info.get("scale", info.get("strength", 1.0)), 1.0)
+    if key == "occlusionTexture" and not 0.0 <= scale <= 1.0:
+        material.problems.append((pointer + "/strength", f"occlusionTexture.strength is {scale:g}; glTF keeps it "
+                                                         "in [0, 1] (gltfio: occlusion = 1 + strength (texel - 1))"))
     material.textures[key] = TextureRef(info["index"], pointer, int(_number(info.get("texCoord", 0), 0)), float(scale))
 
 
@@ -214,7 +217,7 @@ def to_gltf_material(material: Material, textures: dict[str, int]) -> tuple[dict
     if material.name:
         out["name"] = material.name
     pbr = {"baseColorFactor": [*material.baseColor.rec709(), 1.0],
-           "metallicFactor": material.metallic, "roughnessFactor": material.roughness}
+           "metallicFactor": material.metallic_factor, "roughnessFactor": material.roughness}
     extensions: dict = {}
     if material.shadingModel == "unlit":
         extensions["KHR_materials_unlit"] = {}

@@ -158,6 +158,14 @@ class Material(BaseModel):
         """A copy with some properties changed, validated like a file (ValidationError if not)."""
         return Material.model_validate({**self.model_dump(exclude_unset=True), **changes})
 
+    @property
+    def metallic_factor(self) -> float:
+        """What multiplies the metallic texture's B: `metallic` where given, else 1 when there is a
+        metallicRoughnessTexture (glTF's default factor, so that the texture's values are used)."""
+        if self.metallicRoughnessTexture is not None and not self.is_set("metallic"):
+            return 1.0
+        return self.metallic
+
     def is_set(self, name: str) -> bool:
         """Whether the file gave this property (as opposed to taking the default)."""
         return name in self.model_fields_set

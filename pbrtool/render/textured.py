@@ -114,7 +114,7 @@ def texel_groups(material: Material, textures: SphereTextures, uv: NDArray,
     base = np.broadcast_to(np.asarray(material.baseColor.linear()), (len(uv), 3))
     if textures.base is not None:
         base = np.clip(base * sample(textures.base, uv)[:, :3], 0.0, 1.0)
-    metallic = np.full(len(uv), material.metallic)
+    metallic = np.full(len(uv), material.metallic_factor)
     roughness = np.full(len(uv), material.roughness)
     if textures.metallic_roughness is not None:
         mr = sample(textures.metallic_roughness, uv)

@@ -8,6 +8,7 @@ import pytest
 
 from pbrtool.lint.assets import lint_gltf
 from pbrtool.lint.config import LintConfig
+from pbrtool.lint.engine import lint_bytes
 from pbrtool.material.gltf_mapping import map_materials
 from tests.gltf_files import data_uri, embed_images_in_glb, glb_bytes, png_bytes
 
@@ -162,3 +163,27 @@ def test_a_missing_or_broken_texture_is_an_error(tmp_path):
     assert [f.pointer for f in found] == ["/materials/0/pbrMetallicRoughness/baseColorTexture",
                                           "/materials/0/pbrMetallicRoughness/metallicRoughnessTexture"]
     assert "missing.png" in found[0].message
+
+
+def test_an_occlusion_strength_outside_its_range_is_named(tmp_path):
+    path = tmp_path / "ao.gltf"
+    path.write_text(json.dumps(asset([{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1],
+                                                                "metallicFactor": 0},
+                                       "occlusionTexture": {"index": 0, "strength": 2}}])))
+    found = [f for f in findings(path) if f.rule == "PBR107"]
+    assert [f.pointer for f in found] == ["/materials/0/occlusionTexture/strength"]
+
+
+def test_a_pbrtool_metallic_texture_is_used_at_full_strength(tmp_path):
+    # with a metallicRoughnessTexture and no metallic, the factor is 1 (glTF's), not the constant default 0
+    png_bytes(np.full((4, 4, 3), 100, np.uint8), tmp_path, "grey.png")
+    metal = np.zeros((4, 4, 3), np.uint8)
+    metal[..., 1:] = 255
+    png_bytes(metal, tmp_path, "metal.png")
+    document = {"baseColor": [1, 1, 1], "baseColorTexture": "grey.png", "metallicRoughnessTexture": "metal.png"}
+    path = tmp_path / "m.json"
+    rules = {f.rule for f in lint_bytes(str(path), json.dumps(document).encode(), LintConfig()).findings}
+    assert rules == {"PBR223"}  # a dark metal (luma 100)
+    document["metallic"] = 0.0
+    rules = {f.rule for f in lint_bytes(str(path), json.dumps(document).encode(), LintConfig()).findings}
+    assert rules == set()  # told metallic 0: a dielectric of 100 sRGB, which is fine
