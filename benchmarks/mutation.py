@@ -3,6 +3,7 @@
     python benchmarks/mutation.py                      # every mutant (hours on 2 cores)
     python benchmarks/mutation.py --sample 40          # 40 random mutants per module, with a 95 % interval
     python benchmarks/mutation.py --report             # print the last run's figures again
+    python benchmarks/mutation.py --only render.textured   # the mutants of one module or function
 
 It runs mutmut (configured in pyproject.toml, [tool.mutmut]: the modules of issue 12, the in-process
 tests of the fast lane) in a copy of the repository under build/mutation/, so the checkout is never
@@ -28,7 +29,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 WORK = ROOT / "build" / "mutation"
 EQUIVALENT = ROOT / "tests" / "mutation_equivalent.txt"
-MODULES = ["pbrtool/shading", "pbrtool/ibl", "pbrtool/render", "pbrtool/material/derived.py", "pbrtool/lint/rules.py"]
+MODULES = ["pbrtool/shading", "pbrtool/ibl", "pbrtool/render", "pbrtool/material/derived.py", "pbrtool/lint/rules.py",
+           # issue 14's kernels: texel statistics, texture rules, the glTF mapping, color conversion
+           "pbrtool/lint/texels.py", "pbrtool/lint/texel_rules.py", "pbrtool/material/gltf_mapping.py",
+           "pbrtool/material/color.py"]
 KILLED = {1, 3}  # a test failed (mutmut's exit codes)
 TIMEOUT = {24, -24, 152, 255, 36}  # past 3x the tests' usual CPU time plus 10 s: a hang, counted as killed
 SURVIVED = {0}
@@ -79,7 +83,10 @@ MODULE_TESTS = {"pbrtool/shading": ["tests/shading", "tests/render/test_physics.
                 "pbrtool/ibl": ["tests/ibl", "tests/io/test_ktx.py"],
                 "pbrtool/render": ["tests/render", "tests/cli/test_preview.py"],
                 "pbrtool/material/derived.py": ["tests/material/test_derived.py", "tests/scene"],
-                "pbrtool/lint/rules.py": ["tests/lint", "tests/cli/test_lint.py"]}
+                "pbrtool/lint/rules.py": ["tests/lint", "tests/cli/test_lint.py"],
+                "pbrtool/lint/texels.py": ["tests/lint"], "pbrtool/lint/texel_rules.py": ["tests/lint"],
+                "pbrtool/material/gltf_mapping.py": ["tests/lint", "tests/material"],
+                "pbrtool/material/color.py": ["tests/material", "tests/lint"]}
 
 
 def recheck_survivors(limit: float = 600.0) -> None:
@@ -177,6 +184,8 @@ def main() -> int:
     parser.add_argument("--sample", type=int, default=0, help="mutants per module, chosen at random (0: all)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--jobs", type=int, default=None, help="mutmut's workers (default: every core)")
+    parser.add_argument("--only", action="append", default=[], metavar="TEXT",
+                        help="only mutants whose name holds TEXT (e.g. render.textured); repeatable")
     parser.add_argument("--report", action="store_true", help="print the last run's results only")
     parser.add_argument("--recheck", action="store_true",
                         help="run the last run's survivors against the current tests, then report")
@@ -196,7 +205,7 @@ def main() -> int:
     if not results():
         print(prepare.stdout[-3000:], prepare.stderr[-3000:])
         return 2
-    names = sorted(results())
+    names = sorted(n for n in results() if not args.only or any(text in n for text in args.only))
     if args.sample:
         by_module = defaultdict(list)
         for name in names:

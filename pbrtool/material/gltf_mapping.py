@@ -71,6 +71,8 @@ class GltfMaterial:
     def gltf_pointer(self, pbrtool_pointer: str) -> str:
         """A pbrtool pointer ('/baseColor', '/anisotropyDirection/2') in glTF terms."""
         head, _, rest = pbrtool_pointer.lstrip("/").partition("/")
+        if rest == "linear" or rest.startswith("linear/"):  # the mapping's color form: glTF's factor itself
+            rest = rest.removeprefix("linear").lstrip("/")
         base = self.pointers.get(head, self.pointer)
         return base + ("/" + rest if rest and base != self.pointer else "")
 

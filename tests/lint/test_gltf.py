@@ -187,3 +187,11 @@ def test_a_pbrtool_metallic_texture_is_used_at_full_strength(tmp_path):
     document["metallic"] = 0.0
     rules = {f.rule for f in lint_bytes(str(path), json.dumps(document).encode(), LintConfig()).findings}
     assert rules == set()  # told metallic 0: a dielectric of 100 sRGB, which is fine
+
+
+def test_a_bad_color_component_points_at_the_gltf_factor(tmp_path):
+    path = tmp_path / "neg.gltf"
+    path.write_text(json.dumps(asset([{"pbrMetallicRoughness": {"baseColorFactor": [0.5, -0.5, 0.5, 1]}}]), indent=1))
+    (found,) = findings(path)
+    assert (found.rule, found.pointer) == ("PBR103", "/materials/0/pbrMetallicRoughness/baseColorFactor/1")
+    assert "-0.5" in path.read_text().splitlines()[found.line - 1]

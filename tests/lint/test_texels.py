@@ -139,3 +139,37 @@ def test_heatmap_colors_at_known_texels():
     assert tuple(base_map[3, 3]) == (grey, grey, grey)  # an honest texel: the texture, grey, dimmed
     assert tuple(mr_map[5, 5]) == HEAT_YELLOW and tuple(mr_map[6, 6]) == HEAT_RED
     assert tuple(mr_map[3, 3]) == (0, 0, 0)  # metallic 0: black
+
+
+def test_a_non_square_metallic_texture_is_read_at_the_nearest_texel():
+    base = np.full((8, 16, 3), 100, np.uint8)
+    mr = np.zeros((2, 4, 3), np.uint8)
+    mr[..., 1] = 200  # rough
+    mr[1, 3, 2] = 255  # bottom right eighth: metal
+    counts = texel_counts(TexelInputs(base, mr))
+    expected = np.zeros((8, 16), bool)
+    expected[4:, 12:] = True
+    assert np.array_equal(counts.masks["metal-dark"], expected)
+    maps = heatmaps(TexelInputs(base, mr), counts)
+    assert maps["metallicRoughnessTexture"].shape == (8, 16, 3)  # drawn in the base texture's grid
+    assert tuple(maps["metallicRoughnessTexture"][7, 15]) == (127, 127, 127)  # metallic 1, dimmed
+    assert tuple(maps["metallicRoughnessTexture"][0, 0]) == (0, 0, 0)
+
+
+def test_float_textures_at_the_thresholds():
+    base = np.full((1, 3, 3), 0.5, np.float32)
+    base[0, 2] = -0.25  # an EXR may hold negatives: read as 0
+    mr = np.zeros((1, 3, 3), np.float32)
+    mr[0, 0, 2] = 0.5  # metallic exactly 0.5 is a metal
+    counts = texel_counts(TexelInputs(base, mr))
+    assert counts.masks["metal-dark"].tolist() == [[True, False, False]]  # luma 128 < 170
+    assert counts.masks["dark"].tolist() == [[False, False, True]]
+
+
+def test_the_backdrop_of_an_rgba_texture_ignores_its_alpha():
+    base = np.zeros((2, 2, 4), np.uint8)
+    base[..., :3] = 200
+    base[..., 3] = 0
+    inputs = TexelInputs(base, None, alpha_mode="OPAQUE")
+    grey = int(200 / 255 * 127)
+    assert tuple(heatmaps(inputs, texel_counts(inputs))["baseColorTexture"][0, 0]) == (grey, grey, grey)
