@@ -18,12 +18,17 @@ def subject(flagged: dict, tolerance=0.01, pointers=POINTERS, shape=(10, 10)):
     return TexelSubject(TexelCounts(shape, shape[0] * shape[1], masks), pointers, tolerance, 0.045)
 
 
-CASES = [  # rule, mask, its texture's pointer, words of the message, words of the fix
-    ("PBR221", "dark", "/b", "are dielectric with a channel darker than 50 sRGB (strict)", "at least 50 sRGB"),
-    ("PBR222", "bright", "/b", "are dielectric with a channel brighter than 240 sRGB", "at most 240 sRGB"),
-    ("PBR223", "metal-dark", "/b", "are metal (metallic >= 0.5) with a luma below 170 sRGB", "170-255 sRGB"),
-    ("PBR224", "transition", "/mr", "have metallic between 0.1 and 0.9", "paint metallic 0 or 1"),
-    ("PBR225", "smooth", "/mr", "have roughness below the desktop renderer's clamp 0.045", "at least 0.045"),
+CASES = [  # rule, mask, its texture's pointer, words of the message, the fix
+    ("PBR221", "dark", "/b", "are dielectric with a channel darker than 50 sRGB (strict)",
+     "lift those texels to at least 50 sRGB, or mark them metal in the metallic texture"),
+    ("PBR222", "bright", "/b", "are dielectric with a channel brighter than 240 sRGB",
+     "lower those texels to at most 240 sRGB"),
+    ("PBR223", "metal-dark", "/b", "are metal (metallic >= 0.5) with a luma below 170 sRGB",
+     "use measured metal colors (170-255 sRGB), or metallic 0 where it is dirt or oxide"),
+    ("PBR224", "transition", "/mr", "have metallic between 0.1 and 0.9 (neither metal nor not)",
+     "paint metallic 0 or 1; in between only along the edges of rust or dirt"),
+    ("PBR225", "smooth", "/mr", "have roughness below the desktop renderer's clamp 0.045",
+     "raise roughness to at least 0.045 to see what the renderer shows"),
 ]
 
 
@@ -37,7 +42,8 @@ def test_each_rule_fires_above_its_tolerance(rule_id, mask, pointer, says, fix):
     (hit,) = hits(rule_id, subject({mask: (slice(2, 4), slice(5, 8))}))  # 6 of 100 texels
     assert hit.pointer == pointer
     assert hit.message.startswith("6.0 % of the covered texels (6 of 100) " + says)
-    assert "more than the 1 % tolerance; worst region x 5-7, y 2-3 (6 texels)" in hit.message and fix in hit.fix
+    assert hit.message.endswith("more than the 1 % tolerance; worst region x 5-7, y 2-3 (6 texels)")
+    assert hit.fix == fix
     assert hits(rule_id, subject({mask: (slice(2, 4), slice(5, 8))}, tolerance=0.06)) == []  # at it: quiet
     assert hits(rule_id, subject({})) == []
 
@@ -60,3 +66,10 @@ def test_the_profile_and_target_are_in_the_words():
     s.counts.masks["smooth"][:5, :5] = True
     (hit,) = hits("PBR225", s, Context(target="mobile"))
     assert "the mobile renderer's clamp 0.089" in hit.message
+
+
+def test_each_rule_picks_its_own_texture_whatever_the_order():
+    reversed_pointers = {"metallicRoughnessTexture": "/mr", "baseColorTexture": "/b"}
+    for rule_id, mask, pointer, _, _ in CASES:
+        (hit,) = hits(rule_id, subject({mask: (slice(0, 5), slice(0, 5))}, pointers=reversed_pointers))
+        assert hit.pointer == pointer, rule_id

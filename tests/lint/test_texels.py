@@ -173,3 +173,23 @@ def test_the_backdrop_of_an_rgba_texture_ignores_its_alpha():
     inputs = TexelInputs(base, None, alpha_mode="OPAQUE")
     grey = int(200 / 255 * 127)
     assert tuple(heatmaps(inputs, texel_counts(inputs))["baseColorTexture"][0, 0]) == (grey, grey, grey)
+
+
+def test_alpha_factor_scales_the_texture_alpha():
+    base = np.full((2, 2, 4), 20, np.uint8)
+    base[..., 3] = 255
+    counts = texel_counts(TexelInputs(base, None, alpha_factor=0.5, alpha_mode="MASK", alpha_cutoff=0.6,
+                                      metallic_factor=0.0))
+    assert counts.covered == 0  # 1 x 0.5 < 0.6
+    counts = texel_counts(TexelInputs(base, None, alpha_factor=0.7, alpha_mode="MASK", alpha_cutoff=0.6,
+                                      metallic_factor=0.0))
+    assert counts.covered == 4
+
+
+def test_float_metallic_at_the_transition_edges():
+    base = np.full((1, 4, 3), 0.9, np.float32)
+    mr = np.zeros((1, 4, 3), np.float32)
+    mr[0, :, 1] = 1.0
+    mr[0, :, 2] = [0.1, 0.1001, 0.8999, 0.9]
+    counts = texel_counts(TexelInputs(base, mr))
+    assert counts.masks["transition"].tolist() == [[False, True, True, False]]

@@ -83,6 +83,8 @@ def test_gold_is_loaded_and_clamped_not_refused():
     material = load_material(json.dumps({"baseColor": {"linear": [1.059, 0.773, 0.307]}, "metallic": 1})).material
     assert material.baseColor.linear() == pytest.approx((1.0, 0.773, 0.307))
     assert material.baseColor.gamut_excess() == pytest.approx(0.059)
+    inside = load_material(json.dumps({"baseColor": {"linear": [0.2, 0.5, 0.9]}})).material.baseColor
+    assert inside.gamut_excess() == 0.0
     report = lint_bytes("gold.json", json.dumps({"baseColor": {"acescg": [0.929, 0.788, 0.374]}, "metallic": 1,
                                                  "roughness": 0.3}).encode(), LintConfig())
     (finding,) = report.findings

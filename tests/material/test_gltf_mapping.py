@@ -92,21 +92,41 @@ def test_pointers_of_mapped_properties():
     assert mapped.gltf_pointer("/ior") == "/materials/0/extensions/KHR_materials_ior/ior"
     sheen = "/materials/0/extensions/KHR_materials_sheen/sheenColorFactor"
     assert mapped.gltf_pointer("/sheenColor/linear/1") == sheen + "/1" and mapped.gltf_pointer("/sheenColor") == sheen
+    assert mapped.gltf_pointer("/sheenRoughness") == "/materials/0/extensions/KHR_materials_sheen/sheenRoughnessFactor"
     assert mapped.gltf_pointer("/anisotropy") == "/materials/0"  # not in the glTF: the material itself
     assert mapped.values["metallic"] == 1.0 and mapped.name == "material 0" and "name" not in mapped.values
 
 
-@pytest.mark.parametrize("entry, problem", [
-    ({"pbrMetallicRoughness": 3}, "/materials/0/pbrMetallicRoughness"),
-    ({"extensions": []}, "/materials/0/extensions"),
+@pytest.mark.parametrize("entry, problem, says", [
+    ({"pbrMetallicRoughness": 3}, "/materials/0/pbrMetallicRoughness", "pbrMetallicRoughness is not an object"),
+    ({"extensions": []}, "/materials/0/extensions", "extensions is not an object"),
     ({"pbrMetallicRoughness": {"baseColorTexture": {"index": "0"}}},
-     "/materials/0/pbrMetallicRoughness/baseColorTexture"),
+     "/materials/0/pbrMetallicRoughness/baseColorTexture", 'a textureInfo needs an integer "index"'),
     ({"extensions": {"KHR_materials_specular": {"specularColorFactor": [1, 1]}}},
-     "/materials/0/extensions/KHR_materials_specular/specularColorFactor"),
+     "/materials/0/extensions/KHR_materials_specular/specularColorFactor", "not three numbers"),
 ])
-def test_malformed_materials_are_problems_with_pointers(entry, problem):
+def test_malformed_materials_are_problems_with_pointers(entry, problem, says):
     (mapped,) = map_materials({"materials": [entry]})
-    assert [pointer for pointer, _ in mapped.problems] == [problem]
+    assert [pointer for pointer, _ in mapped.problems] == [problem] and says in mapped.problems[0][1]
+
+
+def test_specular_with_a_malformed_base_color_or_ior():
+    (short, low) = map_materials({"materials": [
+        {"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5], "metallicFactor": 0.5},
+         "extensions": {"KHR_materials_specular": {"specularFactor": 1.0}}},
+        {"pbrMetallicRoughness": {"metallicFactor": 0.0},
+         "extensions": {"KHR_materials_ior": {"ior": 0.5}, "KHR_materials_specular": {"specularFactor": 1.0}}}]})
+    # a base color that is not three numbers counts as white; an IOR below 1 as glTF's 1.5 (f0 4 %)
+    assert short.specular[0] == pytest.approx([0.5 + 0.5 * 0.04] * 3)
+    assert low.specular[0] == pytest.approx([0.04] * 3)
+
+
+def test_unlit_drops_every_lit_only_property():
+    (mapped,) = map_materials({"materials": [{"extensions": {
+        "KHR_materials_unlit": {}, "KHR_materials_clearcoat": {"clearcoatFactor": 1, "clearcoatRoughnessFactor": 0.2},
+        "KHR_materials_sheen": {"sheenColorFactor": [1, 1, 1], "sheenRoughnessFactor": 0.5},
+        "KHR_materials_ior": {"ior": 1.4}}}]})
+    assert set(mapped.values) == {"baseColor", "shadingModel"}
 
 
 def test_alpha_modes_and_a_material_that_is_not_an_object():
@@ -119,3 +139,4 @@ def test_alpha_modes_and_a_material_that_is_not_an_object():
     assert odd.alpha_mode == "OPAQUE"
     (broken,) = map_materials({"materials": [7]})
     assert broken.values == {} and broken.problems == [("/materials/0", "a material is a JSON object")]
+    assert broken.name == "material 0"

@@ -66,6 +66,31 @@ def test_bilinear_lookup_wraps_in_u_and_clamps_in_v():
     assert sample(texture, uv)[:, 0] == pytest.approx([1.5, 0.0, 5.5, 1.5])
 
 
+def test_bilinear_lookup_between_rows():
+    texture = np.arange(3, dtype=np.float32).reshape(3, 1, 1)  # rows 0, 1, 2
+    # v = 0.75 is y = 1.75: between rows 1 and 2
+    assert sample(texture, np.array([[0.5, 0.75], [0.5, 0.5]]))[:, 0] == pytest.approx([1.75, 1.0])
+
+
+def test_float_texels_are_clamped_and_decoded_only_when_srgb():
+    values = np.array([[[-0.5, 0.5, 2.0]]], np.float32)
+    assert linear_texels(values, srgb=False)[0, 0] == pytest.approx([0.0, 0.5, 1.0])
+    assert linear_texels(values, srgb=True)[0, 0] == pytest.approx([0.0, ((0.5 + 0.055) / 1.055) ** 2.4, 1.0])
+
+
+def test_cloth_and_unlit_groups():
+    uv = np.array([[0.5, 0.5]])
+    base = SphereTextures(base=np.full((2, 2, 3), 0.25, np.float32))
+    (cloth,) = texel_groups(Material.model_validate({"shadingModel": "cloth", "baseColor": {"linear": [1, 1, 1]}}),
+                            base, uv)
+    assert cloth.f0[0] == pytest.approx([0.5] * 3) and cloth.diffuse[0] == pytest.approx([0.25] * 3)  # sqrt(base)
+    sheen = Material.model_validate({"shadingModel": "cloth", "baseColor": {"linear": [1, 1, 1]},
+                                     "sheenColor": {"linear": [0.1, 0.2, 0.3]}})
+    assert texel_groups(sheen, base, uv)[0].f0[0] == pytest.approx([0.1, 0.2, 0.3])
+    (unlit,) = texel_groups(Material.model_validate({"shadingModel": "unlit"}), base, uv)
+    assert unlit.f0[0] == pytest.approx([0, 0, 0]) and unlit.diffuse[0] == pytest.approx([0.25] * 3)
+
+
 def test_srgb_decoding_of_eight_bit_texels():
     codes = np.array([[[0, 128, 255]]], np.uint8)
     expected = [0.0, ((128 / 255 + 0.055) / 1.055) ** 2.4, 1.0]  # IEC 61966-2-1
