@@ -46,6 +46,8 @@ def _power_of_two(ctx, param, value):
               help="Turn the input environment about +Y first.")
 @click.option("--sh", "sh_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write 9 RGB SH irradiance coefficients (JSON).")
+@click.option("--sh-only", is_flag=True, help="Only project the SH to the --sh file: no prefiltering, no -o output "
+              "(a diffuse-only light in a fraction of the time).")
 @click.option("--irradiance", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the diffuse irradiance E/pi as a 32 x 32 cube map.")
 @click.option("--sanitize", is_flag=True, help="Replace NaN, infinite and negative input pixels with 0 (negatives "
@@ -57,7 +59,7 @@ def _power_of_two(ctx, param, value):
 @quiet_option
 @json_option
 def prefilter(environment, output, output_format, pixel_format, no_mirror, size, levels, quality, layout,
-              rotate, sh_path, irradiance, sanitize, ldr, half, clamp, quiet, as_json):
+              rotate, sh_path, sh_only, irradiance, sanitize, ldr, half, clamp, quiet, as_json):
     """Prefilter an HDR environment for split-sum image-based lighting.
 
     Reads a lat-long (2:1, OpenEXR convention) or cube (1:6 strip) EXR or Radiance .hdr map and
@@ -72,13 +74,14 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
       pbrtool prefilter sky.exr --layout latlong --rotate 90 -o sky_ll.exr
       pbrtool prefilter sky.exr --format ktx -o sky_ibl      (for Filament: gltf_viewer --ibl sky_ibl)
       pbrtool prefilter sky.exr --format ktx2 --irradiance sky_lambertian.ktx2
+      pbrtool prefilter sky.exr --sh-only --sh sky_sh.json
     """
     default = {"exr": f"{environment.stem}_ibl.exr", "ktx": environment.stem, "ktx2": f"{environment.stem}_ibl.ktx2"}
     settings = PrefilterSettings(size=size, levels=levels, quality=quality, layout=layout,
                                  rotate=rotate, sanitize=sanitize, ldr=ldr, half=half, clamp=clamp,
                                  output=output or Path(default[output_format]), sh_path=sh_path,
                                  irradiance_path=irradiance, output_format=output_format, pixel_format=pixel_format,
-                                 mirror=not no_mirror, command=invocation())
+                                 mirror=not no_mirror, command=invocation(), sh_only=sh_only)
     start = time.perf_counter()
     result = prefilter_job(environment, settings, progress=progress_factory(quiet or as_json))
     if as_json:
@@ -94,6 +97,9 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
         return
     if result.replaced:
         click.echo(f"sanitized {result.replaced} pixels of {environment} (NaN, infinite or negative -> 0)", err=True)
+    if sh_only:
+        click.echo(f"wrote {result.files[0]} (9 RGB SH irradiance coefficients; {time.perf_counter() - start:.2f} s)")
+        return
     shape = result.levels[0].shape
     if output_format == "exr":
         what = f"{layout}, level 0 {shape[1]}x{shape[1] * 6 if layout == 'cube' else shape[0]}"

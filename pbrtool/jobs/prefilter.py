@@ -59,6 +59,7 @@ class PrefilterSettings:
     output_format: str = "exr"  # exr (OpenEXR envmap), ktx (Filament's IBL folder), ktx2 (glTF viewers)
     pixel_format: str | None = None  # ktx: r11f_g11f_b10f (default), rgb16f, rgba16f, rgb32f; ktx2: rgba16f, rgba32f
     mirror: bool = True  # ktx/ktx2: False flips x, as cmgen --no-mirror
+    sh_only: bool = False  # only project the SH (to sh_path): no level is computed or written
 
     @property
     def texel_format(self) -> str | None:
@@ -82,7 +83,10 @@ class PrefilterSettings:
             raise UsageError(f"{self.level_count} levels need a face of at least {2 ** (self.level_count - 1)}",
                              option="--levels")
         self._check_format()
-        targets = [t for t in (self.output, self.sh_path, self.irradiance_path) if t is not None]
+        if self.sh_only and (self.sh_path is None or self.irradiance_path is not None):
+            raise UsageError("--sh-only writes only the SH: give --sh FILE, and no --irradiance", option="--sh-only")
+        outputs = (self.sh_path,) if self.sh_only else (self.output, self.sh_path, self.irradiance_path)
+        targets = [t for t in outputs if t is not None]
         for target in targets:
             if source is not None and Path(target).resolve() == Path(source).resolve():
                 raise UsageError(f"{target} is the input; choose another output name")
@@ -256,15 +260,31 @@ def prefilter_environment(env: Environment, settings: PrefilterSettings, source_
     return result
 
 
+def project_sh(env: Environment, settings: PrefilterSettings, source_name: str, replaced: int = 0) -> PrefilterResult:
+    """The SH path: the irradiance SH of every source texel, written to settings.sh_path; no level
+    is computed (the same coefficients the full path writes)."""
+    coefficients = sh_irradiance(env)
+    result = PrefilterResult([], np.zeros(0), coefficients, 0, [], replaced)
+    with output_errors():
+        write_sh_json(settings.sh_path, coefficients, settings.command_line(source_name) + " --sh-only")
+    result.files.append(settings.sh_path)
+    return result
+
+
 def prefilter(source: Path, settings: PrefilterSettings,
               progress: Progress | None = None) -> PrefilterResult:
-    """Read an environment file (lat-long or cube, EXR or HDR) and prefilter it."""
+    """Read an environment file (lat-long or cube, EXR or HDR) and prefilter it (with
+    settings.sh_only, only project its SH)."""
     source = Path(source)
     settings.check(source)
     if not source.is_file():
         raise InputError(f"{source}: " + ("not a regular file (a folder, device or FIFO); name an environment map"
                                            if source.exists() else "no such file"))
     env, found = read_source_file(source, settings.rotate, settings.sanitize, settings.ldr)
+    if settings.sh_only:
+        result = project_sh(env, settings, source.name, found.replaced)
+        result.note = found.note(source)
+        return result
     result = prefilter_environment(env, settings, source.name, progress, replaced=found.replaced,
                                    inputs=inputs_record([("environment", source)]))
     result.note = found.note(source)

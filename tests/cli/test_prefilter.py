@@ -10,7 +10,7 @@ from click.testing import CliRunner
 from pbrtool.cli.main import main
 from pbrtool.ibl import envmap, procedural
 from pbrtool.io.images import read_attributes, read_image, write_exr
-from tests.common import write_raw_exr
+from tests.common import DATA, run_pbrtool, write_raw_exr
 
 
 def run(*args):
@@ -154,3 +154,20 @@ def test_never_overwrites_the_input(sky):
 
 def test_missing_input_is_a_usage_error(tmp_path):
     assert run(str(tmp_path / "none.exr")).exit_code == 2
+
+
+def test_sh_only_writes_the_full_paths_coefficients_and_nothing_else(tmp_path):
+    """On a captured map (OpenEXR's KernerEnvLatLong, a copy in tests/data): --sh-only projects the
+    same SH as a prefilter run, and writes no level."""
+    source = DATA / "KernerEnvLatLong.exr"
+    full = run_pbrtool("prefilter", source, "--size", "16", "--levels", "1", "--sh", "full.json", "-o", "x.exr",
+                       cwd=tmp_path)
+    only = run_pbrtool("prefilter", source, "--sh-only", "--sh", "only.json", cwd=tmp_path)
+    assert full.returncode == 0 and only.returncode == 0, only.stderr
+    assert "9 RGB SH irradiance coefficients" in only.stdout
+    coefficients = [json.loads((tmp_path / f).read_text())["coefficients"] for f in ("full.json", "only.json")]
+    assert coefficients[0] == coefficients[1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["full.json", "only.json", "x.exr"]
+    for args in (["--sh-only"], ["--sh-only", "--sh", "a.json", "--irradiance", "i.exr"]):
+        refused = run_pbrtool("prefilter", source, *args, cwd=tmp_path)
+        assert refused.returncode == 2 and "--sh-only writes only the SH" in refused.stderr
