@@ -57,6 +57,17 @@ def _texture_from_gltf(asset: GltfAsset, texture: int) -> np.ndarray:
         raise _TextureProblem(error.reason) from None
 
 
+def _image_extension(asset: GltfAsset, texture) -> str | None:
+    """The extension a texture's only image source comes from (KHR_texture_basisu,
+    EXT_texture_webp, ...), where it has no core PNG or JPEG source."""
+    textures = asset.json.get("textures", [])
+    entry = textures[texture] if isinstance(texture, int) and 0 <= texture < len(textures) else None
+    if not isinstance(entry, dict) or isinstance(entry.get("source"), int):
+        return None
+    extensions = entry.get("extensions")
+    return next(iter(extensions)) if isinstance(extensions, dict) and extensions else None
+
+
 def _finding(item, config: LintConfig, position, pointer: str, message: str, fix: str, counts=None) -> Finding:
     line, column = position(pointer)
     return Finding(item.id, item.name, config.severity_of(item) if not item.is_schema else "error", pointer, line,
@@ -147,6 +158,15 @@ def _gltf_textures(report: FileReport, mapped: GltfMaterial, material: Material,
     for slot in ("baseColorTexture", "metallicRoughnessTexture", "normalTexture", "emissiveTexture"):
         ref = mapped.textures.get(slot)
         if ref is None:
+            continue
+        extension = _image_extension(asset, ref.texture)
+        if extension is not None:  # KTX2 (Basis Universal) or WebP: a valid asset, its texels unread here
+            item = ASSET_RULES["unsupported-extension"]
+            if config.enabled(item):
+                report.findings.append(_finding(item, config, asset.document.position, ref.pointer,
+                                                f"{mapped.name}: {slot} is a {extension} image, which pbrtool "
+                                                "does not decode: its texels were not checked",
+                                                "check a PNG or JPEG export of the texture"))
             continue
         try:
             textures[slot] = _texture_from_gltf(asset, ref.texture)

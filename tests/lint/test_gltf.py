@@ -195,3 +195,14 @@ def test_a_bad_color_component_points_at_the_gltf_factor(tmp_path):
     (found,) = findings(path)
     assert (found.rule, found.pointer) == ("PBR103", "/materials/0/pbrMetallicRoughness/baseColorFactor/1")
     assert "-0.5" in path.read_text().splitlines()[found.line - 1]
+
+
+def test_a_ktx2_texture_is_not_checked_and_says_so(tmp_path):
+    document = asset([{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1], "metallicFactor": 0,
+                                                "baseColorTexture": {"index": 0}}}],
+                     textures=[{"extensions": {"KHR_texture_basisu": {"source": 0}}}],
+                     images=[{"uri": "base.ktx2", "mimeType": "image/ktx2"}], extensionsUsed=["KHR_texture_basisu"])
+    (tmp_path / "k.gltf").write_text(json.dumps(document))
+    (found,) = findings(tmp_path / "k.gltf")
+    assert (found.rule, found.severity) == ("PBR213", "info") and "KHR_texture_basisu image" in found.message
+    assert found.pointer == "/materials/0/pbrMetallicRoughness/baseColorTexture"
