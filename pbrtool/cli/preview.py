@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import time
 from pathlib import Path
 
@@ -102,6 +103,9 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
               help="Reference mode: samples per pixel (--spp is the same option).")
 @click.option("--seed", type=click.IntRange(0, None), default=0, show_default=True,
               help="Reference mode: the same seed gives the same image.")
+@click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
+              help="Reference mode: processes to shade with [default: every core]; the image is the same "
+                   "whatever N.")
 @click.option("--compare", is_flag=True, help="Render both modes; write the error image and print RMSE, max, PSNR.")
 @click.option("--ibl", type=click.Path(exists=True, path_type=Path), default=None,
               help="Prebaked light: a cube from pbrtool prefilter (OpenEXR, KTX2), or a Filament IBL folder "
@@ -145,6 +149,7 @@ def preview(
     mode,
     spp,
     seed,
+    jobs,
     compare,
     ibl,
     sun,
@@ -194,6 +199,7 @@ def preview(
         camera=_camera(aperture, shutter, iso),
         energy_compensation=not no_energy_compensation,
         diffuse=diffuse,
+        jobs=jobs or os.cpu_count() or 1,
         output=output,
         png=png,
         write_png=not no_png,

@@ -75,6 +75,7 @@ class PreviewOptions:
     camera: tuple[float, float, float] | None = None  # aperture, shutter (s), ISO
     energy_compensation: bool = True
     diffuse: str = "lambert"
+    jobs: int = 1  # reference mode: worker processes (the same bytes for any count)
     output: Path | None = Path("preview.exr")  # None: render only
     png: Path | None = None  # None: the output name with .png
     write_png: bool = True
@@ -287,7 +288,7 @@ def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int
         sun = make_sun(options.sun, options.sun_lux, options.sun_kelvin)
     settings = PreviewSettings(cell=options.size, columns=columns, fov_deg=options.fov, mode=options.mode,
                                spp=options.spp, seed=options.seed, energy_compensation=options.energy_compensation,
-                               diffuse_model=options.diffuse, sun=sun, alpha=options.alpha)
+                               diffuse_model=options.diffuse, sun=sun, alpha=options.alpha, jobs=options.jobs)
     images = {}
     for current in modes:
         settings.mode = current

@@ -5,12 +5,14 @@ float32 images.
 
 from __future__ import annotations
 
+import multiprocessing
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
+from pbrtool.colour_science import colour
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment
 from pbrtool.material.derived import ShadingInputs, shading_inputs
@@ -39,6 +41,7 @@ class PreviewSettings:
     diffuse_model: str = "lambert"
     sun: Sun | None = None
     alpha: bool = False
+    jobs: int = 1  # reference mode: worker processes
 
 
 @dataclass
@@ -108,6 +111,65 @@ def _shade_textured(material: Material, textures: SphereTextures, hits, settings
     return out, error
 
 
+REFERENCE_BLOCKS = 8  # reference mode shades a cell in at least this many row blocks: tasks for the workers
+
+
+@dataclass
+class _Scene:
+    """What shading one sphere needs; module state in forked workers (no pickling)."""
+
+    models: list
+    textured: dict
+    settings: PreviewSettings
+    ibl: IblLighting | None
+    sampler: EnvironmentSampler | None
+    dfg: DfgTable
+
+
+_WORKER_SCENE: _Scene | None = None
+
+
+def _shade_sphere(scene: _Scene, index: int, hits, seed: tuple, report=None):
+    """(radiance, standard error) of sphere `index` at the visible pixels of `hits`."""
+    settings = scene.settings
+    reference = settings.mode == "reference"
+    if index in scene.textured:
+        material, textures = scene.textured[index]
+        return _shade_textured(material, textures, hits, settings, scene.ibl, scene.sampler, scene.dfg, seed,
+                               report if reference else None)
+    return _shade_cell(scene.models[index], hits, settings, scene.ibl, scene.sampler, seed,
+                       report if reference else None)
+
+
+def _band_hits(settings: PreviewSettings, band: slice):
+    return intersect_unit_sphere(*primary_rays(settings.cell, settings.cell, settings.fov_deg, band))
+
+
+def _worker_task(task: tuple) -> tuple:
+    """One sphere's rows in a worker process (the scene inherited by fork)."""
+    block, top, bottom, index = task
+    scene = _WORKER_SCENE
+    hits = _band_hits(scene.settings, slice(top, bottom))
+    if not hits.mask.any():
+        return task, None, None
+    shaded, error = _shade_sphere(scene, index, hits, (scene.settings.seed, index, block))
+    return task, shaded, error
+
+
+def _parallel_tiles(scene: _Scene, tasks: list[tuple], jobs: int):
+    """Yield (task, radiance, error) for every task, shaded by `jobs` forked workers; the results
+    are those of the serial loop (the same seeds, the same pixels), in any completion order."""
+    global _WORKER_SCENE
+    _WORKER_SCENE = scene
+    colour()  # a thread still importing colour-science would leave the children its import lock
+    context = multiprocessing.get_context("fork")
+    try:
+        with context.Pool(jobs) as pool:
+            yield from pool.imap_unordered(_worker_task, tasks)
+    finally:
+        _WORKER_SCENE = None
+
+
 def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, environment: NDArray | Environment,
                    dfg: DfgTable, ibl: IblLighting | None = None,
                    progress: Callable[[int], None] | None = None,
@@ -115,8 +177,10 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
     """Render spheres in a grid (row-major, `settings.columns` wide) under an environment (a
     lat-long image, or an Environment of either layout): the background, and in reference mode
     the light (a cube is resampled to lat-long for the sampler). Cells are shaded in blocks of
-    rows of about BLOCK_PIXELS pixels, which bounds memory at any size. `textured` gives, by
-    sphere index, the material and textures of the spheres that have textures."""
+    rows of about BLOCK_PIXELS pixels (reference mode: at least REFERENCE_BLOCKS a cell), which
+    bounds memory at any size. `textured` gives, by sphere index, the material and textures of
+    the spheres that have textures. With settings.jobs > 1, reference mode shades the blocks in
+    that many processes, to the same bytes (each block's seed is its own, whoever shades it)."""
     textured = textured or {}
     if isinstance(environment, np.ndarray):
         environment = Environment("latlong", environment)
@@ -129,37 +193,46 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
     error = np.zeros_like(radiance) if reference else None
     sampler = _reference_sampler(environment) if reference else None
     models = [SurfaceModel(inputs, dfg, settings.energy_compensation, settings.diffuse_model) for inputs in materials]
+    scene = _Scene(models, textured, settings, ibl, sampler, dfg)
     step = max(1, BLOCK_PIXELS // cell)
-    for block, top in enumerate(range(0, cell, step)):
-        band = slice(top, min(top + step, cell))
-        hits = intersect_unit_sphere(*primary_rays(cell, cell, settings.fov_deg, band))
+    if reference:
+        step = max(1, min(step, -(-cell // REFERENCE_BLOCKS)))
+    blocks = [(block, top, min(top + step, cell)) for block, top in enumerate(range(0, cell, step))]
+
+    def place(index, top, bottom):
+        r, c = divmod(index, columns)
+        return slice(r * cell + top, r * cell + bottom), slice(c * cell, (c + 1) * cell)
+
+    for _, top, bottom in blocks:  # the background and coverage of every cell
+        hits = _band_hits(settings, slice(top, bottom))
         background = np.zeros(hits.mask.shape + (3,), np.float32)
         if not settings.alpha:  # only where no sphere covers it
             background[~hits.mask] = environment.lookup(hits.background[~hits.mask])
-        for index, model in enumerate(models):
-            tile = background.copy()
-            tile_error = np.zeros_like(tile) if reference else None
-            rows = band.stop - band.start
-            report = None if progress is None else (lambda share, rows=rows: progress(rows * share))
+        for index in range(len(models)):
+            radiance[place(index, top, bottom)] = background
+            alpha[place(index, top, bottom)] = hits.mask
+    tasks = [(block, top, bottom, index) for block, top, bottom in blocks for index in range(len(models))]
+    if reference and settings.jobs > 1 and len(tasks) > 1:
+        for (_, top, bottom, index), shaded, cell_error in _parallel_tiles(scene, tasks, settings.jobs):
+            if shaded is not None:
+                where = place(index, top, bottom)
+                mask = alpha[where] > 0
+                radiance[where][mask] = shaded
+                error[where][mask] = cell_error
+            if progress is not None:
+                progress(bottom - top)
+    else:
+        for block, top, bottom, index in tasks:
+            hits = _band_hits(settings, slice(top, bottom))
+            report = None if progress is None else (lambda share, rows=bottom - top: progress(rows * share))
             if hits.mask.any():
-                seed = (settings.seed, index, block)
-                if index in textured:
-                    material, textures = textured[index]
-                    tile[hits.mask], cell_error = _shade_textured(material, textures, hits, settings, ibl, sampler,
-                                                                  dfg, seed, report if reference else None)
-                else:
-                    tile[hits.mask], cell_error = _shade_cell(model, hits, settings, ibl, sampler, seed,
-                                                              report if reference else None)
+                shaded, cell_error = _shade_sphere(scene, index, hits, (settings.seed, index, block), report)
+                where = place(index, top, bottom)
+                radiance[where][hits.mask] = shaded
                 if reference:
-                    tile_error[hits.mask] = cell_error
+                    error[where][hits.mask] = cell_error
             if progress is not None and not (reference and hits.mask.any()):
-                progress(rows)  # rows of this sphere's cell done
-            r, c = divmod(index, columns)
-            place = (slice(r * cell + band.start, r * cell + band.stop), slice(c * cell, (c + 1) * cell))
-            radiance[place] = tile
-            alpha[place] = hits.mask
-            if reference:
-                error[place] = tile_error
+                progress(bottom - top)  # rows of this sphere's cell done
     covered = alpha if settings.alpha else np.ones_like(alpha)
     return PreviewImage(radiance, covered, error, alpha > 0)
 

@@ -1,4 +1,5 @@
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -6,6 +7,7 @@ from click.testing import CliRunner
 
 from pbrtool.cli.main import main
 from pbrtool.io.images import read_attributes, read_image
+from tests.common import DATA, MATERIALS, ROOT, run_pbrtool
 
 
 def run(*args):
@@ -190,3 +192,20 @@ def test_read_ibl_without_pbrtool_sh_projects_level_zero(here):
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     assert np.allclose(sh.evaluate(lighting.sh_coefficients, d), 1.5, rtol=2e-3)
     assert np.allclose(lighting.levels[4], 1.5)
+
+
+@pytest.mark.slow
+def test_reference_mode_gives_the_same_image_on_one_or_two_workers(tmp_path):
+    """--jobs 1 and --jobs 2 on a captured map (KernerEnvLatLong), with a textured glTF material and
+    a constant one: the same pixels and standard errors, to the byte (only the recorded command differs)."""
+    shutil.copy(ROOT / "tests" / "data" / "gltf" / "BoxTextured.glb", tmp_path / "box.glb")
+    images = {}
+    for jobs in (1, 2):
+        result = run_pbrtool("preview", "box.glb", MATERIALS / "gold.json", "--env", DATA / "KernerEnvLatLong.exr",
+                             "--mode", "reference", "--spp", "8", "--size", "48", "--jobs", jobs,
+                             "-o", f"r{jobs}.exr", cwd=tmp_path)
+        assert result.returncode == 0, result.stderr
+        images[jobs] = [read_image(tmp_path / name)[0].tobytes() for name in (f"r{jobs}.exr", f"r{jobs}_stderr.exr")]
+    assert images[1] == images[2]
+    attributes = [read_attributes(tmp_path / f"r{jobs}.exr") for jobs in (1, 2)]
+    assert attributes[0]["pbrtool:command"] != attributes[1]["pbrtool:command"]
