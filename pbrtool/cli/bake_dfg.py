@@ -7,7 +7,8 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import echo_json, invocation, json_option, progress_factory, quiet_option
+from pbrtool.cli.options import echo_json, invocation, json_option, quiet_option
+from pbrtool.cli.progress import progress_factory
 from pbrtool.jobs.dfg import DFG_FORMATS, DfgSettings, default_output
 from pbrtool.jobs.dfg import bake_dfg as bake_dfg_job
 

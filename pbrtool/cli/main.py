@@ -14,6 +14,10 @@ import threading
 
 import click
 
+# pydantic looks for plugins through every installed package's entry points at its first model;
+# pbrtool uses none, and the look costs `pbrtool lint` a tenth of its start-up
+os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+
 from pbrtool import __version__
 from pbrtool.cli.options import as_click_error
 from pbrtool.errors import PbrtoolError

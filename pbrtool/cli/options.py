@@ -5,19 +5,15 @@ from __future__ import annotations
 import json
 import math
 import shlex
-import shutil
 import sys
-from contextlib import contextmanager
 from pathlib import Path
 
 import click
-from tqdm import tqdm
 
 from pbrtool import __version__
 from pbrtool.errors import PbrtoolError, UsageError
 
-__all__ = ["CommandError", "as_click_error", "progress_factory", "quiet_option", "json_option", "echo_json",
-           "invocation", "say",
+__all__ = ["CommandError", "as_click_error", "quiet_option", "json_option", "echo_json", "invocation",
            "FiniteFloat", "finite"]
 
 
@@ -34,34 +30,6 @@ def as_click_error(error: PbrtoolError) -> click.ClickException:
     if isinstance(error, UsageError) and error.option:
         return click.BadParameter(str(error), param_hint=error.option)
     return CommandError(str(error), error.exit_code)
-
-
-@contextmanager
-def _bar(label: str, total: int):
-    size = shutil.get_terminal_size((80, 24))  # a terminal that reports no size (0 x 0): 80 x 24
-    with tqdm(total=total, desc=label, file=sys.stderr, leave=False, ncols=size.columns or 80, nrows=size.lines or 24,
-              bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}") as bar:
-        yield bar.update
-
-
-@contextmanager
-def _silent(label: str, total: int):
-    yield lambda n: None
-
-
-def progress_factory(quiet: bool):
-    """A job's progress reporter: a tqdm bar on stderr when it is a terminal and not --quiet."""
-    return _silent if quiet or not sys.stderr.isatty() else _bar
-
-
-def say(message: str, quiet: bool = False, err: bool = False) -> None:
-    """A line of output that does not run into a progress bar (tqdm.write while bars may show)."""
-    if quiet:
-        return
-    if sys.stderr.isatty():
-        tqdm.write(message, file=sys.stderr if err else sys.stdout)
-    else:
-        click.echo(message, err=err)
 
 
 class FiniteFloat(click.FloatRange):

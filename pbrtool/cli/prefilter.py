@@ -7,7 +7,8 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import echo_json, finite, invocation, json_option, progress_factory, quiet_option
+from pbrtool.cli.options import echo_json, finite, invocation, json_option, quiet_option
+from pbrtool.cli.progress import progress_factory
 from pbrtool.jobs.prefilter import FORMATS, PIXEL_FORMATS, QUALITIES, PrefilterSettings
 from pbrtool.jobs.prefilter import prefilter as prefilter_job
 

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import echo_json, finite, invocation, json_option, progress_factory, quiet_option
+from pbrtool.cli.options import echo_json, finite, invocation, json_option, quiet_option
+from pbrtool.cli.progress import progress_factory
 from pbrtool.jobs.preview import GRID_PARAMETERS, PreviewOptions, PreviewResult
 from pbrtool.jobs.preview import preview as preview_job
 

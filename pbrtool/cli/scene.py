@@ -8,7 +8,8 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import CommandError, echo_json, finite, json_option, progress_factory, quiet_option, say
+from pbrtool.cli.options import CommandError, echo_json, finite, json_option, quiet_option
+from pbrtool.cli.progress import progress_factory, say
 from pbrtool.jobs.scene import PlannedScene, bake_scenes, plan_scene
 
 ACCURACY = finite(0, 1, min_open=True, max_open=True)

@@ -16,13 +16,10 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-import pathspec
-
 from pbrtool.errors import OutputError
 
-__all__ = ["read_input", "collect_json_files", "Collected", "atomic_path", "write_text_atomic", "output_errors",
-           "ensure_room", "folder_lock", "LOCK_NAME",
-           "content_hash", "inputs_record"]
+__all__ = ["read_input", "collect_json_files", "gitignore_spec", "Collected", "atomic_path", "write_text_atomic",
+           "output_errors", "ensure_room", "folder_lock", "LOCK_NAME", "content_hash", "inputs_record"]
 
 
 LINTED_SUFFIXES = (".json", ".gltf", ".glb")  # what lint finds in folders
@@ -53,6 +50,14 @@ def read_input(path: str, limit: int = MAX_INPUT_BYTES) -> bytes:
     return data
 
 
+def gitignore_spec(lines):
+    """A pathspec GitIgnoreSpec of `lines`: pathspec is imported only where folders are walked or
+    patterns matched, so that linting one file does not pay for it."""
+    import pathspec  # lazy: only folders and --exclude need it
+
+    return pathspec.GitIgnoreSpec.from_lines(lines)
+
+
 @dataclass(frozen=True)
 class Collected:
     path: str
@@ -73,7 +78,7 @@ class _GitIgnore:
 
     def __init__(self, top: Path):
         self.top = top.resolve()
-        self._specs: dict[Path, pathspec.GitIgnoreSpec | None] = {}
+        self._specs: dict = {}  # folder -> pathspec.GitIgnoreSpec or None
 
     def _spec(self, folder: Path):
         if folder not in self._specs:
@@ -81,7 +86,7 @@ class _GitIgnore:
                 lines = (folder / ".gitignore").read_text(encoding="utf-8", errors="replace").splitlines()
             except OSError:
                 lines = None
-            self._specs[folder] = pathspec.GitIgnoreSpec.from_lines(lines) if lines else None
+            self._specs[folder] = gitignore_spec(lines) if lines else None
         return self._specs[folder]
 
     def ignored(self, path: Path, is_dir: bool) -> bool:
@@ -133,7 +138,7 @@ def collect_json_files(paths: list[str], exclude: tuple[str, ...] = (),
         if path != "-" and Path(path).is_dir():
             folder = Path(path)
             gitignore = _GitIgnore(_repository_root(folder.resolve())) if respect_gitignore else None
-            spec = (pathspec.GitIgnoreSpec.from_lines(exclude), folder) if exclude else None
+            spec = (gitignore_spec(exclude), folder) if exclude else None
             found.extend(Collected(str(p), True) for p in _walk(folder, gitignore, spec))
         else:
             found.append(Collected(path, False))

@@ -7,10 +7,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import pathspec
-
 from pbrtool.errors import InputError, OutputError, UsageError
-from pbrtool.io.files import collect_json_files, read_input, write_text_atomic
+from pbrtool.io.files import collect_json_files, gitignore_spec, read_input, write_text_atomic
 from pbrtool.lint.config import ConfigError, LintConfig, find_project_config, parse_rule_tokens, parse_share
 from pbrtool.lint.engine import FileReport, lint_asset, lint_bytes, severity_at_least
 from pbrtool.lint.registry import SEVERITIES
@@ -80,7 +78,7 @@ def _excluded_by_config(path: str, config: LintConfig) -> bool:
         relative = Path(path).resolve().relative_to(config.source.parent.resolve()).as_posix()
     except ValueError:
         return False
-    return pathspec.GitIgnoreSpec.from_lines(config.exclude).match_file(relative)
+    return gitignore_spec(config.exclude).match_file(relative)
 
 
 def parse_rules(tokens: Sequence[str], option: str) -> frozenset[str]:

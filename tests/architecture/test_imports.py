@@ -40,6 +40,8 @@ LAZY_PLACES = {
     # textures and glTF assets need NumPy, OpenImageIO and pygltflib: linting constant materials does not
     ("pbrtool.lint.engine", "pbrtool.lint.assets"),
     ("pbrtool.jobs.lint", "pbrtool.io.images"),
+    # pathspec (gitignore patterns) only where folders are walked: not for linting one file
+    ("pbrtool.io.files", "pathspec"),
 }
 
 
