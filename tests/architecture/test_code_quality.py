@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-HEAVY = ("colour", "scipy", "OpenImageIO", "numpy", "distributed")
+HEAVY = ("colour", "scipy", "OpenImageIO", "numpy", "distributed", "tqdm", "pygltflib")
 
 
 def test_ruff_passes_with_the_project_rules():
