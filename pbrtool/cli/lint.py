@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -72,11 +73,13 @@ def _share(ctx, param, value):
 @click.option("--heatmap", type=click.Path(file_okay=False, path_type=Path), default=None, metavar="DIR",
               help="Write, per checked texture, a PNG overlay of the texels that break a rule (red too dark or too "
                    "smooth, blue too bright, yellow not a pure metal).")
+@click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
+              help="Processes [default: every core, from 16 files or any glTF asset]; the report is the same.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the report to this file instead of standard output.")
 @quiet_option
 def lint(paths, output_format, profile, target, select, ignore, severity, fail_on, no_config, exclude, no_gitignore,
-         texel_tolerance, heatmap, output, quiet):
+         texel_tolerance, heatmap, jobs, output, quiet):
     """Check material files and glTF assets (or folders of *.json, *.gltf and *.glb, or - for stdin)
     for physically plausible values, textures texel by texel.
 
@@ -95,7 +98,8 @@ def lint(paths, output_format, profile, target, select, ignore, severity, fail_o
     """
     settings = LintSettings(profile=profile, target=target, select=select, ignore=ignore, severity=severity,
                             fail_on=fail_on, use_config=not no_config, exclude=tuple(exclude),
-                            respect_gitignore=not no_gitignore, texel_tolerance=texel_tolerance, heatmap=heatmap)
+                            respect_gitignore=not no_gitignore, texel_tolerance=texel_tolerance, heatmap=heatmap,
+                            jobs=jobs or os.cpu_count() or 1)
     if output is not None:
         check_report_path(output, paths)
     result = lint_job(paths, settings)

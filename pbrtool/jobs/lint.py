@@ -10,9 +10,10 @@ from pathlib import Path
 from pbrtool.errors import InputError, OutputError, UsageError
 from pbrtool.io.files import collect_json_files, gitignore_spec, read_input, write_text_atomic
 from pbrtool.lint.config import ConfigError, LintConfig, find_project_config, parse_rule_tokens, parse_share
-from pbrtool.lint.engine import FileReport, lint_asset, lint_bytes, severity_at_least
+from pbrtool.lint.engine import FileReport, lint_asset, lint_bytes, preload_assets, severity_at_least
 from pbrtool.lint.registry import SEVERITIES
 from pbrtool.lint.report import FORMATS, format_json, format_sarif, format_text
+from pbrtool.workers import fork_pool
 
 __all__ = [
     "check_report_path",
@@ -44,6 +45,7 @@ class LintSettings:
     respect_gitignore: bool = True  # folders: leave out what their repository's .gitignore files do
     texel_tolerance: float | None = None  # share of texels a texture rule lets pass
     heatmap: Path | None = None  # folder for the texture rules' overlays (PNG)
+    jobs: int = 1  # processes (used from PARALLEL_MIN_FILES files, or any glTF asset)
 
 
 @dataclass
@@ -124,27 +126,67 @@ def _config_for(path: str, settings: LintSettings, cache: dict) -> LintConfig:
     )
 
 
+def _lint_one(path: str, from_folder: bool, settings: LintSettings, cache: dict):
+    """(report, None), (None, why it was skipped), or raises InputError: one file's lint."""
+    config = _config_for(path, settings, cache)
+    if from_folder and _excluded_by_config(path, config):
+        return None, f"excluded by {config.source}"
+    if path != "-" and Path(path).suffix.lower() in (".gltf", ".glb"):
+        return lint_asset(path, config), config.fail_on
+    try:
+        data = read_input(path)
+    except OSError as error:
+        raise InputError(f"{path}: cannot read it: {error.strerror}") from None
+    if from_folder and is_pbrtool_output(data):
+        return None, "written by pbrtool"
+    return lint_bytes(path, data, config), config.fail_on
+
+
+_WORKER_SETTINGS: LintSettings | None = None
+PARALLEL_MIN_FILES = 16  # below this many files (and no glTF asset), workers cost more than they save
+
+
+def _worker_lint(item: tuple[str, bool]):
+    """One file in a forked worker: its outcome, or the InputError to raise in order."""
+    try:
+        return _lint_one(item[0], item[1], _WORKER_SETTINGS, {})
+    except InputError as error:
+        return error, None
+
+
+def _outcomes(found: list, settings: LintSettings):
+    """Each file's (report or None or an InputError, fail-on or why skipped), in the files' order:
+    in settings.jobs forked workers where there are enough files to pay for them."""
+    global _WORKER_SETTINGS
+    items = [(f.path, f.from_folder) for f in found]
+    heavy = any(Path(path).suffix.lower() in (".gltf", ".glb") for path, _ in items)
+    if settings.jobs <= 1 or len(items) < 2 or (len(items) < PARALLEL_MIN_FILES and not heavy):
+        cache = {}
+        for path, from_folder in items:
+            yield _lint_one(path, from_folder, settings, cache)
+        return
+    _WORKER_SETTINGS = settings
+    if heavy:
+        preload_assets()  # NumPy, OpenImageIO, pygltflib and colour-science once, shared by the workers
+    try:
+        with fork_pool(min(settings.jobs, len(items))) as pool:
+            yield from pool.imap(_worker_lint, items)
+    finally:
+        _WORKER_SETTINGS = None
+
+
 def lint(paths: Sequence[str | Path], settings: LintSettings = LintSettings()) -> LintResult:
-    """Lint files (folders: their *.json, *.gltf and *.glb files, recursively; '-': standard input)."""
-    result, cache = LintResult([], False), {}
-    for found in collect_json_files([str(p) for p in paths], settings.exclude, settings.respect_gitignore):
-        path = found.path
-        config = _config_for(path, settings, cache)
-        if found.from_folder and _excluded_by_config(path, config):
-            result.skipped.append((path, f"excluded by {config.source}"))
+    """Lint files (folders: their *.json, *.gltf and *.glb files, recursively; '-': standard input).
+    With settings.jobs > 1, files are linted in that many processes; the report is the same."""
+    result = LintResult([], False)
+    found = collect_json_files([str(p) for p in paths], settings.exclude, settings.respect_gitignore)
+    for item, (report, detail) in zip(found, _outcomes(found, settings), strict=True):
+        if isinstance(report, InputError):
+            raise report
+        if report is None:
+            result.skipped.append((item.path, detail))
             continue
-        if path != "-" and Path(path).suffix.lower() in (".gltf", ".glb"):
-            report = lint_asset(path, config)
-        else:
-            try:
-                data = read_input(path)
-            except OSError as error:
-                raise InputError(f"{path}: cannot read it: {error.strerror}") from None
-            if found.from_folder and is_pbrtool_output(data):
-                result.skipped.append((path, "written by pbrtool"))
-                continue
-            report = lint_bytes(path, data, config)
-        result.failed |= any(severity_at_least(f.severity, config.fail_on) for f in report.findings)
+        result.failed |= any(severity_at_least(f.severity, detail) for f in report.findings)
         if settings.heatmap is not None:
             result.heatmaps.extend(_write_heatmaps(report, Path(settings.heatmap), result.heatmaps))
         result.reports.append(report)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pbrtool.colour_science import start_import
+from pbrtool.colour_science import colour, start_import
 from pbrtool.io.gltf import GltfAsset, GltfError, read_gltf, texture_texels
 from pbrtool.io.images import read_texture
 from pbrtool.lint.config import LintConfig
@@ -28,7 +28,12 @@ from pbrtool.material.gltf_mapping import GltfMaterial, map_materials
 from pbrtool.material.loading import LoadedMaterial, MaterialError, load_material
 from pbrtool.material.schema import Material
 
-__all__ = ["lint_gltf", "lint_material_textures"]
+__all__ = ["lint_gltf", "lint_material_textures", "preload"]
+
+
+def preload() -> None:
+    """colour-science, imported now (the rest of the texture stack is this module's imports)."""
+    colour()
 
 # constant rules a texture overrides: (rule, pointer) -> the texture properties that make it per texel
 _TEXTURED = {

@@ -52,6 +52,13 @@ def lint_asset(path: str, config: LintConfig) -> FileReport:
     return lint_gltf(path, config)
 
 
+def preload_assets() -> None:
+    """Import what linting textures and glTF assets needs (before forking workers that share it)."""
+    from pbrtool.lint.assets import preload  # lazy: NumPy, OpenImageIO, pygltflib
+
+    preload()
+
+
 def material_textures(path, loaded, config, report):
     from pbrtool.lint.assets import lint_material_textures  # lazy: NumPy, OpenImageIO
 

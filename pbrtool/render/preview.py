@@ -5,7 +5,6 @@ float32 images.
 
 from __future__ import annotations
 
-import multiprocessing
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -23,6 +22,7 @@ from pbrtool.render.reference import EnvironmentSampler, render_reference
 from pbrtool.render.split_sum import IblLighting, shade_split_sum
 from pbrtool.render.sun import Sun
 from pbrtool.render.textured import SphereTextures, perturbed_normals, sphere_uv, texel_groups
+from pbrtool.workers import fork_pool
 
 __all__ = ["Sun", "PreviewSettings", "PreviewImage", "render_preview", "error_metrics", "BLOCK_PIXELS"]
 
@@ -162,9 +162,8 @@ def _parallel_tiles(scene: _Scene, tasks: list[tuple], jobs: int):
     global _WORKER_SCENE
     _WORKER_SCENE = scene
     colour()  # a thread still importing colour-science would leave the children its import lock
-    context = multiprocessing.get_context("fork")
     try:
-        with context.Pool(jobs) as pool:
+        with fork_pool(jobs) as pool:
             yield from pool.imap_unordered(_worker_task, tasks)
     finally:
         _WORKER_SCENE = None

@@ -16,6 +16,7 @@ PACKAGE = Path(__file__).resolve().parents[2] / "pbrtool"
 LAYERS = {
     "pbrtool": 0,  # the package root: its version
     "pbrtool.errors": 0,
+    "pbrtool.workers": 0,
     "pbrtool.shading": 1,
     "pbrtool.colour_science": 2,
     "pbrtool.material": 3,

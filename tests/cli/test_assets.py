@@ -1,12 +1,13 @@
 """glTF assets and textured materials through the command line, as users run it."""
 
 import json
+import shutil
 
 import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from tests.common import run_pbrtool
+from tests.common import MATERIALS, ROOT, run_pbrtool
 from tests.gltf_files import data_uri, embed_images_in_glb, glb_bytes, png_bytes
 
 
@@ -85,3 +86,22 @@ def test_a_textured_pbrtool_material(rock):
     assert gone.returncode == 1 and "PBR108" in gone.stdout and "nowhere.png" in gone.stdout
     shown = run_pbrtool("preview", "m.json", "--size", "32", "-o", "m.exr", cwd=rock)
     assert shown.returncode == 0, shown.stderr
+
+
+@pytest.mark.slow
+def test_lint_reports_the_same_bytes_on_one_or_two_workers(rock):
+    """A folder of glTF assets and materials (the library, Khronos' BoxTextured, the rock): the
+    JSON and SARIF reports and the heatmaps of --jobs 1 and --jobs 2 are identical."""
+    shutil.copytree(MATERIALS, rock / "library")
+    shutil.copy(ROOT / "tests" / "data" / "gltf" / "BoxTextured.glb", rock / "library" / "box.glb")
+    outputs = {}
+    for jobs in (1, 2):
+        for form in ("json", "sarif"):
+            result = run_pbrtool("lint", ".", "--format", form, "--jobs", jobs, "--heatmap", f"maps{jobs}",
+                                 cwd=rock)
+            assert result.returncode == 0, result.stderr
+            outputs[(jobs, form)] = result.stdout
+        outputs[(jobs, "maps")] = {p.name: p.read_bytes() for p in (rock / f"maps{jobs}").iterdir()}
+    assert outputs[(1, "json")] == outputs[(2, "json")] and outputs[(1, "sarif")] == outputs[(2, "sarif")]
+    assert outputs[(1, "maps")] == outputs[(2, "maps")] and len(outputs[(1, "maps")]) == 3
+    assert json.loads(outputs[(1, "json")])["summary"]["files"] == 22  # 20 materials and 2 assets

@@ -1,0 +1,20 @@
+"""Worker processes for the loops that use every core: forked (so they share the parent's
+imported modules and read-only arrays without copying them), with the signal handling of
+workers, not of the command line: Ctrl-C reaches the parent, which stops them."""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+
+__all__ = ["fork_pool"]
+
+
+def _worker_signals() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent gets Ctrl-C and ends the pool
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # the pool ends its workers with SIGTERM: no clean-up to do
+
+
+def fork_pool(processes: int):
+    """A pool of `processes` forked workers (Linux and macOS fork; the parent's state is shared)."""
+    return multiprocessing.get_context("fork").Pool(processes, initializer=_worker_signals)
