@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -35,9 +36,12 @@ MAX_SIZE = 4096
               show_default=True, help="exr: OpenEXR image; header: a C/C++ header with the table as an array; "
               "glsl: a GLSL const array, to embed in an engine or shader; cmgen: cmgen's --ibl-dfg=*.inc "
               "(RG16F half bits in GL order, for Filament's sources).")
+@click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
+              help="Processes [default: every core]: the error estimate is computed beside the bake; the same "
+                   "table and estimate whatever N.")
 @quiet_option
 @json_option
-def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_format, quiet, as_json):
+def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_format, jobs, quiet, as_json):
     """Bake the split-sum DFG table (with the multiscatter term) for image-based lighting.
 
     Column i holds NoV = (i + 0.5)/size, scanline j (from the top) perceptual roughness
@@ -54,7 +58,7 @@ def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_for
     """
     settings = DfgSettings(size=size, cloth=cloth, layout=layout, method=method, samples=samples, half=half,
                            output=output or default_output(output_format), output_format=output_format, png=png,
-                           command=invocation())
+                           command=invocation(), jobs=jobs or os.cpu_count() or 1)
     start = time.perf_counter()
     result = bake_dfg_job(settings, progress=progress_factory(quiet or as_json))
     if as_json:

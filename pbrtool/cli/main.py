@@ -17,6 +17,10 @@ import click
 # pydantic looks for plugins through every installed package's entry points at its first model;
 # pbrtool uses none, and the look costs `pbrtool lint` a tenth of its start-up
 os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+# one BLAS thread a process: pbrtool's parallel loops are its worker processes (--jobs); OpenBLAS's
+# own second thread only spin-waits beside them (issue 17 measured 20-45 % more CPU, no less wall time)
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
 
 from pbrtool import __version__
 from pbrtool.cli.options import as_click_error

@@ -337,23 +337,40 @@ def bake_rows(size: int, rows: ArrayLike, *, cloth: bool = False, quality: DfgQu
     return evaluate(n_dot_v, roughness, cloth=cloth, quality=quality)
 
 
-def estimate_error(size: int, table: NDArray, *, cloth: bool, quality: DfgQuality, texels: int = 1024) -> NDArray:
-    """Max absolute error per channel of `table`, measured on a subset of its texels (every grazing
-    and smoothest texel, and a regular grid) against a quadrature with 16x the samples (of the default, for mc)
-    (whose own
-    error is under 1e-7, see tests/ibl/test_dfg.py)."""
-    centers = texel_centers(size)
+def error_texels(size: int, texels: int = 1024) -> tuple[NDArray, NDArray]:
+    """(rows, columns) of the texels estimate_error measures: every grazing and smoothest texel,
+    and a regular grid of about `texels`."""
     step = max(1, int(np.ceil(size / np.sqrt(texels))))
     index = np.unique(np.r_[0, 1, size - 1, np.arange(0, size, step)])
     rows, columns = np.meshgrid(index, index, indexing="ij")
     rows = np.r_[rows.ravel(), np.arange(size), np.zeros(size, int)]
     columns = np.r_[columns.ravel(), np.zeros(size, int), np.arange(size)]
+    return rows, columns
+
+
+def reference_quality(quality: DfgQuality, cloth: bool) -> DfgQuality:
+    """The quadrature estimate_error measures against: 16x the samples (of the default, for mc),
+    whose own error is under 1e-7 (tests/ibl/test_dfg.py)."""
     quality = quality.resolved(cloth)
     samples = (
         DEFAULT_SAMPLES if quality.method == "mc" else min(max(quality.samples, DEFAULT_SAMPLES), 4 * DEFAULT_SAMPLES)
     )
-    finer = DfgQuality("quadrature", 16 * samples)
-    reference = evaluate(centers[columns], centers[rows], cloth=cloth, quality=finer)
+    return DfgQuality("quadrature", 16 * samples)
+
+
+def reference_at(size: int, rows: NDArray, columns: NDArray, *, cloth: bool, quality: DfgQuality) -> NDArray:
+    """The reference quadrature's terms at texels (rows, columns) of a size x size table."""
+    centers = texel_centers(size)
+    return evaluate(centers[columns], centers[rows], cloth=cloth, quality=reference_quality(quality, cloth))
+
+
+def estimate_error(size: int, table: NDArray, *, cloth: bool, quality: DfgQuality, texels: int = 1024,
+                   reference: NDArray | None = None) -> NDArray:
+    """Max absolute error per channel of `table`, measured on the texels error_texels names against
+    the reference quadrature (`reference`: its values there, where already computed)."""
+    rows, columns = error_texels(size, texels)
+    if reference is None:
+        reference = reference_at(size, rows, columns, cloth=cloth, quality=quality)
     return np.max(np.abs(table[rows, columns] - reference), axis=0)
 
 

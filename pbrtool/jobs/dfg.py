@@ -9,10 +9,20 @@ import numpy as np
 
 from pbrtool import __version__
 from pbrtool.errors import UsageError
-from pbrtool.ibl.dfg import DfgQuality, bake, default_samples, estimate_error, from_layout, to_layout
+from pbrtool.ibl.dfg import (
+    DfgQuality,
+    bake,
+    default_samples,
+    error_texels,
+    estimate_error,
+    from_layout,
+    reference_at,
+    to_layout,
+)
 from pbrtool.io.dfg_files import write_dfg_cmgen, write_dfg_exr, write_dfg_glsl, write_dfg_header, write_dfg_png
 from pbrtool.io.files import output_errors
 from pbrtool.jobs.progress import Progress, stage
+from pbrtool.workers import fork_pool
 
 __all__ = ["DfgSettings", "DfgResult", "bake_dfg", "DFG_FORMATS", "default_output"]
 
@@ -40,6 +50,7 @@ class DfgSettings:
     output_format: str = "exr"
     png: Path | None = None
     command: str | None = None  # recorded in the file; None: the equivalent pbrtool bake-dfg line
+    jobs: int = 1  # processes: the error estimate's reference is computed beside the bake
 
     @property
     def sample_count(self) -> int:
@@ -103,18 +114,41 @@ def _write(settings: DfgSettings, image: np.ndarray, attributes: dict) -> list[P
     return written
 
 
+def _reference_part(arguments: tuple) -> np.ndarray:
+    size, rows, columns, cloth, quality = arguments
+    return reference_at(size, rows, columns, cloth=cloth, quality=quality)
+
+
+def _reference(settings: DfgSettings, quality: DfgQuality, bake_table):
+    """(table, reference values for the error estimate): with jobs > 1 the reference quadrature
+    runs in workers, in pieces, while this process bakes (each texel's value is its own, so the
+    pieces are the values of one call)."""
+    rows, columns = error_texels(settings.size)
+    if settings.jobs <= 1:
+        table = bake_table()
+        return table, reference_at(settings.size, rows, columns, cloth=settings.cloth, quality=quality)
+    pieces = np.array_split(np.arange(len(rows)), settings.jobs)
+    with fork_pool(settings.jobs) as pool:
+        pending = pool.map_async(_reference_part, [(settings.size, rows[p], columns[p], settings.cloth, quality)
+                                                   for p in pieces])
+        table = bake_table()
+        reference = np.concatenate(pending.get())
+    return table, reference
+
+
 def bake_dfg(settings: DfgSettings, progress: Progress | None = None) -> DfgResult:
     """Bake the table (progress in rows), measure its error, write the outputs."""
     settings.check()
     quality = DfgQuality(settings.method, settings.sample_count)
     with stage(progress, "DFG", settings.size) as advance:
-        table = bake(settings.size, cloth=settings.cloth, quality=quality, progress=advance)
+        table, reference = _reference(settings, quality, lambda: bake(settings.size, cloth=settings.cloth,
+                                                                      quality=quality, progress=advance))
     image = to_layout(table, settings.layout)
     stored = table
     if settings.half or settings.output_format == "cmgen":  # what the file holds: half floats
         image = image.astype(np.float16).astype(np.float64)
         stored = from_layout(image, settings.layout)
-    error = estimate_error(settings.size, stored, cloth=settings.cloth, quality=quality)
+    error = estimate_error(settings.size, stored, cloth=settings.cloth, quality=quality, reference=reference)
     attributes = _attributes(settings, error)
     with output_errors():
         files = _write(settings, image, attributes)

@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -5,6 +7,7 @@ from click.testing import CliRunner
 from pbrtool.cli.main import main
 from pbrtool.ibl import dfg
 from pbrtool.io.images import read_attributes, read_image
+from tests.common import run_pbrtool
 
 
 def run(*args):
@@ -102,3 +105,14 @@ def test_glsl_format(tmp_path):
     body = text.split("float[32](", 1)[1].rsplit(");", 1)[0]
     values = np.array([float(v) for v in body.replace("\n", " ").split(",")])
     assert np.allclose(values, dfg.bake(4).astype(np.float32).ravel(), atol=1e-7)
+
+
+def test_one_or_two_workers_bake_the_same_table_and_estimate(tmp_path):
+    """--jobs 2 computes the error estimate's reference in workers beside the bake: the same bytes."""
+    outputs = []
+    for jobs in (1, 2):
+        result = run_pbrtool("bake-dfg", "--size", "32", "--jobs", jobs, "--json", "-o", f"d{jobs}.exr", cwd=tmp_path)
+        assert result.returncode == 0, result.stderr
+        outputs.append((read_image(tmp_path / f"d{jobs}.exr")[0].tobytes(),
+                        json.loads(result.stdout)["estimated_max_error"]))
+    assert outputs[0] == outputs[1]
