@@ -14,6 +14,10 @@ import threading
 
 import click
 
+from pbrtool import __version__
+from pbrtool.cli.options import as_click_error
+from pbrtool.errors import PbrtoolError
+
 # pydantic looks for plugins through every installed package's entry points at its first model;
 # pbrtool uses none, and the look costs `pbrtool lint` a tenth of its start-up
 os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
@@ -21,10 +25,6 @@ os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 # own second thread only spin-waits beside them (issue 17 measured 20-45 % more CPU, no less wall time)
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
-
-from pbrtool import __version__
-from pbrtool.cli.options import as_click_error
-from pbrtool.errors import PbrtoolError
 
 # command name -> module:function
 COMMANDS = {
