@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -57,10 +58,12 @@ def _power_of_two(ctx, param, value):
               "is clipped, so lights come out far too dim.")
 @click.option("--half", is_flag=True, help="Store half floats (values above 65504 are an error unless --clamp).")
 @click.option("--clamp", is_flag=True, help="With --half, clamp values above 65504.")
+@click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
+              help="Processes for the convolutions [default: every core]; the same output whatever N.")
 @quiet_option
 @json_option
 def prefilter(environment, output, output_format, pixel_format, no_mirror, size, levels, quality, layout,
-              rotate, sh_path, sh_only, irradiance, sanitize, ldr, half, clamp, quiet, as_json):
+              rotate, sh_path, sh_only, irradiance, sanitize, ldr, half, clamp, jobs, quiet, as_json):
     """Prefilter an HDR environment for split-sum image-based lighting.
 
     Reads a lat-long (2:1, OpenEXR convention) or cube (1:6 strip) EXR or Radiance .hdr map and
@@ -82,7 +85,8 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
                                  rotate=rotate, sanitize=sanitize, ldr=ldr, half=half, clamp=clamp,
                                  output=output or Path(default[output_format]), sh_path=sh_path,
                                  irradiance_path=irradiance, output_format=output_format, pixel_format=pixel_format,
-                                 mirror=not no_mirror, command=invocation(), sh_only=sh_only)
+                                 mirror=not no_mirror, command=invocation(), sh_only=sh_only,
+                                 jobs=jobs or os.cpu_count() or 1)
     start = time.perf_counter()
     result = prefilter_job(environment, settings, progress=progress_factory(quiet or as_json))
     if as_json:

@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment, resample_to_cube
+from pbrtool.workers import fork_pool
 
 __all__ = ["ConvolutionQuality", "ClusterPyramid", "Band", "plan_bands", "lobe_quadrature", "band_mass",
            "band_sum", "convolve", "kernel_weights"]
@@ -388,8 +389,27 @@ def _near_buckets(tile_grid: int, bucket_grid: int, reach: float) -> list[NDArra
     return near
 
 
-def band_sum(directions: NDArray, alpha: float, band: Band, tile_grid: int) -> NDArray:
-    """sum over the band's clusters of (power, solid angle) x K (phi_outer - phi_inner) / (alpha^2 / pi): [n, 4]."""
+PARALLEL_MIN_TILES = 64  # a band with fewer tiles is summed in this process: workers would cost more
+_WORKER_BAND: tuple | None = None  # what forked workers of band_sum read (inherited, not pickled)
+
+
+def _tiles_sum(tiles: NDArray) -> list[tuple[NDArray, NDArray]]:
+    """(rows, sums) of each tile of `tiles`, from the band set up in _WORKER_BAND."""
+    d32, order, tile_starts, near, clusters, table, scaled = _WORKER_BAND
+    out = []
+    for tile in tiles:
+        rows = order[tile_starts[tile]:tile_starts[tile + 1]]
+        index = _gather(clusters, near[tile])
+        if index.size:
+            out.append((rows, _tile_sum(d32, rows, index, table, scaled, clusters.power)))
+    return out
+
+
+def band_sum(directions: NDArray, alpha: float, band: Band, tile_grid: int, jobs: int = 1) -> NDArray:
+    """sum over the band's clusters of (power, solid angle) x K (phi_outer - phi_inner) / (alpha^2 / pi): [n, 4].
+    With jobs > 1 the tiles are summed in that many forked processes; each tile's sums are the
+    same whoever computes them, so the result is the same to the byte."""
+    global _WORKER_BAND
     clusters = band.clusters
     out = np.zeros((len(directions), 4))
     tiles = _cells(directions, tile_grid)
@@ -400,12 +420,19 @@ def band_sum(directions: NDArray, alpha: float, band: Band, tile_grid: int) -> N
     d32 = np.concatenate([directions, np.ones((len(directions), 1))], axis=1).astype(np.float32)
     table = KernelTable.build(alpha, band.inner, band.outer)
     scaled = table.scaled(clusters.directions)
-
-    for tile in np.flatnonzero(tile_starts[1:] > tile_starts[:-1]):
-        rows = order[tile_starts[tile]:tile_starts[tile + 1]]
-        index = _gather(clusters, near[tile])
-        if index.size:
-            out[rows] = _tile_sum(d32, rows, index, table, scaled, clusters.power)
+    todo = np.flatnonzero(tile_starts[1:] > tile_starts[:-1])
+    _WORKER_BAND = (d32, order, tile_starts, near, clusters, table, scaled)
+    try:
+        if jobs > 1 and len(todo) >= PARALLEL_MIN_TILES:
+            with fork_pool(jobs) as pool:
+                parts = pool.map(_tiles_sum, np.array_split(todo, 4 * jobs))
+        else:
+            parts = [_tiles_sum(todo)]
+    finally:
+        _WORKER_BAND = None
+    for part in parts:
+        for rows, sums in part:
+            out[rows] = sums
     return out
 
 
@@ -429,7 +456,7 @@ def _evaluation_face(inner: float, quality: ConvolutionQuality, spacing: float) 
 
 
 def convolve(directions: NDArray, alpha: float, pyramid: ClusterPyramid, quality: ConvolutionQuality,
-             spacing: float) -> NDArray:
+             spacing: float, jobs: int = 1) -> NDArray:
     """P(d) [n, 3] at unit directions, for an output whose texels are `spacing` apart (chord):
     bands smoother than that are evaluated on coarser cubes and read bilinearly, the same way
     whether the directions are the output's texels or any others. The denominator is the same
@@ -440,8 +467,8 @@ def convolve(directions: NDArray, alpha: float, pyramid: ClusterPyramid, quality
         if band.face:
             points = envmap.unit_cube_directions(band.face)
             grid = _tile_grid(band, 2.0 / (band.face - 1), quality.tile_factor)
-            values = band_sum(points, alpha, band, grid).reshape(6, band.face, band.face, 4)
+            values = band_sum(points, alpha, band, grid, jobs).reshape(6, band.face, band.face, 4)
             total += envmap.cube_lookup(values, directions)
         else:
-            total += band_sum(directions, alpha, band, _tile_grid(band, spacing, quality.tile_factor))
+            total += band_sum(directions, alpha, band, _tile_grid(band, spacing, quality.tile_factor), jobs)
     return total[:, :3] / np.maximum(total[:, 3:], 1e-300)

@@ -102,10 +102,10 @@ def level_spacing(layout: str, w: int) -> float:
 
 
 def prefilter_directions(directions: NDArray, alpha: float, pyramid: ClusterPyramid, quality: PrefilterQuality,
-                         spacing: float) -> NDArray:
+                         spacing: float, jobs: int = 1) -> NDArray:
     """P(d) [n, 3] at unit directions, computed as for a level whose texels are `spacing` apart:
     the values a level's texels get, at any directions (this is what the benchmark measures)."""
-    return convolve(directions, alpha, pyramid, quality.convolution, spacing)
+    return convolve(directions, alpha, pyramid, quality.convolution, spacing, jobs)
 
 
 def _level_directions(layout: str, w: int, mirror: bool) -> tuple[tuple[int, ...], NDArray]:
@@ -140,12 +140,13 @@ def finest_face(environment: Environment, alpha: float, quality: PrefilterQualit
 
 def prefilter_levels(environment: Environment, face: int, levels: int, *, layout: str = "cube",
                      quality: PrefilterQuality = PrefilterQuality(), needed: set[int] | None = None,
-                     mirror: bool = True, progress: Callable[[int], None] | None = None) -> Prefiltered:
+                     mirror: bool = True, progress: Callable[[int], None] | None = None, jobs: int = 1) -> Prefiltered:
     """Every level of the prefiltered environment: level k has face size face >> k (lat-long:
     4 w x 2 w for w = face >> k) and roughness level_roughness(levels)[k]. Layouts: "cube"
     (OpenEXR's edge-sampled internal cube), "latlong", and "gpu" (GPU faces at texel centers,
     pbrtool.ibl.gpu_cube, flipped in x unless `mirror`). With `needed`, only those levels are
-    computed; the others are None (a renderer that reads two levels per roughness needs no more)."""
+    computed; the others are None (a renderer that reads two levels per roughness needs no more).
+    `jobs`: processes for the convolutions' tiles (the same bytes for any count)."""
     roughness = level_roughness(levels)
     pyramid = None
     out: list[NDArray | None] = []
@@ -162,7 +163,7 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
                     sharpest = min(float(roughness[j] ** 2) for j in range(1, levels) if needed is None or j in needed)
                     pyramid = ClusterPyramid.build(environment, quality.finest or
                                                    finest_face(environment, sharpest, quality))
-                value = prefilter_directions(d, float(r * r), pyramid, quality, level_spacing(layout, w))
+                value = prefilter_directions(d, float(r * r), pyramid, quality, level_spacing(layout, w), jobs)
                 out.append(value.reshape(*shape, 3).astype(np.float32))
         if progress is not None:
             progress(1)

@@ -60,6 +60,7 @@ class PrefilterSettings:
     pixel_format: str | None = None  # ktx: r11f_g11f_b10f (default), rgb16f, rgba16f, rgb32f; ktx2: rgba16f, rgba32f
     mirror: bool = True  # ktx/ktx2: False flips x, as cmgen --no-mirror
     sh_only: bool = False  # only project the SH (to sh_path): no level is computed or written
+    jobs: int = 1  # processes for the convolutions (the same bytes for any count)
 
     @property
     def texel_format(self) -> str | None:
@@ -238,7 +239,7 @@ def prefilter_environment(env: Environment, settings: PrefilterSettings, source_
     with stage(progress, "prefilter", count) as advance:
         raw = prefilter_levels(env, settings.size, count, layout=layout, needed=settings.computed,
                                mirror=settings.mirror, quality=PrefilterQuality(settings.quality),
-                               progress=advance)
+                               progress=advance, jobs=settings.jobs)
     computed = sorted(settings.computed) if settings.computed is not None else list(range(count))
     levels = _fill_levels(raw, set(computed), settings.size) if settings.computed is not None else raw.levels
     coefficients = sh if sh is not None else sh_irradiance(env)  # every source texel

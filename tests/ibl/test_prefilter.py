@@ -4,12 +4,13 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from pbrtool.ibl import envmap, prefilter, procedural
+from pbrtool.ibl import convolution, envmap, prefilter, procedural
 from pbrtool.ibl.brute_force import prefiltered_reference
 from pbrtool.ibl.convolution import ClusterPyramid
 from pbrtool.ibl.environment import Environment, resample_to_cube, split_bright
+from pbrtool.jobs.prefilter import read_source
 from pbrtool.shading.brdf import d_ggx
-from tests.common import unit_vectors
+from tests.common import DATA, unit_vectors
 from tests.tolerances import PREFILTER_GOALS
 
 LEVELS = 5
@@ -234,3 +235,13 @@ def test_light_bands_may_use_coarser_clusters_and_heavy_ones_may_not():
     masses = [1e-9, 1e-4, 1e-2, SHARE, 0.5, 1.0]
     factors = [_coarsening(m) for m in masses]
     assert factors == sorted(factors, reverse=True) and factors[0] == COARSER and factors[-1] == factors[-3] == 1.0
+
+
+def test_one_or_two_workers_prefilter_the_same_bytes(monkeypatch):
+    """The convolutions' tiles summed by 2 forked workers (every band, however few its tiles) or by
+    this process: the same levels to the byte, on a captured map (KernerEnvLatLong)."""
+    environment, _ = read_source(DATA / "KernerEnvLatLong.exr")
+    monkeypatch.setattr(convolution, "PARALLEL_MIN_TILES", 1)
+    one = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=1)
+    two = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=2)
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(one.levels, two.levels, strict=True))
