@@ -4,7 +4,6 @@ workers, not of the command line: Ctrl-C reaches the parent, which stops them.""
 
 from __future__ import annotations
 
-import multiprocessing
 import signal
 
 __all__ = ["fork_pool"]
@@ -17,4 +16,6 @@ def _worker_signals() -> None:
 
 def fork_pool(processes: int):
     """A pool of `processes` forked workers (Linux and macOS fork; the parent's state is shared)."""
+    import multiprocessing  # lazy: commands that never fork (pbrtool lint of a file) do not load it
+
     return multiprocessing.get_context("fork").Pool(processes, initializer=_worker_signals)

@@ -43,6 +43,7 @@ LAZY_PLACES = {
     ("pbrtool.jobs.lint", "pbrtool.io.images"),
     # pathspec (gitignore patterns) only where folders are walked: not for linting one file
     ("pbrtool.io.files", "pathspec"),
+    ("pbrtool.workers", "multiprocessing"),
 }
 
 
