@@ -22,6 +22,7 @@ from pathlib import Path
 from pbrtool.errors import InputError, OutputError, PbrtoolError, UsageError
 from pbrtool.ibl.accuracy import LevelErrors
 from pbrtool.ibl.environment import Environment
+from pbrtool.jobs.convert import ConvertResult, convert
 from pbrtool.jobs.dfg import DfgResult, DfgSettings, bake_dfg
 from pbrtool.jobs.env import write_preset as _write_preset
 from pbrtool.jobs.lighting import load_environment
@@ -40,11 +41,11 @@ from pbrtool.jobs.show import show
 from pbrtool.material.schema import Material
 
 __all__ = [
-    "BatchResult", "DfgResult", "DfgSettings", "Environment", "InputError", "LevelErrors", "LintResult",
-    "LintSettings", "Material", "OutputError", "PbrtoolError", "PlannedScene", "PrefilterResult",
+    "BatchResult", "ConvertResult", "DfgResult", "DfgSettings", "Environment", "InputError", "LevelErrors",
+    "LintResult", "LintSettings", "Material", "OutputError", "PbrtoolError", "PlannedScene", "PrefilterResult",
     "PrefilterSettings", "PreviewOptions", "PreviewResult", "UsageError", "bake_dfg", "bake_one", "bake_scenes",
-    "format_report", "lint", "load_environment", "measure", "plan_scene", "prefilter", "prefilter_environment",
-    "preview", "read_material", "read_source", "show", "write_preset",
+    "convert", "format_report", "lint", "load_environment", "measure", "plan_scene", "prefilter",
+    "prefilter_environment", "preview", "read_material", "read_source", "show", "write_preset",
 ]
 
 

@@ -60,7 +60,8 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
     image = result.image.radiance
     height, width = image.shape[:2]
     output = options.output
-    click.echo(f"wrote {output} ({width}x{height}, {result.spheres} sphere{'s' if result.spheres != 1 else ''}, {options.mode} mode, {seconds:.1f} s)")
+    spheres = f"{result.spheres} sphere{'s' if result.spheres != 1 else ''}"
+    click.echo(f"wrote {output} ({width}x{height}, {spheres}, {options.mode} mode, {seconds:.1f} s)")
     if options.png_path is not None:
         click.echo(f"wrote {options.png_path} (EV100 {result.ev100:.2f}, ACES filmic, sRGB)")
     if options.mode == "reference":
