@@ -75,11 +75,16 @@ def _share(ctx, param, value):
                    "smooth, blue too bright, yellow not a pure metal).")
 @click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
               help="Processes [default: every core, from 16 files or any glTF asset]; the report is the same.")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Lint the files on an existing Dask cluster (tcp://host:8786), as bake does; its workers must "
+                   "see the same files. The report is the same.")
+@click.option("--timeout", type=click.FloatRange(0.1, 3600), default=5.0, show_default=True, metavar="SECONDS",
+              help="How long to wait for --scheduler to answer.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the report to this file instead of standard output.")
 @quiet_option
 def lint(paths, output_format, profile, target, select, ignore, severity, fail_on, no_config, exclude, no_gitignore,
-         texel_tolerance, heatmap, jobs, output, quiet):
+         texel_tolerance, heatmap, jobs, scheduler, timeout, output, quiet):
     """Check material files and glTF assets (or folders of *.json, *.gltf and *.glb, or - for stdin)
     for physically plausible values, textures texel by texel.
 
@@ -99,7 +104,7 @@ def lint(paths, output_format, profile, target, select, ignore, severity, fail_o
     settings = LintSettings(profile=profile, target=target, select=select, ignore=ignore, severity=severity,
                             fail_on=fail_on, use_config=not no_config, exclude=tuple(exclude),
                             respect_gitignore=not no_gitignore, texel_tolerance=texel_tolerance, heatmap=heatmap,
-                            jobs=jobs or os.cpu_count() or 1)
+                            jobs=jobs or os.cpu_count() or 1, scheduler=scheduler, timeout=timeout)
     if output is not None:
         check_report_path(output, paths)
     result = lint_job(paths, settings)

@@ -11,7 +11,7 @@ from pbrtool.errors import InputError
 from pbrtool.jobs.progress import Progress, stage
 from pbrtool.lazy import distributed
 
-__all__ = ["bake_distributed", "check_scheduler", "DEFAULT_TIMEOUT"]
+__all__ = ["map_on_cluster", "bake_distributed", "check_scheduler", "DEFAULT_TIMEOUT"]
 
 DEFAULT_TIMEOUT = 5.0  # seconds to reach a scheduler and hear its handshake
 # a Dask comm's first message, the handshake: an 8-byte little-endian length, then msgpack frames that
@@ -111,6 +111,21 @@ def bake_distributed(task: Callable[[str, bool, float | None], dict], paths: Seq
                     else:
                         done(path, outcome, None)
                 advance(1)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def map_on_cluster(task: Callable, items: Sequence, scheduler: str, timeout: float = DEFAULT_TIMEOUT) -> list:
+    """task(item) for each item on an existing Dask cluster, the results in the items' order (a
+    module-level function: workers import it by name; they must see the same files)."""
+    try:
+        client, cluster = _client(0, scheduler, timeout)
+    except OSError as problem:
+        raise InputError(f"cannot reach the Dask scheduler {scheduler}: {problem}") from None
+    try:
+        return client.gather([client.submit(task, item, pure=False) for item in items])
     finally:
         client.close()
         if cluster is not None:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from pbrtool.errors import InputError, OutputError, UsageError
 from pbrtool.io.files import collect_json_files, gitignore_spec, read_input, write_text_atomic
+from pbrtool.jobs.distributed import DEFAULT_TIMEOUT, map_on_cluster
 from pbrtool.lint.config import ConfigError, LintConfig, find_project_config, parse_rule_tokens, parse_share
 from pbrtool.lint.engine import FileReport, lint_asset, lint_bytes, preload_assets, severity_at_least
 from pbrtool.lint.registry import SEVERITIES
@@ -46,6 +47,8 @@ class LintSettings:
     texel_tolerance: float | None = None  # share of texels a texture rule lets pass
     heatmap: Path | None = None  # folder for the texture rules' overlays (PNG)
     jobs: int = 1  # processes (used from PARALLEL_MIN_FILES files, or any glTF asset)
+    scheduler: str | None = None  # an existing Dask cluster's address: lint the files there
+    timeout: float = DEFAULT_TIMEOUT  # how long to wait for the scheduler
 
 
 @dataclass
@@ -154,11 +157,32 @@ def _worker_lint(item: tuple[str, bool]):
         return error, None
 
 
+def lint_on_worker(item: tuple[str, str, bool, LintSettings]):
+    """One file on a Dask worker (module level: workers import it by name). The file is read at its
+    absolute path (a worker's folder is its own) and reported under the path as given."""
+    given, absolute, from_folder, settings = item
+    try:
+        report, detail = _lint_one(absolute, from_folder, settings, {})
+    except InputError as error:
+        return InputError(str(error).replace(absolute, given)), None
+    if report is not None:
+        report.path = given
+    return report, detail
+
+
 def _outcomes(found: list, settings: LintSettings):
     """Each file's (report or None or an InputError, fail-on or why skipped), in the files' order:
     in settings.jobs forked workers where there are enough files to pay for them."""
     global _WORKER_SETTINGS
     items = [(f.path, f.from_folder) for f in found]
+    if settings.scheduler is not None:
+        remote = [(path, path if path == "-" else str(Path(path).resolve()), from_folder, settings)
+                  for path, from_folder in items]
+        if any(path == "-" for path, _ in items):
+            raise UsageError("--scheduler lints files: standard input is read here, not on the cluster",
+                             option="--scheduler")
+        yield from map_on_cluster(lint_on_worker, remote, settings.scheduler, settings.timeout)
+        return
     heavy = any(Path(path).suffix.lower() in (".gltf", ".glb") for path, _ in items)
     if settings.jobs <= 1 or len(items) < 2 or (len(items) < PARALLEL_MIN_FILES and not heavy):
         cache = {}

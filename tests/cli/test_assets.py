@@ -105,3 +105,22 @@ def test_lint_reports_the_same_bytes_on_one_or_two_workers(rock):
     assert outputs[(1, "json")] == outputs[(2, "json")] and outputs[(1, "sarif")] == outputs[(2, "sarif")]
     assert outputs[(1, "maps")] == outputs[(2, "maps")] and len(outputs[(1, "maps")]) == 3
     assert json.loads(outputs[(1, "json")])["summary"]["files"] == 22  # 20 materials and 2 assets
+
+
+@pytest.mark.slow
+def test_lint_on_a_dask_cluster_reports_what_lint_here_does(rock):
+    """--scheduler on a real Dask cluster (a LocalCluster of 2 worker processes, its workers in
+    other folders): the JSON report's bytes are those of a local lint, paths as given."""
+    distributed = pytest.importorskip("distributed")
+    shutil.copytree(MATERIALS, rock / "library")
+    (rock / "library" / "broken.json").write_text('{"roughness": 7}')
+    local = run_pbrtool("lint", ".", "--format", "json", "--jobs", "1", cwd=rock)
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                       dashboard_address=None)
+    try:
+        remote = run_pbrtool("lint", ".", "--format", "json", "--scheduler", cluster.scheduler_address, cwd=rock,
+                             timeout=120)
+    finally:
+        cluster.close()
+    assert local.returncode == remote.returncode == 1  # the broken file: an error finding
+    assert remote.stdout == local.stdout and '"path": "library/broken.json"' in remote.stdout
