@@ -60,7 +60,7 @@ def _from_json(source: Path, output: Path, result: ConvertResult) -> None:
         raise InputError(f"{source}: a cloth material has no glTF form (gltfio has no cloth model); "
                          "use shadingModel 'lit' with a sheenColor")
     textures, images = {}, []
-    for name in ("baseColorTexture", "metallicRoughnessTexture", "normalTexture"):
+    for name in TEXTURE_PROPERTIES:
         value = getattr(material, name)
         if value is not None:
             file = source.parent / value

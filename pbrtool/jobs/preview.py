@@ -18,11 +18,11 @@ from pbrtool.errors import InputError, UsageError
 from pbrtool.ibl.dfg import DfgQuality
 from pbrtool.ibl.environment import Environment
 from pbrtool.ibl.irradiance import sh_irradiance
-from pbrtool.io.files import inputs_record, output_errors, read_input
+from pbrtool.io.files import inputs_record, output_errors
 from pbrtool.io.images import draw_text, write_exr, write_png
 from pbrtool.jobs.lighting import load_environment, prefilter_for_preview, read_ibl
 from pbrtool.jobs.progress import Progress, stage
-from pbrtool.jobs.textures import load_sphere_sources
+from pbrtool.jobs.textures import load_sphere_sources, read_material_file
 from pbrtool.material.derived import shading_inputs, uses_cloth_dfg
 from pbrtool.material.loading import MaterialError, load_material
 from pbrtool.material.schema import Material
@@ -139,18 +139,7 @@ class PreviewResult:
 
 def load_materials(paths: Sequence[Path | str]) -> list[tuple[str, Material]]:
     """(name, material) of each file; InputError naming the file and its problems."""
-    sources = []
-    for path in paths:
-        path = str(path)
-        try:
-            material = load_material(read_input(path)).material
-        except MaterialError as problem:
-            details = "; ".join(f"{i.line}:{i.column} {i.message}" for i in problem.issues)
-            raise InputError(f"{path}: not a usable material ({details}); run pbrtool lint {path}") from None
-        except OSError as problem:
-            raise InputError(f"{path}: cannot read it: {problem.strerror or problem}") from None
-        sources.append((Path(path).stem if path != "-" else "stdin", material))
-    return sources
+    return [read_material_file(str(path)) for path in paths]
 
 
 def _sweep_problem(material: Material, changes: dict) -> str:

@@ -16,12 +16,18 @@ from pbrtool.material.loading import MaterialError, load_material
 from pbrtool.material.schema import Material
 from pbrtool.render.textured import SphereTextures, linear_texels
 
-__all__ = ["SphereSource", "load_sphere_sources"]
+__all__ = ["SphereSource", "load_sphere_sources", "read_material_file"]
 
 SphereSource = tuple[str, Material, SphereTextures | None]  # label, material, textures
 
 
-def _json_source(path: str) -> SphereSource:
+# texture property -> (SphereTextures field, sRGB-encoded?)
+SLOTS = {"baseColorTexture": ("base", True), "metallicRoughnessTexture": ("metallic_roughness", False),
+         "normalTexture": ("normal", False)}
+
+
+def read_material_file(path: str) -> tuple[str, Material]:
+    """(name, material) of a pbrtool material file; InputError naming the file and its problems."""
     try:
         material = load_material(read_input(path)).material
     except MaterialError as problem:
@@ -29,22 +35,23 @@ def _json_source(path: str) -> SphereSource:
         raise InputError(f"{path}: not a usable material ({details}); run pbrtool lint {path}") from None
     except OSError as problem:
         raise InputError(f"{path}: cannot read it: {problem.strerror or problem}") from None
-    name = Path(path).stem if path != "-" else "stdin"
+    return (Path(path).stem if path != "-" else "stdin"), material
+
+
+def _json_source(path: str) -> SphereSource:
+    name, material = read_material_file(path)
     folder = Path.cwd() if path == "-" else Path(path).parent
     textures = None
-    if any(getattr(material, k) for k in ("baseColorTexture", "metallicRoughnessTexture", "normalTexture")):
-        textures = SphereTextures()
-        for key, slot, srgb in (("baseColorTexture", "base", True), ("metallicRoughnessTexture",
-                                                                      "metallic_roughness", False),
-                                ("normalTexture", "normal", False)):
-            value = getattr(material, key)
-            if value is None:
-                continue
-            try:
-                texels = read_texture(folder / value)
-            except OSError as error:
-                raise InputError(f"{path}: {key} {folder / value}: {error.strerror or error}") from None
-            setattr(textures, slot, linear_texels(texels, srgb))
+    for key, (slot, srgb) in SLOTS.items():
+        value = getattr(material, key)
+        if value is None:
+            continue
+        try:
+            texels = read_texture(folder / value)
+        except OSError as error:
+            raise InputError(f"{path}: {key} {folder / value}: {error.strerror or error}") from None
+        textures = textures or SphereTextures()
+        setattr(textures, slot, linear_texels(texels, srgb))
     return name, material, textures
 
 
@@ -65,9 +72,7 @@ def _gltf_sources(path: str, wanted: set[str], found: set[str]) -> list[SphereSo
             raise InputError(f"{path}: material {mapped.name!r} is not usable ({details}); run pbrtool lint "
                              f"{path}") from None
         textures = None
-        slots = {"baseColorTexture": ("base", True), "metallicRoughnessTexture": ("metallic_roughness", False),
-                 "normalTexture": ("normal", False)}
-        for key, (slot, srgb) in slots.items():
+        for key, (slot, srgb) in SLOTS.items():
             ref = mapped.textures.get(key)
             if ref is None:
                 continue

@@ -26,7 +26,7 @@ from pbrtool.lint.texels import TexelInputs, heatmaps, texel_counts
 from pbrtool.material.derived import ROUGHNESS_CLAMP
 from pbrtool.material.gltf_mapping import GltfMaterial, map_materials
 from pbrtool.material.loading import LoadedMaterial, MaterialError, load_material
-from pbrtool.material.schema import Material
+from pbrtool.material.schema import TEXTURE_PROPERTIES, Material
 
 __all__ = ["lint_gltf", "lint_material_textures", "preload"]
 
@@ -117,7 +117,7 @@ def lint_material_textures(path: str, loaded: LoadedMaterial, config: LintConfig
     folder = Path.cwd() if path == "-" else Path(path).parent
     position = loaded.document.position
     textures = {}
-    for name in ("baseColorTexture", "metallicRoughnessTexture", "normalTexture"):
+    for name in TEXTURE_PROPERTIES:
         value = getattr(material, name)
         if value is None:
             continue
@@ -160,7 +160,7 @@ def _material_rules(report: FileReport, mapped: GltfMaterial, material: Material
 def _gltf_textures(report: FileReport, mapped: GltfMaterial, material: Material, asset: GltfAsset,
                    config: LintConfig) -> None:
     textures = {}
-    for slot in ("baseColorTexture", "metallicRoughnessTexture", "normalTexture", "emissiveTexture"):
+    for slot in (*TEXTURE_PROPERTIES, "emissiveTexture"):
         ref = mapped.textures.get(slot)
         if ref is None:
             continue

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from pbrtool.material.derived import f0_to_reflectance, ior_to_f0, reflectance_to_f0
+from pbrtool.material.derived import f0_to_ior, f0_to_reflectance, ior_to_f0, reflectance_to_f0
 from pbrtool.material.schema import Material
 
 __all__ = ["GltfMaterial", "TextureRef", "map_materials", "to_gltf_material", "MAPPED_EXTENSIONS", "TEXTURE_SLOTS"]
@@ -226,9 +226,8 @@ def to_gltf_material(material: Material, textures: dict[str, int]) -> tuple[dict
     if material.ior is not None:
         extensions["KHR_materials_ior"] = {"ior": material.ior}
     elif material.is_set("reflectance"):
-        # f0 = 0.16 r^2 expressed as an IOR (gltfio's f0 = ((ior - 1)/(ior + 1))^2), for f0 < 1
-        f0 = reflectance_to_f0(material.reflectance)
-        extensions["KHR_materials_ior"] = {"ior": (1.0 + f0 ** 0.5) / (1.0 - f0 ** 0.5)}
+        # f0 = 0.16 r^2 expressed as an IOR (gltfio's f0 = ((ior - 1)/(ior + 1))^2); r <= 1 keeps f0 < 1
+        extensions["KHR_materials_ior"] = {"ior": f0_to_ior(reflectance_to_f0(material.reflectance))}
     if material.clearCoat > 0 or material.is_set("clearCoat"):
         extensions["KHR_materials_clearcoat"] = {"clearcoatFactor": material.clearCoat,
                                                  "clearcoatRoughnessFactor": material.clearCoatRoughness}
