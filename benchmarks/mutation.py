@@ -4,6 +4,7 @@
     python benchmarks/mutation.py --sample 40          # 40 random mutants per module, with a 95 % interval
     python benchmarks/mutation.py --report             # print the last run's figures again
     python benchmarks/mutation.py --only render.textured   # the mutants of one module or function
+    python benchmarks/mutation.py --resume             # go on with a run that was stopped, where it stopped
 
 It runs mutmut (configured in pyproject.toml, [tool.mutmut]: the modules of issue 12, the in-process
 tests of the fast lane) in a copy of the repository under build/mutation/, so the checkout is never
@@ -187,6 +188,8 @@ def main() -> int:
     parser.add_argument("--only", action="append", default=[], metavar="TEXT",
                         help="only mutants whose name holds TEXT (e.g. render.textured); repeatable")
     parser.add_argument("--report", action="store_true", help="print the last run's results only")
+    parser.add_argument("--resume", action="store_true",
+                        help="run the mutants the last run did not reach, in its copy (its code and tests)")
     parser.add_argument("--recheck", action="store_true",
                         help="run the last run's survivors against the current tests, then report")
     args = parser.parse_args()
@@ -196,16 +199,18 @@ def main() -> int:
     if args.report:
         recheck_timeouts()
         return report(sampled=args.sample > 0)
-    copy_repository()
-    shutil.rmtree(WORK / "mutants", ignore_errors=True)
-    RECHECKED.unlink(missing_ok=True)
     jobs = ["--max-children", str(args.jobs)] if args.jobs else []
-    # generate the mutants and the test-to-function map, running no mutant yet
-    prepare = mutmut("run", *jobs, "no.such.mutant", capture_output=True, text=True)
-    if not results():
-        print(prepare.stdout[-3000:], prepare.stderr[-3000:])
-        return 2
-    names = sorted(n for n in results() if not args.only or any(text in n for text in args.only))
+    if not args.resume:
+        copy_repository()
+        shutil.rmtree(WORK / "mutants", ignore_errors=True)
+        RECHECKED.unlink(missing_ok=True)
+        # generate the mutants and the test-to-function map, running no mutant yet
+        prepare = mutmut("run", *jobs, "no.such.mutant", capture_output=True, text=True)
+        if not results():
+            print(prepare.stdout[-3000:], prepare.stderr[-3000:])
+            return 2
+    names = sorted(n for n, code in results().items() if (not args.resume or code is None)
+                   and (not args.only or any(text in n for text in args.only)))
     if args.sample:
         by_module = defaultdict(list)
         for name in names:
