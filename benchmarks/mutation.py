@@ -211,6 +211,7 @@ def main() -> int:
             return 2
     names = sorted(n for n, code in results().items() if (not args.resume or code is None)
                    and (not args.only or any(text in n for text in args.only)))
+    names.sort(key=lambda n: (module_of(n) not in MODULES[:5], n))  # issue 12's modules first
     if args.sample:
         by_module = defaultdict(list)
         for name in names:

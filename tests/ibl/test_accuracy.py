@@ -22,6 +22,14 @@ def test_relative_error_is_the_worst_channel_over_the_brightest():
     assert accuracy.relative_error(value, reference).tolist() == pytest.approx([0.5 / 2.5, 0.0])
 
 
+def test_relative_error_is_per_direction_for_any_leading_shape_and_any_scale():
+    """Each direction is divided by its own brightest channel, however faint (cube faces keep their shape)."""
+    reference = np.array([[[4.0, 1.0, 1.0], [1e-4, 2e-4, 0.0]], [[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]]])
+    value = reference * np.array([1.5, 1.0, 1.0])
+    expected = np.array([[2.0 / 4.0, 0.5e-4 / 2e-4], [0.5, 0.5]])
+    assert accuracy.relative_error(value, reference) == pytest.approx(expected, rel=1e-12)
+
+
 def test_level_errors_pool_levels_and_summarize_them():
     errors = accuracy.LevelErrors({1: np.array([0.1, 0.3, 0.2]), 3: np.arange(10.0)}, 10)
     pooled = np.concatenate([[0.1, 0.3, 0.2], np.arange(10.0)])
