@@ -2,9 +2,11 @@
 
     python benchmarks/mutation.py                      # every mutant (hours on 2 cores)
     python benchmarks/mutation.py --sample 40          # 40 random mutants per module, with a 95 % interval
-    python benchmarks/mutation.py --report             # print the last run's figures again
+    python benchmarks/mutation.py --report             # print the last run's figures (so far)
     python benchmarks/mutation.py --only render.textured   # the mutants of one module or function
     python benchmarks/mutation.py --resume             # go on with a run that was stopped, where it stopped
+    python benchmarks/mutation.py --recheck --only ibl.convolution --tests tests/ibl/test_clusters.py
+                                                       # survivors against new tests (safe during a run)
 
 It runs mutmut (configured in pyproject.toml, [tool.mutmut]: the modules of issue 12, the in-process
 tests of the fast lane) in a copy of the repository under build/mutation/, so the checkout is never
@@ -90,24 +92,44 @@ MODULE_TESTS = {"pbrtool/shading": ["tests/shading", "tests/render/test_physics.
                 "pbrtool/material/color.py": ["tests/material", "tests/lint"]}
 
 
-def recheck_survivors(limit: float = 600.0) -> None:
-    """Run each survivor's module tests again with the mutant switched on, in plain pytest, after new
-    tests were written (mutmut's own run keeps its verdicts): the tests are copied in first."""
-    shutil.copytree(ROOT / "tests", WORK / "mutants" / "tests", dirs_exist_ok=True)
+SCRATCH = ROOT / "build" / "mutation-recheck"  # rechecks run here, so a run in progress is left alone
+
+
+def _scratch() -> Path:
+    """A copy of the run's mutated tree (its code, mutmut's switch) with the current tests."""
+    for entry in (WORK / "mutants").iterdir():
+        if entry.name == "tests" or entry.suffix == ".json":
+            continue
+        target = SCRATCH / entry.name
+        if entry.is_dir():
+            shutil.copytree(entry, target, dirs_exist_ok=True)
+        else:
+            SCRATCH.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(entry, target)
+    shutil.copytree(ROOT / "tests", SCRATCH / "tests", dirs_exist_ok=True)
+    return SCRATCH
+
+
+def recheck_survivors(only: list[str], tests: list[str], limit: float = 600.0) -> None:
+    """Run each survivor (whose name holds one of `only`, if given) again with the mutant switched on,
+    in plain pytest, after new tests were written (mutmut's own run keeps its verdicts). `tests`, if
+    given, replaces the module's tests: the new and changed test files are enough, since the
+    survivor passed all the others."""
+    where = _scratch()
     rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
     for name, code in sorted(results().items()):
-        if code not in SURVIVED:
+        if code not in SURVIVED or (only and not any(text in name for text in only)):
             continue
-        _recheck(name, MODULE_TESTS[module_of(name)], limit, rechecked)
+        _recheck(name, tests or MODULE_TESTS[module_of(name)], limit, rechecked, where)
 
 
-def _recheck(name: str, tests: list[str], limit: float, rechecked: dict) -> None:
+def _recheck(name: str, tests: list[str], limit: float, rechecked: dict, where: Path) -> None:
     """Run `tests` (fast lane only) with mutant `name` on, in a fresh pytest process under a
     wall-clock limit; record 0 (survived), 1 (killed) or 36 (timeout) in `rechecked` and on disk."""
     try:
         run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-m", "not slow",
-                              *tests], cwd=WORK / "mutants", capture_output=True, timeout=limit,
-                             env={**ENVIRONMENT, "MUTANT_UNDER_TEST": name})
+                              f"--basetemp={where / '.pytest-tmp'}", *tests], cwd=where, capture_output=True,
+                             timeout=limit, env={**ENVIRONMENT, "MUTANT_UNDER_TEST": name})
         rechecked[name] = 0 if run.returncode == 0 else 1
     except subprocess.TimeoutExpired:
         rechecked[name] = 36
@@ -120,12 +142,13 @@ def recheck_timeouts(limit: float = 300.0) -> None:
     switched on (no fork from a warmed-up process, a wall-clock limit): mutmut's forked workers were
     seen to spin past their CPU limit on mutants whose tests pass in 3 s. A pass is a survivor, a
     failure a kill, and only a run past `limit` seconds stays a timeout."""
+    where = _scratch()
     rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
     for name, code in sorted(results().items()):
         if code not in TIMEOUT or name in rechecked:
             continue
         listed = mutmut("tests-for-mutant", name, capture_output=True, text=True).stdout.split()
-        _recheck(name, [t for t in listed if "::" in t], limit, rechecked)
+        _recheck(name, [t for t in listed if "::" in t], limit, rechecked, where)
 
 
 def equivalent() -> dict[str, str]:
@@ -188,16 +211,18 @@ def main() -> int:
     parser.add_argument("--only", action="append", default=[], metavar="TEXT",
                         help="only mutants whose name holds TEXT (e.g. render.textured); repeatable")
     parser.add_argument("--report", action="store_true", help="print the last run's results only")
+    parser.add_argument("--tests", action="append", default=[], metavar="PATH",
+                        help="with --recheck: run these tests instead of the module's (the new ones)")
     parser.add_argument("--resume", action="store_true",
                         help="run the mutants the last run did not reach, in its copy (its code and tests)")
     parser.add_argument("--recheck", action="store_true",
                         help="run the last run's survivors against the current tests, then report")
     args = parser.parse_args()
     if args.recheck:
-        recheck_survivors()
+        recheck_timeouts()
+        recheck_survivors(args.only, args.tests)
         return report(sampled=args.sample > 0)
     if args.report:
-        recheck_timeouts()
         return report(sampled=args.sample > 0)
     jobs = ["--max-children", str(args.jobs)] if args.jobs else []
     if not args.resume:

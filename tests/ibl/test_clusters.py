@@ -7,7 +7,7 @@ import pytest
 
 from pbrtool.ibl import convolution
 from pbrtool.ibl.environment import Environment
-from tests.common import latlong_directions
+from tests.common import latlong_directions, unit_vectors
 
 
 def _map() -> Environment:
@@ -87,3 +87,111 @@ def test_chord_angle_is_the_angle_a_chord_subtends(chord):
 
 def test_a_chord_past_the_diameter_is_the_opposite_direction():
     assert convolution._chord_angle(2.5) == pytest.approx(np.pi, abs=1e-12)
+
+
+# The kernel and its bands as the module docstring defines them, written out here in float64:
+# K(u) / (alpha^2 / pi) = (1 - u/2) / (alpha^2 + (1 - alpha^2) u/4)^2 with u = |d - l|^2 = 2 - 2 cos,
+# phi_R = 1 for chords up to R/2, a cubic smoothstep in u down to 0 at chord R.
+
+def _phi(cosine, radius):
+    u = 2.0 - 2.0 * np.asarray(cosine, np.float64)
+    if radius >= 2.0:
+        return np.ones_like(u)
+    u0, u1 = radius**2 / 4, radius**2
+    s = np.clip((u1 - u) / (u1 - u0), 0.0, 1.0)
+    return 3 * s**2 - 2 * s**3
+
+
+def _kernel(cosine, alpha, inner, outer):
+    c = np.asarray(cosine, np.float64)
+    u = 2.0 - 2.0 * c
+    band = _phi(c, outer) - (_phi(c, inner) if inner > 0 else 0.0)
+    return np.maximum(c, 0.0) / (alpha**2 + (1 - alpha**2) * u / 4) ** 2 * band
+
+
+COSINES = np.linspace(-0.2, 1.0, 2001).astype(np.float32)  # the kernels take float32 cosines
+# float32 arithmetic: near c = 1 a product of ~1/(u1 - u0) with c loses ~1e-4 of the taper's range
+TAPER_FLOAT32 = 3e-4
+
+
+@pytest.mark.parametrize("radius", [0.05, 0.3, 1.0, 1.9])
+def test_taper_is_the_smoothstep_in_the_squared_chord(radius):
+    got = convolution._taper(COSINES.copy(), radius)
+    assert got == pytest.approx(_phi(COSINES, radius), abs=TAPER_FLOAT32)
+
+
+@pytest.mark.parametrize(("alpha", "inner", "outer"), [(0.05, 0.0, 0.2), (0.05, 0.2, 0.4), (0.3, 0.6, 2.0),
+                                                       (0.8, 0.0, 2.0), (1.0, 0.5, 1.0)])
+def test_kernel_weights_are_the_banded_ggx_kernel(alpha, inner, outer):
+    expected = _kernel(COSINES, alpha, inner, outer)
+    got = convolution.kernel_weights(COSINES.copy(), alpha, inner, outer)
+    assert got == pytest.approx(expected, rel=1e-4, abs=TAPER_FLOAT32 * expected.max())
+
+
+def _mass(alpha, inner, outer):
+    """int K (phi_outer - phi_inner) dl / int K dl over the sphere, by scipy in the angle gamma."""
+    from scipy import integrate
+
+    def integral(band):
+        f = lambda g: (_kernel(np.cos(g), alpha, 0.0, 2.0) * band(np.cos(g)) * np.sin(g)).item()  # noqa: E731
+        knots = [2 * np.arcsin(min(r, 2.0) / 2) for r in (inner / 2, inner, outer / 2, outer) if 0 < r < 2]
+        return integrate.quad(f, 0.0, np.pi / 2, points=sorted(knots) or None, limit=400, epsabs=0, epsrel=1e-11)[0]
+
+    band = integral(lambda c: _phi(c, outer) - (_phi(c, inner) if inner > 0 else 0.0))
+    return band / integral(lambda c: np.ones_like(c))
+
+
+@pytest.mark.parametrize(("alpha", "inner", "outer"), [(0.05, 0.0, 0.2), (0.05, 0.2, 0.4), (0.3, 0.6, 2.0),
+                                                       (0.3, 0.0, 2.0), (0.6, 0.3, 1.2)])
+def test_band_mass_is_the_bands_share_of_the_lobe(alpha, inner, outer):
+    # 256 Gauss-Legendre nodes over a smoothstep that is only once differentiable: ~2e-6
+    assert convolution.band_mass(alpha, inner, outer) == pytest.approx(_mass(alpha, inner, outer), abs=1e-5)
+
+
+def test_band_masses_of_a_partition_sum_to_one():
+    radii = [0.0, 0.1, 0.2, 0.4, 0.8, 1.6, 2.0]
+    total = sum(convolution.band_mass(0.2, a, b) for a, b in zip(radii, radii[1:], strict=False))
+    assert total == pytest.approx(1.0, abs=1e-9)
+
+
+def _random_map() -> Environment:
+    return Environment("latlong", np.random.default_rng(3).uniform(0.1, 1.0, (64, 128, 3)).astype(np.float32))
+
+
+@pytest.mark.parametrize("alpha", [0.05, 0.3, 0.8])
+@pytest.mark.parametrize("pairs", [None, 5000])  # the default matrix products, and many small ones
+def test_each_band_sums_its_clusters_with_the_banded_kernel(monkeypatch, alpha, pairs):
+    """band_sum against the sum over every cluster of its level (no tiles, no table), per direction."""
+    if pairs:
+        monkeypatch.setattr(convolution, "PAIRS_PER_CHUNK", pairs)
+    pyramid = convolution.ClusterPyramid.build(_random_map())
+    d = unit_vectors(300, seed=1)
+    for band in convolution.plan_bands(alpha, pyramid, convolution.ConvolutionQuality(), 2 / 32):
+        got = convolution.band_sum(d, alpha, band, 4)
+        clusters = band.clusters
+        expected = _kernel(d @ clusters.directions.astype(np.float64).T, alpha, band.inner, band.outer) @ \
+            clusters.power.astype(np.float64)
+        assert np.abs(got - expected).max() <= 5e-4 * np.abs(expected).max()
+        assert got[:, 3] == pytest.approx(expected[:, 3], rel=1e-3)
+
+
+def test_a_level_merged_from_finer_cells_is_the_level_binned_directly():
+    """Clusters of grid 8 made by merging grid 16's, or 32's, are those made from the texels at grid 8."""
+    env = _random_map()
+    direct = convolution.ClusterPyramid.build(env, finest=8).levels[0]
+    for finest in (16, 32):
+        merged = next(level for level in convolution.ClusterPyramid.build(env, finest=finest).levels
+                      if level.face == 8)
+        assert np.array_equal(merged.starts, direct.starts) and merged.bucket_grid == direct.bucket_grid
+        assert np.allclose(merged.directions, direct.directions, atol=1e-6)
+        assert np.allclose(merged.power, direct.power, rtol=1e-5, atol=0)
+
+
+def test_levels_are_sorted_into_their_buckets():
+    """Bucket b holds clusters starts[b]:starts[b + 1], each of them in cube cell b of the bucket grid."""
+    for level in convolution.ClusterPyramid.build(_random_map()).levels:
+        g = level.bucket_grid
+        assert level.starts[0] == 0 and level.starts[-1] == len(level.directions) == len(level.power)
+        assert len(level.starts) == 6 * g * g + 1
+        cell = convolution._cells(level.directions.astype(np.float64), g)
+        assert np.array_equal(cell, np.repeat(np.arange(6 * g * g), np.diff(level.starts)))
