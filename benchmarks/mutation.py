@@ -110,7 +110,7 @@ def _scratch() -> Path:
     return SCRATCH
 
 
-def recheck_survivors(only: list[str], tests: list[str], limit: float = 600.0) -> None:
+def recheck_survivors(only: list[str], tests: list[str], limit: float = 120.0) -> None:
     """Run each survivor (whose name holds one of `only`, if given) again with the mutant switched on,
     in plain pytest, after new tests were written (mutmut's own run keeps its verdicts). `tests`, if
     given, replaces the module's tests: the new and changed test files are enough, since the
@@ -131,13 +131,16 @@ def _recheck(name: str, tests: list[str], limit: float, rechecked: dict, where: 
                               f"--basetemp={where / '.pytest-tmp'}", *tests], cwd=where, capture_output=True,
                              timeout=limit, env={**ENVIRONMENT, "MUTANT_UNDER_TEST": name})
         rechecked[name] = 0 if run.returncode == 0 else 1
+        if run.returncode:  # what killed it, for a look
+            (WORK / "recheck-logs").mkdir(exist_ok=True)
+            (WORK / "recheck-logs" / f"{name}.txt").write_bytes(run.stdout[-4000:] + run.stderr[-2000:])
     except subprocess.TimeoutExpired:
         rechecked[name] = 36
     print(f"rechecked {name}: {({0: 'survived', 1: 'killed'}).get(rechecked[name], 'timeout')}", flush=True)
     RECHECKED.write_text(json.dumps(rechecked, indent=1))
 
 
-def recheck_timeouts(limit: float = 300.0) -> None:
+def recheck_timeouts(only: list[str] = (), limit: float = 300.0) -> None:
     """Run the tests of each mutant mutmut timed out again, in a plain pytest process with the mutant
     switched on (no fork from a warmed-up process, a wall-clock limit): mutmut's forked workers were
     seen to spin past their CPU limit on mutants whose tests pass in 3 s. A pass is a survivor, a
@@ -145,7 +148,7 @@ def recheck_timeouts(limit: float = 300.0) -> None:
     where = _scratch()
     rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
     for name, code in sorted(results().items()):
-        if code not in TIMEOUT or name in rechecked:
+        if code not in TIMEOUT or name in rechecked or (only and not any(text in name for text in only)):
             continue
         listed = mutmut("tests-for-mutant", name, capture_output=True, text=True).stdout.split()
         _recheck(name, [t for t in listed if "::" in t], limit, rechecked, where)
@@ -219,7 +222,7 @@ def main() -> int:
                         help="run the last run's survivors against the current tests, then report")
     args = parser.parse_args()
     if args.recheck:
-        recheck_timeouts()
+        recheck_timeouts(args.only)
         recheck_survivors(args.only, args.tests)
         return report(sampled=args.sample > 0)
     if args.report:

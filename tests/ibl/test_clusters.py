@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pbrtool.ibl import convolution
-from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.environment import Environment, resample_to_cube
 from tests.common import latlong_directions, unit_vectors
 
 
@@ -195,3 +195,110 @@ def test_levels_are_sorted_into_their_buckets():
         assert len(level.starts) == 6 * g * g + 1
         cell = convolution._cells(level.directions.astype(np.float64), g)
         assert np.array_equal(cell, np.repeat(np.arange(6 * g * g), np.diff(level.starts)))
+
+
+@pytest.mark.parametrize("shape", [(8, 16), (70, 100), (64, 128), (512, 1024), (6 * 48, 48)])
+def test_source_face_is_the_coarsest_power_of_two_with_cells_no_larger_than_texels(shape):
+    env = Environment("latlong", np.ones((*shape, 3), np.float32))
+    face, n = convolution.source_face(env), shape[0] * shape[1]
+    assert face >= 4 and face & (face - 1) == 0
+    assert 6 * face * face >= n and (face == 4 or 6 * (face // 2) ** 2 < n)
+
+
+@pytest.mark.parametrize("spacing", [2 / 8, 2 / 64, 2 / 1000, 1e-5, *np.geomspace(1e-3, 0.1, 13)])
+@pytest.mark.parametrize("inner", [0.0, 0.01, 0.1, 0.5, 1.5])
+def test_evaluation_face_is_the_finest_power_of_two_grid_at_least_twice_as_coarse(spacing, inner):
+    """(convolution._evaluation_face's contract) a band is evaluated on an edge-sampled cube of
+    F + 1 points a side (steps of 2 / F) only where its inner taper spans `oversample` such steps or
+    more; F is then the finest power of two whose step is at least ~twice (1.9x) the output's, at most 4096."""
+    quality = convolution.ConvolutionQuality()
+    face = convolution._evaluation_face(inner, quality, spacing)
+    if inner == 0 or 0.5 * inner / quality.oversample < 1.9 * spacing:
+        assert face == 0
+        return
+    f = face - 1
+    assert f >= 4 and f & (f - 1) == 0 and f <= 4096
+    assert 2 / f >= 1.9 * spacing or f == 4
+    assert f == 4096 or 2 / (2 * f) < 1.9 * spacing
+
+
+def _pairs(band, level, spacing):
+    """Texel pairs a band sums with a level: its evaluation points (an edge-sampled cube of
+    band.face, or the output's 6 (2/spacing + 1)^2) x the level's clusters x the share of the
+    sphere within its reach (chord^2 / 4)."""
+    points = 6.0 * band.face**2 if band.face else 6.0 * (2.0 / spacing + 1.0) ** 2
+    return points * len(level.power) * min(band.outer, 2.0) ** 2 / 4.0
+
+
+@pytest.fixture(scope="module")
+def big_pyramid():
+    env = Environment("latlong", np.random.default_rng(3).uniform(0.1, 1.0, (256, 512, 3)).astype(np.float32))
+    return convolution.ClusterPyramid.build(env)
+
+
+@pytest.mark.parametrize("alpha", [0.005, 0.02, 0.05, 0.1, 0.4, 1.0])  # 0.005: R_0 is 4 finest widths
+@pytest.mark.parametrize("spacing", [2 / 64, 2 / 128])
+@pytest.mark.parametrize("budget", [0.0, *np.geomspace(1e5, 1e9, 21), np.inf])
+def test_bands_follow_the_plan_in_plan_bands_docstring(big_pyramid, alpha, spacing, budget):
+    """Bands tile chords [0, 2] from R_0 = max(core alpha, 4 finest widths), doubling; each uses clusters
+    no wider than its scale / ratio x COARSER and, at budget 0, no finer than its scale / ratio needs;
+    a finer level is taken only while it costs at most the pair budget."""
+    quality = convolution.ConvolutionQuality(pair_budget=budget)
+    levels = big_pyramid.levels
+    bands = convolution.plan_bands(alpha, big_pyramid, quality, spacing)
+    plain = convolution.plan_bands(alpha, big_pyramid, convolution.ConvolutionQuality(pair_budget=0.0), spacing)
+    r0 = max(quality.core * alpha, 4.0 * levels[0].width)
+    assert bands[0].inner == 0.0 and bands[-1].outer == 2.0
+    for k, band in enumerate(bands):
+        nominal = r0 * 2.0**k
+        assert band.inner == (0.0 if k == 0 else nominal / 2)
+        assert (band.outer == nominal < np.sqrt(2.0)) if band is not bands[-1] else nominal >= np.sqrt(2.0)
+        assert band.face == convolution._evaluation_face(band.inner, quality, spacing)
+        scale = band.inner / 2 if band.inner > 0 else min(alpha, nominal / 2)
+        if band is bands[-1]:
+            scale = min(scale, convolution.HORIZON_SCALE)
+        needed = scale / quality.ratio
+        base = plain[k].clusters
+        assert base.width <= needed * convolution.COARSER * 1.0001 or base is levels[0]
+        coarser = levels.index(base) + 1
+        assert coarser == len(levels) or levels[coarser].width > needed * 1.0001
+        chosen = levels.index(band.clusters)
+        assert chosen <= levels.index(base)
+        if np.isinf(budget):
+            assert chosen == 0
+        elif chosen < levels.index(base):
+            assert _pairs(band, band.clusters, spacing) <= budget
+        if chosen > 0:  # the refinement stopped where one more level would cost more than the budget
+            assert _pairs(band, levels[chosen - 1], spacing) > budget
+
+
+def test_kernel_weights_default_to_the_whole_kernel():
+    assert convolution.kernel_weights(COSINES.copy(), 0.3) == pytest.approx(
+        _kernel(COSINES, 0.3, 0.0, 2.0), rel=1e-4, abs=1e-6)
+
+
+def test_levels_halve_from_the_finest_down_to_face_4():
+    pyramid = convolution.ClusterPyramid.build(_random_map())
+    faces = [level.face for level in pyramid.levels]
+    assert faces == [64, 32, 16, 8, 4] and all(isinstance(face, int) for face in faces)
+
+
+def test_level_for_is_the_coarsest_level_no_wider_than_asked():
+    pyramid = convolution.ClusterPyramid.build(_random_map())
+    widths = [level.width for level in pyramid.levels]  # 2/64 ... 2/4
+    for width in [1e-3, *widths, *(w * 1.5 for w in widths), 10.0]:
+        allowed = [level for level in pyramid.levels if level.width <= width]
+        expected = allowed[-1] if allowed else pyramid.levels[0]
+        assert pyramid.level_for(width) is expected
+
+
+def test_a_map_smaller_than_a_16_cube_is_resampled_to_one_and_a_map_that_size_is_not():
+    tiny = Environment("latlong", np.random.default_rng(4).uniform(0.1, 1.0, (8, 16, 3)).astype(np.float32))
+    finest = convolution.ClusterPyramid.build(tiny).levels[0]
+    cube = convolution.ClusterPyramid.build(Environment("cube", resample_to_cube(tiny, 16))).levels[0]
+    assert finest.face == cube.face == 16
+    assert np.array_equal(finest.directions, cube.directions) and np.array_equal(finest.power, cube.power)
+    power = (tiny.image.reshape(-1, 3) * tiny.solid_angles().reshape(-1, 1)).sum(0)
+    assert finest.power[:, :3].sum(0) == pytest.approx(power, rel=1e-3)  # resampled area-correctly (3e-4 here)
+    exact = Environment("latlong", np.ones((32, 48, 3), np.float32))  # 1536 texels: clustered as they are
+    assert len(convolution.ClusterPyramid.build(exact).levels[0].power) < 6 * 16 * 16

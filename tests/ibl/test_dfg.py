@@ -193,3 +193,48 @@ def test_the_estimated_error_of_a_coarse_table_is_its_measured_error():
     fine = dfg.evaluate(nv.ravel(), r.ravel(), quality=dfg.DfgQuality("quadrature", 16 * dfg.DEFAULT_SAMPLES))
     truth = np.abs(table.reshape(-1, 2) - fine).max(axis=0)
     assert np.all(np.isfinite(estimate)) and np.allclose(estimate, truth, rtol=0.05)
+
+
+# two texels for the fast lane (the slow tests above take fourteen): interior, and grazing and rough
+FAST_TEXELS = [(0.5, 0.5), (FIRST, 0.7)]
+
+
+@pytest.fixture(scope="module")
+def fast_references():
+    return np.array([[reference_dfg(nv, r, c, epsabs=1e-8) for c in ("x", "y", "cloth")] for nv, r in FAST_TEXELS])
+
+
+def test_default_quadrature_meets_the_goal_at_two_texels(fast_references):
+    nv, r = np.array(FAST_TEXELS).T
+    assert np.max(np.abs(dfg.evaluate(nv, r, cloth=True) - fast_references)) <= GOAL
+
+
+def test_monte_carlo_converges_on_the_reference(fast_references):
+    """16384 Hammersley samples: within 2.2e-4 (x, y) and 1.3e-5 (cloth) of scipy here; 1e-3 and 1e-4 allowed."""
+    nv, r = np.array(FAST_TEXELS).T
+    error = np.abs(dfg.evaluate(nv, r, cloth=True, quality=dfg.DfgQuality("mc", 16384)) - fast_references)
+    assert error[:, :2].max() <= 1e-3 and error[:, 2].max() <= 1e-4
+
+
+def test_bake_reports_every_row_once_and_fills_rows_past_its_first_chunk():
+    """A 256 bake goes in chunks of 64 rows: the progress calls add up to 256, row 200 is that roughness."""
+    quality = dfg.DfgQuality("quadrature", 64)
+    calls = []
+    table = dfg.bake(256, quality=quality, progress=calls.append)
+    assert sum(calls) == 256 and max(calls) <= 64
+    centers = (np.arange(256) + 0.5) / 256
+    assert np.array_equal(table[200], dfg.evaluate(centers, centers[200], quality=quality))
+
+
+def test_out_of_range_inputs_are_read_at_the_range_ends():
+    """NoV above 1 is 1; roughness outside [0, 1] is clamped to it."""
+    assert np.array_equal(dfg.evaluate(1.5, 0.4), dfg.evaluate(1.0, 0.4))
+    assert np.array_equal(dfg.evaluate(0.5, 1.3), dfg.evaluate(0.5, 1.0))
+    assert np.array_equal(dfg.evaluate(0.5, -0.2), dfg.evaluate(0.5, 0.0))
+
+
+def test_default_samples_are_the_goal_counts():
+    goal = dfg.GOAL_SAMPLES
+    assert dfg.default_samples("quadrature", False) == goal["quadrature"] != goal["quadrature+cloth"]
+    assert dfg.default_samples("quadrature", True) == goal["quadrature+cloth"]
+    assert dfg.default_samples("mc", False) == dfg.default_samples("mc", True) == goal["mc"] != goal["quadrature"]
