@@ -115,10 +115,10 @@ def recheck_survivors(only: list[str], tests: list[str], limit: float = 120.0) -
     in plain pytest, after new tests were written (mutmut's own run keeps its verdicts). `tests`, if
     given, replaces the module's tests: the new and changed test files are enough, since the
     survivor passed all the others."""
-    where = _scratch()
+    where, known = _scratch(), equivalent()
     rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
     for name, code in sorted(results().items()):
-        if code not in SURVIVED or (only and not any(text in name for text in only)):
+        if code not in SURVIVED or name in known or (only and not any(text in name for text in only)):
             continue
         _recheck(name, tests or MODULE_TESTS[module_of(name)], limit, rechecked, where)
 
