@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pbrtool.ibl import envmap
-from pbrtool.ibl.environment import Environment, resample_to_cube
+from pbrtool.ibl.environment import Environment, resample_to_cube, split_bright
 from tests.common import latlong_directions
 
 A = np.array([0.3, -0.5, 0.4])
@@ -49,3 +49,80 @@ def test_a_fine_noisy_map_is_averaged_over_each_cell_and_keeps_its_energy():
     total = (cube * omega[None, ..., None]).sum(axis=(0, 1, 2))
     source = (env.image * env.solid_angles()[..., None]).sum(axis=(0, 1))
     assert total == pytest.approx(source, rel=0.03)
+
+
+def _turned(d, degrees):
+    """About +Y, +Z towards +X for positive angles (DESIGN.md: environment rotation)."""
+    c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+    return d @ np.array([[c, 0, -s], [0, 1, 0], [s, 0, c]])
+
+
+@pytest.mark.parametrize("rotation", [0.0, 30.0])
+def test_directions_at_are_the_texels_directions(rotation):
+    rng = np.random.default_rng(2)
+    latlong = Environment("latlong", np.ones((12, 40, 3), np.float32), rotation)  # not 2:1, to tell the axes apart
+    rows, columns = rng.integers(0, 12, 50), rng.integers(0, 40, 50)
+    expected = _turned(latlong_directions(40, 12)[rows, columns], rotation)
+    assert latlong.directions_at(rows, columns) == pytest.approx(expected, abs=1e-12)
+    cube = Environment("cube", np.ones((6, 8, 8, 3), np.float32), rotation)
+    rows, columns = rng.integers(0, 48, 50), rng.integers(0, 8, 50)
+    got = cube.directions_at(rows, columns)
+    assert np.linalg.norm(got, axis=1) == pytest.approx(1.0, abs=1e-12)
+    assert got == pytest.approx(cube.directions(slice(None))[rows, columns], abs=1e-12)
+    unturned = envmap.cube_directions(8).reshape(48, 8, 3)[rows, columns]
+    unturned /= np.linalg.norm(unturned, axis=1, keepdims=True)
+    assert got == pytest.approx(_turned(unturned, rotation), abs=1e-12)
+
+
+def _dim_map(width=64, height=32, level=0.01):
+    """A dark map (mean well under 1) on which bright texels are placed by hand."""
+    return np.full((height, width, 3), level, np.float32)
+
+
+def test_split_bright_takes_texels_above_32_times_the_mean_by_default():
+    image = _dim_map()
+    image[10, 5] = [0.0, 0.5, 0.0]  # ~45x the mean: a light
+    image[20, 30] = [0.25, 0.0, 0.0]  # ~22x: stays in the map
+    env = Environment("latlong", image)
+    smooth, lights = split_bright(env)
+    mean = float((image.max(-1) * env.solid_angles()).sum() / env.solid_angles().sum())
+    assert 32 * mean < 0.5 and 0.25 < 32 * mean  # the two texels sit either side of the default threshold
+    assert len(lights.power) == 1 and smooth.image[10, 5].max() == 0 and smooth.image[20, 30, 0] == 0.25
+    assert lights.power[0] == pytest.approx(image[10, 5] * env.solid_angles()[10, 5], rel=1e-12)
+    assert lights.directions[0] == pytest.approx(latlong_directions(64, 32)[10, 5], abs=1e-12)
+    # a texel at 32.5x the mean (the mean counting it) is a light too
+    omega = env.solid_angles()
+    share = omega[16, 40] / omega.sum()
+    image[16, 40] = 32.5 * mean / (1 - 32.5 * share)
+    before = float((image.max(-1) * omega).sum() / omega.sum())
+    assert 32 * before < image[16, 40, 0] < 33 * before
+    assert len(split_bright(Environment("latlong", image))[1].power) == 2
+    image[16, 40] = 0.01
+    # the parts add up to the input
+    assert np.array_equal(smooth.image + np.where(np.arange(32)[:, None, None] * 64 + np.arange(64)[None, :, None]
+                                                  == 10 * 64 + 5, image, 0), image)
+
+
+def test_split_bright_keeps_the_brightest_when_there_are_too_many():
+    image = _dim_map()
+    for k in range(10):
+        image[5 + k, 3] = 1.0 + k  # ten lights, the brightest at row 14
+    smooth, lights = split_bright(Environment("latlong", image), max_lights=4)
+    assert len(lights.power) == 4
+    assert sorted(np.round(lights.power.max(axis=1) / Environment("latlong", image).solid_angles()[11:15, 3], 6)) == \
+        [7.0, 8.0, 9.0, 10.0]
+    assert smooth.image[5:11, 3].min() >= 1.0 and smooth.image[11:15, 3].max() == 0
+
+
+def test_split_bright_allows_8192_lights_by_default():
+    image = _dim_map(1024, 512, 1e-4)
+    rows, columns = np.divmod(np.arange(8193) * 63, 1024)  # 1.6 % of the texels: ~0.5x their value is the threshold
+    image[rows, columns] = 50.0
+    smooth, lights = split_bright(Environment("latlong", image))
+    assert len(lights.power) == 8192
+
+
+def test_a_black_map_has_no_lights():
+    env = Environment("latlong", np.zeros((8, 16, 3), np.float32))
+    smooth, lights = split_bright(env)
+    assert len(lights.power) == 0 and len(lights.directions) == 0 and not smooth.image.any()
