@@ -199,6 +199,16 @@ def test_bilinear_holds_the_edge_values_outside_the_image():
     image = np.arange(12.0).reshape(3, 4, 1)
     x, y = np.array([-2.0, 3.0, 7.5, 1.5]), np.array([0.0, 2.0, 1.0, 9.0])
     assert envmap.bilinear(image, x, y)[:, 0].tolist() == [0.0, 11.0, 7.0, 9.5]
+    # above the first row and left of the first column: row 0, column 0
+    assert envmap.bilinear(image, np.array([1.5, -1.0]), np.array([-0.7, -3.0]))[:, 0].tolist() == [1.5, 0.0]
+
+
+def test_a_one_texel_cube_face_looks_along_its_axis():
+    """A 1 x 1 face's only texel is at the face's center (coordinate 0, not an edge)."""
+    d = envmap.cube_directions(1).reshape(6, 3)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    axes = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
+    assert np.allclose(d, axes)
 
 
 @pytest.mark.parametrize("width, size", [(32, 16), (64, 16)])
