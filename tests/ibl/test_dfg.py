@@ -238,3 +238,39 @@ def test_default_samples_are_the_goal_counts():
     assert dfg.default_samples("quadrature", False) == goal["quadrature"] != goal["quadrature+cloth"]
     assert dfg.default_samples("quadrature", True) == goal["quadrature+cloth"]
     assert dfg.default_samples("mc", False) == dfg.default_samples("mc", True) == goal["mc"] != goal["quadrature"]
+
+
+def test_a_split_sum_image_reads_back_as_x_and_y():
+    """scale = y - x and bias = x (Karis), cloth untouched: x = bias, y = scale + bias."""
+    image = np.array([[0.7, 0.2, 0.05], [0.3, 0.1, 0.4]])  # scale, bias, cloth
+    assert dfg.from_layout(image, "split-sum") == pytest.approx(np.array([[0.2, 0.9, 0.05], [0.1, 0.4, 0.4]]))
+    assert dfg.from_layout(image, "filament") is image
+
+
+def test_error_texels_are_the_grazing_row_and_column_and_a_grid():
+    rows, columns = dfg.error_texels(128)
+    pairs = set(zip(rows.tolist(), columns.tolist(), strict=True))
+    grid = {0, 1, 127, *range(0, 128, 4)}  # 1024 texels: a grid every ceil(128 / 32) = 4
+    assert {(r, c) for r in grid for c in grid} | {(j, 0) for j in range(128)} | {(0, i) for i in range(128)} == pairs
+
+
+def test_the_sample_count_sets_the_quadrature_nodes():
+    """Four times the samples: each node count doubled (the default shape scaled by sqrt 4)."""
+    assert dfg.nodes_for_samples(4 * dfg.DEFAULT_SAMPLES) == tuple(2 * n for n in dfg.DEFAULT_NODES)
+    assert dfg.nodes_for_samples(1) == (2, 2, 2, 2)  # each count at least 2
+    few = dfg.evaluate(0.3, 0.5, quality=dfg.DfgQuality("quadrature", 16))
+    assert np.abs(few - dfg.evaluate(0.3, 0.5)).max() > 1e-6  # 16 samples are not the default's
+
+
+def test_the_default_cloth_quality_is_its_own_goal_count():
+    cloth = dfg.evaluate(0.2, 0.6, cloth=True)
+    goal = dfg.DfgQuality("quadrature", dfg.GOAL_SAMPLES["quadrature+cloth"])
+    explicit = dfg.evaluate(0.2, 0.6, cloth=True, quality=goal)
+    assert np.array_equal(cloth, explicit)
+
+
+def test_the_error_estimate_has_a_cloth_channel():
+    size, quality = 16, dfg.DfgQuality("quadrature", 64)
+    table = dfg.bake(size, cloth=True, quality=quality)
+    error = dfg.estimate_error(size, table, cloth=True, quality=quality)
+    assert error.shape == (3,) and error[2] > 0
