@@ -274,3 +274,13 @@ def test_the_error_estimate_has_a_cloth_channel():
     table = dfg.bake(size, cloth=True, quality=quality)
     error = dfg.estimate_error(size, table, cloth=True, quality=quality)
     assert error.shape == (3,) and error[2] > 0
+
+
+@pytest.mark.parametrize("alpha", [0.01, 0.1, 0.5, 1.0])
+def test_each_lobes_importance_variable_inverts_its_angle(alpha):
+    """z(theta_h) and theta_h(z) of the GGX and Charlie panels are each other's inverse (the panels'
+    ends are computed with one, their nodes mapped back with the other)."""
+    theta = np.linspace(0.01, 1.5, 50)
+    a = np.full_like(theta, alpha)
+    assert dfg._ggx_theta(dfg._ggx_variable(theta, a), a) == pytest.approx(theta, abs=1e-9)
+    assert dfg._charlie_theta(dfg._charlie_variable(theta, a), a) == pytest.approx(theta, abs=1e-6)
