@@ -284,3 +284,11 @@ def test_each_lobes_importance_variable_inverts_its_angle(alpha):
     a = np.full_like(theta, alpha)
     assert dfg._ggx_theta(dfg._ggx_variable(theta, a), a) == pytest.approx(theta, abs=1e-9)
     assert dfg._charlie_theta(dfg._charlie_variable(theta, a), a) == pytest.approx(theta, abs=1e-6)
+
+
+def test_the_reference_quadrature_is_finer_than_the_default_bake():
+    """The estimate of a default table compares it with 16x the samples: not with itself (0)."""
+    quality = dfg.DfgQuality()
+    reference = dfg.reference_quality(quality, cloth=False)
+    assert reference.method == "quadrature" and reference.samples == 16 * dfg.DEFAULT_SAMPLES
+    assert dfg.estimate_error(8, dfg.bake(8, quality=quality), cloth=False, quality=quality).max() > 1e-7
