@@ -118,7 +118,7 @@ def recheck_survivors(only: list[str], tests: list[str], limit: float = 120.0) -
     where, known = _scratch(), equivalent()
     rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
     for name, code in sorted(results().items()):
-        if code not in SURVIVED or name in known or (only and not any(text in name for text in only)):
+        if code not in SURVIVED or name in known or not _picked(name, only):
             continue
         _recheck(name, tests or MODULE_TESTS[module_of(name)], limit, rechecked, where)
 
@@ -148,10 +148,15 @@ def recheck_timeouts(only: list[str] = (), limit: float = 300.0) -> None:
     where = _scratch()
     rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
     for name, code in sorted(results().items()):
-        if code not in TIMEOUT or name in rechecked or (only and not any(text in name for text in only)):
+        if code not in TIMEOUT or name in rechecked or not _picked(name, only):
             continue
         listed = mutmut("tests-for-mutant", name, capture_output=True, text=True).stdout.split()
         _recheck(name, [t for t in listed if "::" in t], limit, rechecked, where)
+
+
+def _picked(name: str, only: list[str]) -> bool:
+    """Whether mutant `name` is among those --only names (all of them when it names none)."""
+    return not only or any(text in name for text in only)
 
 
 def equivalent() -> dict[str, str]:
@@ -237,9 +242,8 @@ def main() -> int:
         if not results():
             print(prepare.stdout[-3000:], prepare.stderr[-3000:])
             return 2
-    names = sorted(n for n, code in results().items() if (not args.resume or code is None)
-                   and (not args.only or any(text in n for text in args.only)))
-    names.sort(key=lambda n: (module_of(n) not in MODULES[:5], n))  # issue 12's modules first
+    names = sorted((n for n, code in results().items() if (not args.resume or code is None) and _picked(n, args.only)),
+                   key=lambda n: (module_of(n) not in MODULES[:5], n))  # issue 12's modules first
     if args.sample:
         by_module = defaultdict(list)
         for name in names:

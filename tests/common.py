@@ -34,6 +34,15 @@ def unit_vectors(count: int = 200, seed: int = 0) -> np.ndarray:
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
+def texels_in_chunks(monkeypatch, texels: int) -> None:
+    """Make Environment.texels yield `texels` texels (whole rows) at a time, to reach the code paths
+    that only maps larger than one default chunk take."""
+    from pbrtool.ibl.environment import Environment
+
+    whole = Environment.texels
+    monkeypatch.setattr(Environment, "texels", lambda self, chunk=0: whole(self, chunk=texels))
+
+
 def latlong_directions(width: int, height: int) -> np.ndarray:
     """OpenEXR's lat-long texel directions (DESIGN.md), written out here: row 0 is +y, the first
     column -z's far side, longitude decreasing left to right."""

@@ -3,10 +3,9 @@
 import numpy as np
 import pytest
 
-from pbrtool.ibl import envmap
 from pbrtool.ibl.brute_force import irradiance_reference, prefiltered_reference
 from pbrtool.ibl.environment import Environment
-from tests.common import unit_vectors
+from tests.common import latlong_directions, unit_vectors
 
 # 256 x 128 texels: two chunks of 16384, so a sum kept over the last chunk only is caught
 WIDTH, HEIGHT = 256, 128
@@ -23,7 +22,7 @@ def test_a_constant_map_prefilters_and_irradiates_to_its_constant():
 def test_irradiance_of_a_linear_map_is_the_closed_form():
     """L(l) = 1 + l.a gives E(n)/pi = 1 + (2/3) n.a: the integral of l (n.l)+ over the sphere is 2 pi n / 3."""
     a = np.array([0.3, -0.5, 0.4])
-    d = envmap.latlong_directions(WIDTH, HEIGHT)
+    d = latlong_directions(WIDTH, HEIGHT)
     env = Environment("latlong", (1 + d @ a)[..., None].repeat(3, -1).astype(np.float32))
     n = unit_vectors(20, seed=6)
     expected = 1 + (2 / 3) * (n @ a)

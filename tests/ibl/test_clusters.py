@@ -7,7 +7,7 @@ import pytest
 
 from pbrtool.ibl import convolution
 from pbrtool.ibl.environment import Environment, resample_to_cube
-from tests.common import latlong_directions, unit_vectors
+from tests.common import latlong_directions, texels_in_chunks, unit_vectors
 
 
 def _map() -> Environment:
@@ -17,12 +17,6 @@ def _map() -> Environment:
     image = rng.uniform(0.05, 0.9, size=(32, 64, 3)) * (d[..., :1] >= 0)
     image[10:12] *= 30.0
     return Environment("latlong", image.astype(np.float32))
-
-
-def _chunked(monkeypatch, rows: int) -> None:
-    """Environment.texels in chunks of `rows` rows of the 64-wide map."""
-    texels = Environment.texels
-    monkeypatch.setattr(Environment, "texels", lambda self, chunk=0: texels(self, chunk=64 * rows))
 
 
 def _expected(env: Environment) -> tuple[np.ndarray, np.ndarray]:
@@ -38,7 +32,7 @@ def _expected(env: Environment) -> tuple[np.ndarray, np.ndarray]:
 @pytest.mark.parametrize("dense", [True, False])
 def test_finest_clusters_hold_their_texels_power_and_moment(monkeypatch, rows, dense):
     env = _map()
-    _chunked(monkeypatch, rows)
+    texels_in_chunks(monkeypatch, 64 * rows)  # rows of the 64-wide map
     if not dense:
         monkeypatch.setattr(convolution, "DENSE_CELLS", 0)
     cells, moment, power = convolution._finest_clusters(env, 8)
@@ -54,7 +48,7 @@ def test_finest_clusters_hold_their_texels_power_and_moment(monkeypatch, rows, d
 
 def test_dense_and_sparse_cells_are_the_same_clusters(monkeypatch):
     env = _map()
-    _chunked(monkeypatch, 11)
+    texels_in_chunks(monkeypatch, 64 * 11)
     dense = convolution._finest_clusters(env, 8)
     monkeypatch.setattr(convolution, "DENSE_CELLS", 0)
     sparse = convolution._finest_clusters(env, 8)

@@ -6,7 +6,7 @@ import pytest
 
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment, resample_to_cube, split_bright
-from tests.common import latlong_directions
+from tests.common import latlong_directions, texels_in_chunks
 
 A = np.array([0.3, -0.5, 0.4])
 B = np.array([0.6, 0.7, -0.2]) / np.linalg.norm([0.6, 0.7, -0.2])
@@ -27,8 +27,7 @@ def _expected(size):
 @pytest.mark.parametrize("rows_per_chunk", [None, 37])  # environment.texels' own chunks, and many small ones
 def test_a_smooth_map_resamples_to_its_values_at_the_cube_texels(monkeypatch, width, size, rows_per_chunk):
     if rows_per_chunk:
-        texels = Environment.texels
-        monkeypatch.setattr(Environment, "texels", lambda self, chunk=0: texels(self, chunk=width * rows_per_chunk))
+        texels_in_chunks(monkeypatch, width * rows_per_chunk)
     d = latlong_directions(width, width // 2)
     values = radiance(d)
     env = Environment("latlong", np.stack([values, 2 * values, 0.5 * values], -1).astype(np.float32))
@@ -99,18 +98,19 @@ def test_split_bright_takes_texels_above_32_times_the_mean_by_default():
     assert len(split_bright(Environment("latlong", image))[1].power) == 2
     image[16, 40] = 0.01
     # the parts add up to the input
-    assert np.array_equal(smooth.image + np.where(np.arange(32)[:, None, None] * 64 + np.arange(64)[None, :, None]
-                                                  == 10 * 64 + 5, image, 0), image)
+    light = np.zeros_like(image)
+    light[10, 5] = image[10, 5]
+    assert np.array_equal(smooth.image + light, image)
 
 
 def test_split_bright_keeps_the_brightest_when_there_are_too_many():
     image = _dim_map()
     for k in range(10):
         image[5 + k, 3] = 1.0 + k  # ten lights, the brightest at row 14
-    smooth, lights = split_bright(Environment("latlong", image), max_lights=4)
+    env = Environment("latlong", image)
+    smooth, lights = split_bright(env, max_lights=4)
     assert len(lights.power) == 4
-    assert sorted(np.round(lights.power.max(axis=1) / Environment("latlong", image).solid_angles()[11:15, 3], 6)) == \
-        [7.0, 8.0, 9.0, 10.0]
+    assert sorted(np.round(lights.power.max(axis=1) / env.solid_angles()[11:15, 3], 6)) == [7.0, 8.0, 9.0, 10.0]
     assert smooth.image[5:11, 3].min() >= 1.0 and smooth.image[11:15, 3].max() == 0
 
 
