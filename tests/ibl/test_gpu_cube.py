@@ -47,7 +47,9 @@ def test_texel_centers_select_their_own_face_and_texel(size):
 
 
 def test_texel_index_of_any_direction_follows_the_table():
-    d = np.concatenate([unit_vectors(2000, seed=21), np.eye(3), -np.eye(3), [[1, 1, 0], [0, -1, 1], [1, 1, 1]]])
+    d = np.concatenate([unit_vectors(2000, seed=21), np.eye(3), -np.eye(3), [[1, 1, 0], [0, -1, 1], [1, 1, 1],
+                        # on the far edges of a face, s or t = 1 (the last texel, not past it)
+                        [1, 0, -1], [1, -1, 0], [1, -1, -1], [0, 1, 1], [-1, 0, 1], [1, -1, 1]]])
     for size in (1, 3, 8):
         assert gpu_cube.texel_index(d, size).tolist() == [texel_of(r, size) for r in d]
 
@@ -131,3 +133,64 @@ def test_area_average_keeps_a_constant_and_fills_empty_cells():
         assert np.allclose(gpu_cube.area_average(env, size), [0.25, 1.0, 4.0], rtol=1e-6)
     env = Environment("latlong", np.full((64, 128, 3), [0.25, 1.0, 4.0], np.float32))
     assert np.allclose(gpu_cube.area_average(env, 16, samples=2), [0.25, 1.0, 4.0], rtol=1e-6)
+
+
+def test_the_zero_direction_reads_some_texel():
+    """A zero vector (a degenerate normal) has no face; it must still read a texel, not NaN."""
+    index = gpu_cube.texel_index(np.zeros((1, 3)), 4)
+    assert 0 <= index[0] < 6 * 16
+    assert np.isfinite(gpu_cube.lookup(np.ones((6, 4, 4, 1)), np.zeros((1, 3)))).all()
+
+
+def count_lookups(monkeypatch):
+    seen = {"lookups": 0, "texels": 0}
+    lookup, texels = Environment.lookup, Environment.texels
+
+    def counted_lookup(self, directions):
+        seen["lookups"] += len(directions)
+        return lookup(self, directions)
+
+    def counted_texels(self, *args, **kwargs):
+        seen["texels"] += 1
+        return texels(self, *args, **kwargs)
+
+    monkeypatch.setattr(Environment, "lookup", counted_lookup)
+    monkeypatch.setattr(Environment, "texels", counted_texels)
+    return seen
+
+
+@pytest.mark.parametrize("width, height, summed", [(12, 8, True), (19, 5, False), (10, 6, False)])
+def test_texels_are_summed_where_the_source_is_twice_as_fine(monkeypatch, width, height, summed):
+    """Faces of 2 (24 cells): 96 source texels, 4 per cell, are summed into cells; 95 or 60 are not."""
+    seen = count_lookups(monkeypatch)
+    env = Environment("latlong", np.ones((height, width, 3), np.float32))
+    gpu_cube.area_average(env, 2)
+    assert (seen["texels"] > 0) is summed and (seen["lookups"] == 0) is summed
+
+
+@pytest.mark.parametrize("width, height, size, samples", [(4, 2, 8, 2), (6, 4, 2, 2), (10, 6, 2, 3)])
+def test_supersampling_takes_about_one_and_a_half_lookups_per_source_texel(monkeypatch, width, height, size,
+                                                                            samples):
+    """The default: ceil(1.5 sqrt(source texels / cells)) lookups across each cell, 2 to 4
+    (8 texels into 384 cells: 2; 24 into 24: 2; 60 into 24: 3)."""
+    seen = count_lookups(monkeypatch)
+    env = Environment("latlong", np.ones((height, width, 3), np.float32))
+    gpu_cube.area_average(env, size)
+    assert seen["lookups"] == 6 * size * size * samples**2
+
+
+@pytest.mark.parametrize("mirror", [True, False])
+def test_cells_that_no_source_texel_reaches_take_the_value_at_their_center(mirror):
+    """A 1000 x 2 map has texels on the poles only: the other cells read the map at their centers.
+    The map rises linearly from left to right, so a read is (1/2 - longitude / 2 pi)(W - 1)."""
+    width, size = 1000, 4
+    image = np.broadcast_to(np.arange(width, dtype=np.float32)[None, :, None], (2, width, 3)).copy()
+    faces = gpu_cube.area_average(Environment("latlong", image), size, mirror=mirror)
+    centers = -1 + 2 * (np.arange(size) + 0.5) / size
+    s, t = np.meshgrid(centers, centers)
+    one = np.ones_like(s)
+    for face, r in {0: (one, -t, -s), 1: (-one, -t, s), 4: (s, -t, one), 5: (-s, -t, -one)}.items():
+        x = r[0] if mirror else -r[0]
+        longitude = np.arctan2(x, r[2])
+        expected = (0.5 - longitude / (2 * np.pi)) * (width - 1)
+        assert np.allclose(faces[face, ..., 0], expected, rtol=1e-5), face
