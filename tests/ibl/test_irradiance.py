@@ -5,15 +5,21 @@ from pbrtool.ibl import envmap, procedural
 from pbrtool.ibl.brute_force import irradiance_reference
 from pbrtool.ibl.environment import Environment
 from pbrtool.ibl.gpu_cube import face_directions
-from pbrtool.ibl.irradiance import irradiance_cube, irradiance_faces, sh_irradiance
+from pbrtool.ibl.irradiance import irradiance_at, irradiance_cube, irradiance_faces, sh_irradiance
 from pbrtool.shading import sh
-from tests.common import unit_vectors
+from tests.common import latlong_directions, texels_in_chunks, unit_vectors
 from tests.tolerances import EXACT
 
 
 def test_constant_environment():
     env = Environment("latlong", procedural.uniform(64, 32, (2.0, 1.0, 0.5)))
-    assert np.allclose(irradiance_cube(env, 8, 8), [2.0, 1.0, 0.5], rtol=1e-6)
+    cube = irradiance_cube(env, 8, 8)
+    assert cube.dtype == np.float32 and cube.shape == (6, 8, 8, 3)
+    assert np.allclose(cube, [2.0, 1.0, 0.5], rtol=1e-6)
+    source = np.full((6, 4, 4, 3), [2.0, 1.0, 0.5])
+    assert np.allclose(irradiance_at(unit_vectors(20), source), [2.0, 1.0, 0.5], rtol=1e-12)  # no light list
+    # 1536 directions against a 32-face source: more than one chunk of directions
+    assert np.allclose(irradiance_faces(env, 16), [2.0, 1.0, 0.5], rtol=1e-6)
     # the projection sums texels (midpoint rule per cell): on 64 x 32 texels the l >= 1
     # coefficients of a constant come out near 1e-3 instead of 0
     assert np.allclose(sh.evaluate(sh_irradiance(env), unit_vectors()), [2.0, 1.0, 0.5], rtol=1e-3)
@@ -43,7 +49,8 @@ def test_sh_is_a_band_limited_approximation_on_a_sun_map():
     assert relative.max() > 1.0  # it really is this far off: report it, do not hide it
 
 
-@pytest.mark.parametrize("width, rotation", [(64, 0.0), (256, 37.0), (128, -90.0), (7, 0.0), (2, 0.0)])
+@pytest.mark.parametrize("width, rotation", [(64, 0.0), (256, 37.0), (128, -90.0), (7, 0.0), (2, 0.0),
+                                             (600, 10.0)])  # 300 rows: more than one chunk of rows
 def test_latlong_sh_is_the_texel_by_texel_sum(width, rotation):
     """The factored lat-long projection against the plain sum of L Y(w) dw over every texel."""
     image = np.random.default_rng(width).random((max(width // 2, 1), width, 3)).astype(np.float32)
@@ -66,3 +73,38 @@ def test_gpu_irradiance_faces_of_a_linear_map():
     assert np.abs(faces - expected).max() < 2e-3
     flipped = irradiance_faces(env, 4, 16, mirror=False)
     assert np.abs(flipped - (1 + 0.5 * (2 / 3) * -n[..., :1] * [1, 2, 0])).max() < 2e-3
+
+
+def _latlong_solid_angles(width, height):
+    """Each pixel's cell: latitude band of height pi/(H-1) (half bands at the poles) times
+    longitude 2 pi/(W-1) (half columns at the first and last), written out here."""
+    lat = np.pi / 2 - np.pi * np.arange(height) / (height - 1)
+    half = np.pi / (2 * (height - 1))
+    band = np.sin(np.minimum(lat + half, np.pi / 2)) - np.sin(np.maximum(lat - half, -np.pi / 2))
+    column = np.full(width, 2 * np.pi / (width - 1))
+    column[[0, -1]] /= 2
+    return band[:, None] * column[None, :]
+
+
+def test_a_sun_texel_adds_its_exact_cosine_term():
+    """A dim 64 x 32 map with one texel 10,000 x brighter (split off as a light): E/pi at every GPU
+    texel center against the plain sum (1/pi) sum L w max(n.l, 0) over the map's texels."""
+    image = np.full((32, 64, 3), 0.01, np.float32)
+    image[10, 20] = [100.0, 60.0, 30.0]
+    env = Environment("latlong", image)
+    n = face_directions(4).reshape(-1, 3)
+    d = latlong_directions(64, 32).reshape(-1, 3)
+    omega = _latlong_solid_angles(64, 32).reshape(-1)
+    expected = np.maximum(n @ d.T, 0.0) @ (image.reshape(-1, 3).astype(np.float64) * omega[:, None]) / np.pi
+    got = irradiance_faces(env, 4).reshape(-1, 3)
+    # measured 4.4e-6 (the dim part's quadrature); the sun adds up to 0.27 here
+    assert np.abs(got - expected).max() < 1e-4
+    assert expected.max() > 0.25
+
+
+def test_sh_of_a_cube_map_sums_every_chunk_of_texels(monkeypatch):
+    """A constant cube: by the cube's symmetries every l >= 1 moment of its texels vanishes, so
+    E/pi is the constant exactly, whatever the chunks the texels come in."""
+    texels_in_chunks(monkeypatch, 8 * 5)
+    env = Environment("cube", np.full((6, 8, 8, 3), [2.0, 1.0, 0.5], np.float32))
+    assert np.allclose(sh.evaluate(sh_irradiance(env), unit_vectors(50)), [2.0, 1.0, 0.5], rtol=1e-12)

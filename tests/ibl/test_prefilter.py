@@ -10,7 +10,7 @@ from pbrtool.ibl.convolution import ClusterPyramid
 from pbrtool.ibl.environment import Environment, resample_to_cube, split_bright
 from pbrtool.jobs.prefilter import read_source
 from pbrtool.shading.brdf import d_ggx
-from tests.common import DATA, unit_vectors
+from tests.common import DATA, latlong_directions, unit_vectors
 from tests.tolerances import PREFILTER_GOALS
 
 LEVELS = 5
@@ -255,3 +255,140 @@ def test_one_or_two_workers_prefilter_the_same_bytes(monkeypatch):
     one = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=1)
     two = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=2)
     assert all(a.tobytes() == b.tobytes() for a, b in zip(one.levels, two.levels, strict=True))
+
+
+@pytest.mark.parametrize("roughness, levels, lod", [(0.0, 5, 0.0), (1.0, 5, 4.0), (0.5, 5, 3.0), (0.3, 9, 4.08),
+                                                    (0.0, 1, 0.0), (1.0, 1, 0.0)])
+def test_filaments_lod_from_roughness(roughness, levels, lod):
+    """Filament's mip level for a perceptual roughness r among L levels: (L - 1) r (2 - r)."""
+    from pbrtool.ibl.levels import levels_read, lod_for
+
+    assert lod_for(roughness, levels) == pytest.approx(lod, abs=1e-12)
+    assert levels_read(roughness, levels) == {int(np.floor(lod)), int(np.ceil(lod))}
+
+
+def test_one_or_two_levels_are_the_mirror_then_roughness_one():
+    """With L = 1 the only level is the mirror; with L = 2, r = 0 and 1 (Filament's lod = (L-1) r (2-r))."""
+    assert prefilter.level_roughness(1).tolist() == [0.0]
+    assert prefilter.level_roughness(2).tolist() == [0.0, 1.0]
+
+
+def test_the_lobe_of_cosines_rounded_past_one_is_its_peak_and_behind_it_zero():
+    """Dot products of float32 unit vectors land up to a few 1e-7 past +-1: there the lobe is its
+    value at +-1 (the peak, D = 1/(pi alpha^2); zero behind), not NaN or a neighbour's value."""
+    alpha = 1e-3
+    peak = prefilter.ggx_lobe(np.array([1.0]), alpha)[0]
+    assert peak == pytest.approx(1 / (np.pi * alpha**2), rel=1e-9)
+    assert prefilter.ggx_lobe(np.array([1.0 + 2e-7]), alpha)[0] == peak
+    behind = prefilter.ggx_lobe(np.array([-1.0 - 2e-7, -1.0 - 1e-15, -1.0]), 0.3)
+    assert np.isfinite(behind).all() and not behind.any()
+
+
+@pytest.mark.parametrize("w", [1, 8, 256])
+def test_level_spacing_is_the_distance_between_neighbouring_texels(w):
+    """Lat-long (4w x 2w): the angle between neighbouring rows, pi/(2w - 1). Cube faces: the distance on
+    the face's plane between neighbouring texels at its middle, 2/(w - 1) edge-sampled, 2/w for GPU
+    texel centers (at unit distance: the chord, to first order)."""
+    if w > 1:
+        d = latlong_directions(4 * w, 2 * w)
+        assert prefilter.level_spacing("latlong", w) == pytest.approx(np.arccos(d[w - 1, 0] @ d[w, 0]), rel=1e-9)
+        assert prefilter.level_spacing("cube", w) == pytest.approx(np.diff(np.linspace(-1, 1, w))[0], rel=1e-12)
+    else:
+        assert prefilter.level_spacing("latlong", 1) == pytest.approx(np.pi)  # a 4 x 2 map: its two rows, the poles
+    centers = 2 * (np.arange(w + 1) + 0.5) / w - 1
+    assert prefilter.level_spacing("gpu", w) == pytest.approx(centers[1] - centers[0], rel=1e-12)
+
+
+def _first_power_of_two_from_4(x):
+    face = 4
+    while face < x:
+        face *= 2
+    return face
+
+
+@pytest.mark.parametrize("width, alpha", [(64, 0.5), (64, 1e-4), (512, 0.01), (512, 1.0), (96, 1e-3), (512, None)])
+def test_the_finest_clusters_are_as_fine_as_the_source_or_the_sharpest_lobe_needs(width, alpha):
+    """finest_face: doubling from 4, the first face at least as fine as the source's texels
+    (source_face) or as 4 ratio / alpha, whichever comes first."""
+    env = Environment("latlong", np.ones((width // 2, width, 3), np.float32))
+    quality = prefilter.PrefilterQuality("default")
+    ratio = quality.convolution.ratio
+    if alpha is None:  # 4 ratio / alpha exactly a power of two: that face is enough
+        alpha = ratio / 8
+    source = convolution.source_face(env)
+    assert source == _first_power_of_two_from_4(np.sqrt(width * width / 2 / 6))  # 6 S^2 cells >= the texels
+    expected = min(_first_power_of_two_from_4(4 * ratio / alpha), source)
+    assert prefilter.finest_face(env, alpha, quality) == expected
+
+
+def _smooth_map(width=128):
+    d = latlong_directions(width, width // 2)
+    return Environment("latlong", (1.5 + d[..., :1] * [1.0, 0.5, 0.0] + 0.5 * d[..., 2:3] ** 2).astype(np.float32))
+
+
+def test_the_mirror_level_of_each_layout_is_the_map_averaged_over_its_texels():
+    """Level 0 is the map itself, averaged over each output texel's cell: GPU faces as gpu_cube's
+    area_average (texel centers, flipped in x without mirroring), the internal cube as
+    resample_to_cube, and lat-long levels read from that cube; all float32."""
+    from pbrtool.ibl.gpu_cube import area_average
+
+    env = _smooth_map()
+    for mirror in (True, False):
+        result = prefilter.prefilter_levels(env, 8, 2, layout="gpu", mirror=mirror, needed={0})
+        gpu = result.levels[0]
+        assert result.clusters == 0 and result.levels[1] is None  # no rough level: no clusters
+        assert gpu.dtype == np.float32 and gpu.tobytes() == area_average(env, 8, mirror).tobytes()
+    cube = prefilter.prefilter_levels(env, 8, 2, layout="cube", needed={0}).levels[0]
+    assert cube.dtype == np.float32 and cube.tobytes() == resample_to_cube(env, 8).tobytes()
+    latlong = prefilter.prefilter_levels(env, 8, 2, layout="latlong", needed={0}).levels[0]
+    assert latlong.dtype == np.float32 and latlong.shape == (16, 32, 3)
+    assert np.allclose(latlong, envmap.cube_lookup(resample_to_cube(env, 8), latlong_directions(32, 16)), atol=1e-6)
+
+
+@pytest.mark.parametrize("layout, mirror", [("gpu", False), ("latlong", True)])
+def test_rough_levels_are_the_lobe_at_each_layouts_texels(layout, mirror):
+    """Level k of GPU faces without mirroring (the map flipped in x) and of lat-long levels, against the
+    brute-force sum over every source texel at the layout's own texel directions, written out here."""
+    from pbrtool.ibl.gpu_cube import face_directions
+
+    env = _smooth_map()
+    calls = []
+    result = prefilter.prefilter_levels(env, 8, 3, layout=layout, mirror=mirror, progress=calls.append)
+    assert calls == [1, 1, 1]  # one call per level
+    for k in (1, 2):
+        assert result.levels[k].dtype == np.float32
+        w = 8 >> k
+        if layout == "gpu":
+            d = face_directions(w).reshape(-1, 3) * [-1, 1, 1]
+        else:
+            d = latlong_directions(4 * w, 2 * w).reshape(-1, 3)
+        expected = prefiltered_reference(d, env, result.roughness[k] ** 2)
+        error = np.abs(result.levels[k].reshape(-1, 3) - expected).max(axis=-1) / expected.max(axis=-1)
+        assert error.max() < 0.01, k
+
+
+@pytest.mark.parametrize("needed", [{2}, {0, 2}])
+def test_the_finest_clusters_follow_the_sharpest_rough_level_computed(needed):
+    """512 x 256 (source face 256) with level 2 of 5 the sharpest rough one computed (r = 1 - sqrt(1/2),
+    alpha = r^2 = 0.086): finest_face gives 4 ratio / alpha = 93 -> 128, so at most 6 x 128^2 clusters,
+    against the source's 131,072 texels. The mirror level takes none."""
+    env = Environment("latlong", procedural.sky_with_sun(512))
+    quality = prefilter.PrefilterQuality("default")
+    alpha = (1 - np.sqrt(0.5)) ** 2
+    face = min(_first_power_of_two_from_4(4 * quality.convolution.ratio / alpha), convolution.source_face(env))
+    assert face == 128
+    result = prefilter.prefilter_levels(env, 8, 5, needed=needed, quality=quality)
+    assert 6 * 64 * 64 < result.clusters <= 6 * face * face
+
+
+def test_a_levels_texels_are_prefilter_directions_at_its_spacing():
+    """What the benchmark measures (prefilter_directions at a level's directions and texel spacing) is
+    what the level holds, to the byte: level 2 of 5 of an internal cube of 64 (faces of 16, texels 2/15
+    apart, close enough for the lobe's outer bands to be evaluated on coarser grids)."""
+    env = _smooth_map()
+    quality = prefilter.PrefilterQuality("default")
+    result = prefilter.prefilter_levels(env, 64, 5, layout="cube", needed={2}, quality=quality)
+    alpha = float(result.roughness[2] ** 2)
+    pyramid = ClusterPyramid.build(env, prefilter.finest_face(env, alpha, quality))
+    expected = prefilter.prefilter_directions(envmap.unit_cube_directions(16), alpha, pyramid, quality, 2 / 15)
+    assert result.levels[2].tobytes() == expected.reshape(6, 16, 16, 3).astype(np.float32).tobytes()

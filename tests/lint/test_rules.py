@@ -186,3 +186,28 @@ def test_findings_point_at_the_line_of_the_value():
     text = b'{\n  "baseColor": [0.5, 0.5, 0.5],\n  "metallic": 0.3\n}'
     (finding,) = lint_bytes("m.json", text, LintConfig()).findings
     assert (finding.rule, finding.line, finding.column, finding.pointer) == ("PBR203", 3, 15, "/metallic")
+
+
+def findings_of(material: dict, rule_id: str) -> list[tuple[str, str, str]]:
+    report = lint_bytes("m.json", json.dumps({"baseColor": [0.5] * 3, **material}).encode(), LintConfig())
+    return [(f.pointer, f.message, f.fix) for f in report.findings if f.rule == rule_id]
+
+
+def test_anisotropy_direction_findings_word_for_word():
+    """The whole message and fix, as users read them: (1.2, 0, 1.6) has length 2 and z = 1.6, so both
+    hits, and the unit vector to use is (0.6, 0, 0.8)."""
+    rule = next(r.id for r in RULES.values() if r.name == "anisotropy-direction")
+    assert findings_of({"anisotropy": 0.5, "anisotropyDirection": [0, 0, 0]}, rule) == [
+        ("/anisotropyDirection", "anisotropyDirection is the zero vector: it has no direction",
+         "use a unit tangent-space vector such as [1, 0, 0]")]
+    assert sorted(findings_of({"anisotropy": 0.5, "anisotropyDirection": [1.2, 0, 1.6]}, rule)) == [
+        ("/anisotropyDirection", "anisotropyDirection has length 2, not 1", "use [0.6, 0, 0.8]"),
+        ("/anisotropyDirection/2", "anisotropyDirection has z = 1.6; the direction lies in the tangent plane (z = 0)",
+         "set z to 0 and renormalize x, y")]
+
+
+def test_clear_coat_finding_word_for_word():
+    rule = next(r.id for r in RULES.values() if r.name == "clear-coat-not-binary")
+    assert findings_of({"clearCoat": 0.5}, rule) == [
+        ("/clearCoat", "clearCoat is 0.5; a coat is there (1) or not (0)",
+         "use 0 or 1; in between only for a coat that is wearing off")]
