@@ -7,6 +7,8 @@
     python benchmarks/mutation.py --resume             # go on with a run that was stopped, where it stopped
     python benchmarks/mutation.py --recheck --only ibl.convolution --tests tests/ibl/test_clusters.py
                                                        # survivors against new tests (safe during a run)
+    python benchmarks/mutation.py --recheck --with-slow --only ibl.procedural --tests tests/ibl/test_procedural.py
+                                                       # the same, counting the slow tests CI runs
 
 It runs mutmut (configured in pyproject.toml, [tool.mutmut]: the modules of issue 12, the in-process
 tests of the fast lane) in a copy of the repository under build/mutation/, so the checkout is never
@@ -110,25 +112,26 @@ def _scratch() -> Path:
     return SCRATCH
 
 
-def recheck_survivors(only: list[str], tests: list[str], limit: float = 120.0) -> None:
+def recheck_survivors(only: list[str], tests: list[str], limit: float = 120.0, slow: bool = False) -> None:
     """Run each survivor (whose name holds one of `only`, if given) again with the mutant switched on,
     in plain pytest, after new tests were written (mutmut's own run keeps its verdicts). `tests`, if
     given, replaces the module's tests: the new and changed test files are enough, since the
-    survivor passed all the others."""
+    survivor passed all the others. With `slow`, the slow tests run too (as in CI)."""
     where, known = _scratch(), equivalent()
     rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
     for name, code in sorted(results().items()):
         if code not in SURVIVED or name in known or not _picked(name, only):
             continue
-        _recheck(name, tests or MODULE_TESTS[module_of(name)], limit, rechecked, where)
+        _recheck(name, tests or MODULE_TESTS[module_of(name)], limit, rechecked, where, slow)
 
 
-def _recheck(name: str, tests: list[str], limit: float, rechecked: dict, where: Path) -> None:
+def _recheck(name: str, tests: list[str], limit: float, rechecked: dict, where: Path, slow: bool = False) -> None:
     """Run `tests` (fast lane only) with mutant `name` on, in a fresh pytest process under a
     wall-clock limit; record 0 (survived), 1 (killed) or 36 (timeout) in `rechecked` and on disk."""
     try:
-        run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-m", "not slow",
-                              f"--basetemp={where / '.pytest-tmp'}", *tests], cwd=where, capture_output=True,
+        run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
+                              "-m", "" if slow else "not slow", f"--basetemp={where / '.pytest-tmp'}", *tests],
+                             cwd=where, capture_output=True,
                              timeout=limit, env={**ENVIRONMENT, "MUTANT_UNDER_TEST": name})
         rechecked[name] = 0 if run.returncode == 0 else 1
         if run.returncode:  # what killed it, for a look
@@ -225,10 +228,12 @@ def main() -> int:
                         help="run the mutants the last run did not reach, in its copy (its code and tests)")
     parser.add_argument("--recheck", action="store_true",
                         help="run the last run's survivors against the current tests, then report")
+    parser.add_argument("--with-slow", action="store_true",
+                        help="with --recheck: the slow tests too, as CI runs them (the run itself uses the fast lane)")
     args = parser.parse_args()
     if args.recheck:
         recheck_timeouts(args.only)
-        recheck_survivors(args.only, args.tests)
+        recheck_survivors(args.only, args.tests, slow=args.with_slow)
         return report(sampled=args.sample > 0)
     if args.report:
         return report(sampled=args.sample > 0)

@@ -18,8 +18,8 @@ def test_constant_environment():
     assert np.allclose(cube, [2.0, 1.0, 0.5], rtol=1e-6)
     source = np.full((6, 4, 4, 3), [2.0, 1.0, 0.5])
     assert np.allclose(irradiance_at(unit_vectors(20), source), [2.0, 1.0, 0.5], rtol=1e-12)  # no light list
-    # 1536 directions against a 32-face source: more than one chunk of directions
-    assert np.allclose(irradiance_faces(env, 16), [2.0, 1.0, 0.5], rtol=1e-6)
+    # 6144 directions against a 32-face source: more than two chunks of directions (1365 each)
+    assert np.allclose(irradiance_faces(env, 32), [2.0, 1.0, 0.5], rtol=1e-6)
     # the projection sums texels (midpoint rule per cell): on 64 x 32 texels the l >= 1
     # coefficients of a constant come out near 1e-3 instead of 0
     assert np.allclose(sh.evaluate(sh_irradiance(env), unit_vectors()), [2.0, 1.0, 0.5], rtol=1e-3)

@@ -140,3 +140,72 @@ def test_softboxes_reach_their_half_angles_and_no_further(studio, name, elevatio
     assert mask.tolist() == [True] * 4 + [False] * 5, name
     # and the studio map is lit there: the texel nearest the box's center holds its radiance
     assert np.allclose(studio[texel(elevation, azimuth)], value), name
+
+
+# The README's description as formulas, for whole maps. Texels within 1e-9 of an edge between two
+# parts (a check's border, the sun's rim, a box's side) may fall either way and are left out.
+EDGE = 1e-9
+
+
+def sky_spec(d):
+    """[..., 3] radiance of the sky preset and a mask of the texels it decides (not on an edge)."""
+    y = d[..., 1]
+    azimuth, elevation = np.degrees(np.arctan2(d[..., 0], d[..., 2])), np.degrees(np.arcsin(np.clip(y, -1, 1)))
+    zenith, horizon = np.array([0.6, 0.8, 1.2]), np.array([1.1, 1.2, 1.3])
+    light = (np.floor(azimuth / 15) + np.floor(elevation / 7.5)) % 2 == 1
+    ground = np.where(light[..., None], [0.30, 0.22, 0.13], [0.15, 0.12, 0.08])
+    ground[..., 0] += 0.05 * (1 + np.sin(np.radians(40 * azimuth))) / 2
+    out = np.where((y >= 0)[..., None], horizon + (zenith - horizon) * y[..., None], ground)
+    cosine = d @ unit(30, 40)
+    out[cosine >= np.cos(np.radians(0.75))] = 5e4 * np.array([1.0, 0.95, 0.85])
+    decided = (np.abs(cosine - np.cos(np.radians(0.75))) > EDGE) & (np.abs(y) > EDGE)
+    for angle, period in ((azimuth, 15), (elevation, 7.5)):
+        decided &= np.abs(angle / period - np.round(angle / period)) > EDGE
+    return out, decided
+
+
+def _box(d, elevation, azimuth, across, up):
+    c = unit(elevation, azimuth)
+    right = np.cross([0.0, 1.0, 0.0], c)
+    right /= np.linalg.norm(right)
+    top = np.cross(c, right)
+    forward = d @ c
+    x, y = (d @ right) / np.where(forward > 0, forward, 1), (d @ top) / np.where(forward > 0, forward, 1)
+    tx, ty = np.tan(np.radians(across)), np.tan(np.radians(up))
+    inside = (forward > 0) & (np.abs(x) <= tx) & (np.abs(y) <= ty)
+    edge = (forward > 0) & ((np.abs(np.abs(x) - tx) < EDGE) | (np.abs(np.abs(y) - ty) < EDGE))
+    return inside, edge
+
+
+def studio_spec(d):
+    y = d[..., 1]
+    wall = 0.18 + 0.1 * np.clip(y, 0, 1)
+    out = np.stack([wall, wall, wall * 1.02], -1)
+    out[y < -0.05] = [0.25, 0.24, 0.22]
+    decided = np.abs(y + 0.05) > EDGE
+    for box, value in (((35, -40, 22, 16), [12.0, 12.0, 11.5]), ((15, 70, 14, 20), [4.0, 4.1, 4.3]),
+                       ((20, 180, 30, 3), [8.0, 8.0, 8.0])):
+        inside, edge = _box(d, *box)
+        out[inside] = value
+        decided &= ~edge
+    cosine = d @ unit(50, 10)
+    out[cosine >= np.cos(np.radians(2.0))] = [400.0, 390.0, 370.0]
+    decided &= np.abs(cosine - np.cos(np.radians(2.0))) > EDGE
+    return out, decided
+
+
+@pytest.mark.parametrize("name", ["sky", "studio"])
+def test_every_texel_of_a_preset_is_as_described(sky, studio, name):
+    image = sky if name == "sky" else studio
+    expected, decided = (sky_spec if name == "sky" else studio_spec)(latlong_directions(W, H))
+    assert decided.mean() > 0.85  # on the half-degree grid every 15th row and 30th column sits on a check's edge
+    assert np.allclose(image[decided], expected[decided], rtol=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["sky", "studio"])
+def test_a_map_taller_than_two_chunks_of_rows_is_whole(name):
+    """2048 x 1100: rows are made 512 at a time (2^20 texels), so the last rows come from a third chunk."""
+    image = procedural.sky_with_sun(2048, 1100) if name == "sky" else procedural.studio(2048, 1100)
+    expected, decided = (sky_spec if name == "sky" else studio_spec)(latlong_directions(2048, 1100))
+    assert np.allclose(image[decided], expected[decided], rtol=1e-6)

@@ -211,3 +211,40 @@ def test_clear_coat_finding_word_for_word():
     assert findings_of({"clearCoat": 0.5}, rule) == [
         ("/clearCoat", "clearCoat is 0.5; a coat is there (1) or not (0)",
          "use 0 or 1; in between only for a coat that is wearing off")]
+
+
+def _only(material: dict) -> list[tuple[str, str, str, str]]:
+    report = lint_bytes("m.json", json.dumps(material).encode(), LintConfig())
+    return [(f.rule, f.pointer, f.message, f.fix) for f in report.findings]
+
+
+def test_more_findings_word_for_word():
+    assert _only({"baseColor": "#101010"}) == [
+        ("PBR201", "/baseColor", "dielectric baseColor (16, 16, 16) has a channel darker than 50 sRGB (strict); "
+         "no real non-metal is that dark", "raise every channel to at least 50 sRGB (charcoal is about 50)")]
+    assert _only({"baseColor": [0.5] * 3, "ior": 1.5, "reflectance": 0.7}) == [
+        ("PBR207", "/reflectance", "ior 1.5 means reflectance 0.500, but reflectance is 0.7; pbrtool uses ior",
+         "remove one of them (keep ior above 2.333, where reflectance cannot reach)")]
+    assert _only({"baseColor": "#606060", "metallic": 1}) == [
+        ("PBR202", "/baseColor", "metal baseColor luminosity is 96 sRGB, below 170 (67 %); only oxidized or dirty "
+         "metal is that dark", "use a measured metal f0 (see materials/) or make it a dielectric (metallic 0)")]
+    assert _only({"baseColor": [0.5] * 3, "metallic": 0.5}) == [
+        ("PBR203", "/metallic", "metallic is 0.5; real surfaces are metal (1) or not (0)",
+         "use 0 or 1; values in between only for transitions such as rust or dirt")]
+    assert _only({"baseColor": [0.5] * 3, "clearCoatRoughness": 0.3}) == [
+        ("PBR211", "/clearCoatRoughness", "clearCoatRoughness has no effect: clearCoat is 0",
+         "remove clearCoatRoughness, or enable its lobe")]
+    assert _only({"baseColor": [0.5] * 3, "anisotropyDirection": [1, 0, 0]}) == [
+        ("PBR211", "/anisotropyDirection", "anisotropyDirection has no effect: anisotropy is 0",
+         "remove anisotropyDirection, or enable its lobe")]
+
+
+def test_the_dielectric_range_includes_its_ends():
+    """50-240 sRGB: 50 and 240 are fine, 49 and 241 are not (#32 is 50, #f0 is 240)."""
+    assert _only({"baseColor": "#323232"}) == [] and _only({"baseColor": "#f0f0f0"}) == []
+    assert [f[0] for f in _only({"baseColor": "#313131"})] == ["PBR201"]
+    assert [f[0] for f in _only({"baseColor": "#f1f1f1"})] == ["PBR201"]
+
+
+def test_an_unlit_materials_roughness_is_ignored_not_clamped():
+    assert [f[0] for f in _only({"shadingModel": "unlit", "baseColor": [0.5] * 3, "roughness": 0.01})] == ["PBR210"]

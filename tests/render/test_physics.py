@@ -276,3 +276,20 @@ def test_burley_in_the_render_differs_from_lambert_as_the_formula_says(tmp_path)
     ratio = (1 + (f90 - 1) * (1 - n[2]) ** 5) ** 2
     rim_l, rim_b = lambert[j, i], burley[j, i]
     assert rim_b == pytest.approx(rim_l * ratio, rel=5e-3)
+
+
+def test_rays_hit_the_unit_sphere_at_the_nearest_positive_root():
+    """|o + t d| = 1: from (0, 0, 1.5) straight down -z, t = 0.5 at (0, 0, 1); from (0, 0, 3) at an
+    angle, the closed form t = -b - sqrt(b^2 - c); a ray that starts past the sphere or misses it has
+    no hit."""
+    from pbrtool.render.camera import intersect_unit_sphere
+
+    origins = np.array([[0.0, 0.0, 1.5], [0.0, 0.0, 3.0], [0.0, 0.0, -1.5], [0.0, 2.0, 3.0]])
+    d = np.array([[0.0, 0.0, -1.0], [0.2, 0.1, -1.0], [0.0, 0.0, -1.0], [0.0, 0.0, -1.0]])
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    hits = intersect_unit_sphere(origins, d)
+    assert hits.mask.tolist() == [True, True, False, False]
+    b = origins[1] @ d[1]
+    t = -b - math.sqrt(b * b - (origins[1] @ origins[1] - 1))
+    assert np.allclose(hits.normal, [[0.0, 0.0, 1.0], origins[1] + t * d[1]], atol=1e-12)
+    assert np.allclose(hits.view, -d[:2], atol=1e-15)
