@@ -37,6 +37,7 @@ def test_preset_shapes_and_defaults():
     assert procedural.sky_with_sun(64).shape == (32, 64, 3) and procedural.sky_with_sun(64).dtype == np.float32
     assert procedural.sky_with_sun().shape == (256, 512, 3)
     assert procedural.studio(64).shape == (32, 64, 3) and procedural.studio().shape == (512, 1024, 3)
+    assert procedural.studio(64).dtype == np.float32
     white = procedural.uniform(8, 4)
     assert white.shape == (4, 8, 3) and white.dtype == np.float32 and (white == 1).all()
     assert (procedural.uniform(8, 4, (0.5, 2.0, 3.0)) == [0.5, 2.0, 3.0]).all()

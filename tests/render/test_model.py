@@ -15,6 +15,20 @@ def test_dfg_rows_on_demand_are_the_tables_rows():
     assert np.flatnonzero(lazy.baked).tolist() == [0, 1, 4, 5, 14, 15]  # two rows about each roughness
 
 
+@pytest.mark.parametrize("size, cloth", [(2, False), (2, True), (16, False)])
+def test_rows_on_demand_of_tiny_and_plain_tables(size, cloth):
+    """A 2-row table read at roughness 1 needs both its rows; a table without the cloth channel is
+    baked as the plain table."""
+    quality = dfg.DfgQuality("quadrature", 64)
+    whole = DfgTable(dfg.bake(size, cloth=cloth, quality=quality))
+    lazy = DfgTable.on_demand(size, cloth=cloth, quality=quality)
+    n_dot_v = np.linspace(0.0, 1.0, 9)
+    for roughness in (1.0, 0.0, 0.6):
+        got = lazy.lookup(n_dot_v, roughness)
+        assert got.shape == (9, 3 if cloth else 2)
+        assert np.array_equal(got, whole.lookup(n_dot_v, roughness))
+
+
 def test_the_cloth_model_is_charlie_sheen_over_lambert():
     """Filament.md "Cloth model": f = diffuseColor / pi + D_Charlie V_Neubelt sheenColor, with
     D = (2 + 1/alpha) sin(theta_h)^(1/alpha) / (2 pi) and V = 1 / (4 (NoL + NoV - NoL NoV)),
@@ -28,6 +42,7 @@ def test_the_cloth_model_is_charlie_sheen_over_lambert():
     material = Material.model_validate({"shadingModel": "cloth", "baseColor": {"linear": [0.5, 0.3, 0.2]},
                                         "sheenColor": {"linear": [0.2, 0.4, 0.6]}, "roughness": 0.6})
     model = SurfaceModel(shading_inputs(material), DfgTable(dfg.bake(8, cloth=True)))
+    assert model.lobes == ("diffuse", "sheen")  # the two terms above, and no specular lobe
     rng = np.random.default_rng(5)
     n = np.tile([0.0, 0.0, 1.0], (40, 1))
     v, l = rng.normal(size=(2, 40, 3))

@@ -273,3 +273,27 @@ def test_preview_reports_progress_and_masks_the_spheres_in_both_modes():
         mask = image.sphere_mask
         assert mask.shape == (16, 32) and not mask[0, 0] and mask[8, 8] and mask[8, 24]
         assert 0.6 < mask.mean() < 0.75  # pi / (4 1.05^2) = 0.71 of each cell
+
+
+def test_reference_mode_on_two_workers_gives_the_same_bytes():
+    """Reference blocks shaded by 2 forked workers or by this process: each block's seed is its own,
+    so the radiance and its standard error are the same to the byte (two spheres, one unlit: a block
+    with no lit pixel)."""
+    env = procedural.sky_with_sun(64)
+    materials = [inputs(baseColor=[0.5, 0.4, 0.3], roughness=0.4), inputs(shadingModel="unlit")]
+    one = render_preview(materials, PreviewSettings(cell=16, columns=2, mode="reference", spp=4), env, DFG)
+    two = render_preview(materials, PreviewSettings(cell=16, columns=2, mode="reference", spp=4, jobs=2), env, DFG)
+    assert one.radiance.tobytes() == two.radiance.tobytes()
+    assert one.standard_error.tobytes() == two.standard_error.tobytes()
+    assert one.radiance[one.sphere_mask].max() > 0
+
+
+def test_reference_mode_reads_a_cube_environment_as_its_latlong_map():
+    """A constant cube of 0.5 and a constant lat-long map of 0.5 light a sphere alike (within the noise)."""
+    materials = [inputs(baseColor=[0.8, 0.8, 0.8], roughness=0.5)]
+    settings = PreviewSettings(cell=16, mode="reference", spp=16)
+    cube = render_preview(materials, settings, Environment("cube", np.full((6, 8, 8, 3), 0.5, np.float32)), DFG)
+    latlong = render_preview(materials, settings, Environment("latlong", np.full((16, 32, 3), 0.5, np.float32)), DFG)
+    mask = cube.sphere_mask
+    assert cube.radiance[mask].mean() == pytest.approx(latlong.radiance[mask].mean(), rel=0.02)
+    assert cube.radiance[mask].mean() > 0.2

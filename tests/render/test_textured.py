@@ -35,10 +35,11 @@ def lighting(image):
     return IblLighting(result.levels, result.roughness, sh_irradiance(env))
 
 
-def render(materials, textured, mode="fast", image=STUDIO, cell=24, spp=16):
-    settings = PreviewSettings(cell=cell, columns=len(materials), mode=mode, spp=spp)
+def render(materials, textured, mode="fast", image=STUDIO, cell=24, spp=16, progress=None, **settings):
+    settings = PreviewSettings(cell=cell, columns=len(materials), mode=mode, spp=spp, **settings)
     ibl = lighting(image) if mode == "fast" else None
-    return render_preview([shading_inputs(m) for m in materials], settings, image, DFG, ibl, textured=textured)
+    return render_preview([shading_inputs(m) for m in materials], settings, image, DFG, ibl, textured=textured,
+                          progress=progress)
 
 
 def test_uv_of_known_normals():
@@ -146,3 +147,53 @@ def test_roughness_groups_are_the_rounded_texel_roughness():
     expected = [(round(r * 63) / 63, [i]) for i, r in enumerate([0.0, 0.25, 0.5, 1.0])]
     assert [rows for _, rows in got] == [rows for _, rows in expected]
     assert [r for r, _ in got] == pytest.approx([r for r, _ in expected])
+
+
+def _uniform_dielectric():
+    """baseColor 0.5 x a texture of 0.6, roughness 40/63: the constant dielectric (0.3, 40/63)."""
+    step = 40 / (ROUGHNESS_STEPS - 1)
+    textured = Material.model_validate({"baseColor": {"linear": [0.5, 0.5, 0.5]}, "roughness": step})
+    constant = Material.model_validate({"baseColor": {"linear": [0.3, 0.3, 0.3]}, "roughness": step})
+    mr = np.zeros((4, 4, 3), np.float32)
+    mr[..., 1] = 1.0
+    return textured, constant, SphereTextures(base=np.full((4, 4, 3), 0.6, np.float32), metallic_roughness=mr)
+
+
+def test_textured_spheres_follow_the_diffuse_model_and_energy_compensation():
+    """Burley diffuse without energy compensation, under a sun (whose direct light takes the diffuse
+    model) and the studio: the uniform texture still shades as its constant."""
+    from pbrtool.render.sun import Sun
+
+    textured, constant, textures = _uniform_dielectric()
+    sun = Sun(np.array([0.48, 0.6, 0.64]), 2.0, np.array([1.0, 1.0, 1.0]))
+    options = {"diffuse_model": "burley", "energy_compensation": False, "sun": sun}
+    got = render([textured], {0: (textured, textures)}, **options).radiance
+    want = render([constant], {}, **options).radiance
+    assert np.allclose(got, want, rtol=1e-5, atol=1e-6)
+    for option in ("diffuse_model", "energy_compensation"):  # each option changes the picture
+        other = {**options, option: {"diffuse_model": "lambert", "energy_compensation": True}[option]}
+        assert not np.allclose(want, render([constant], {}, **other).radiance, rtol=1e-4)
+
+
+def test_textured_spheres_in_reference_mode_report_their_noise_the_same_every_time():
+    textured, _, textures = _uniform_dielectric()
+    calls = []
+    first = render([textured], {0: (textured, textures)}, "reference", spp=4, progress=calls.append)
+    again = render([textured], {0: (textured, textures)}, "reference", spp=4)
+    error = first.standard_error[first.sphere_mask]
+    assert np.isfinite(error).all() and (error > 0).mean() > 0.9
+    assert first.radiance.tobytes() == again.radiance.tobytes()
+    assert first.standard_error.tobytes() == again.standard_error.tobytes()
+    plain = []
+    render([textured], {}, "reference", spp=4, progress=plain.append)
+    assert sum(calls) == pytest.approx(sum(plain))  # the same total of work reported
+    assert render([textured], {0: (textured, textures)}).standard_error is None  # fast mode has none
+
+
+def test_a_flat_normal_map_leaves_the_sphere_as_it_is():
+    """Every texel (0.5, 0.5, 1) encodes the unperturbed normal (0, 0, 1) in tangent space."""
+    textured, constant, textures = _uniform_dielectric()
+    flat = SphereTextures(base=textures.base, metallic_roughness=textures.metallic_roughness,
+                          normal=np.full((4, 8, 3), (0.5, 0.5, 1.0), np.float32))
+    got = render([textured], {0: (textured, flat)}).radiance
+    assert np.allclose(got, render([constant], {}).radiance, rtol=1e-5, atol=1e-6)
