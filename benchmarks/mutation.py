@@ -113,15 +113,15 @@ def _scratch() -> Path:
 
 
 def recheck_survivors(only: list[str], tests: list[str], limit: float = 120.0, slow: bool = False) -> None:
-    """Run each survivor (whose name holds one of `only`, if given) again with the mutant switched on,
-    in plain pytest, after new tests were written (mutmut's own run keeps its verdicts). `tests`, if
+    """Run each survivor or unreached mutant (whose name holds one of `only`, if given) again with the
+    mutant switched on, in plain pytest, after new tests were written (mutmut's own run keeps its verdicts). `tests`, if
     given, replaces the module's tests: the new and changed test files are enough, since the
     survivor passed all the others. With `slow`, the slow tests run too (as in CI)."""
     where, known = _scratch(), equivalent()
     rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
     for name, code in sorted(results().items()):
-        if code not in SURVIVED or name in known or not _picked(name, only):
-            continue
+        if code not in SURVIVED | NO_TESTS or name in known or not _picked(name, only):
+            continue  # (mutmut sees no test reach code that only forked workers run: a new test may)
         _recheck(name, tests or MODULE_TESTS[module_of(name)], limit, rechecked, where, slow)
 
 

@@ -78,3 +78,55 @@ def test_the_tangent_circles_the_poles_axis():
                         [1.0, 0.0, 0.0])
     assert np.allclose(t, expected, atol=1e-15)
     assert np.allclose(b, np.cross(n, expected), atol=1e-15)
+
+
+def test_the_anisotropic_lobe_is_filaments_d_and_v_in_the_tangent_frame():
+    """Filament.md "Anisotropic model", written out here: at = alpha (1 + a), ab = alpha (1 - a),
+    D = 1 / (pi at ab (ToH^2/at^2 + BoH^2/ab^2 + NoH^2)^2),
+    V = 0.5 / (NoL |(at ToV, ab BoV, NoV)| + NoV |(at ToL, ab BoL, NoL)|), F Schlick; at n = +Z the
+    tangent is +X and the bitangent +Y (tangent_frame). A metal without energy compensation: f = D V F."""
+    from pbrtool.material.derived import shading_inputs
+    from pbrtool.material.schema import Material
+    from pbrtool.render.model import SurfaceModel
+
+    f0 = np.array([0.9, 0.6, 0.3])
+    material = Material.model_validate({"metallic": 1, "baseColor": {"linear": f0.tolist()}, "roughness": 0.5,
+                                        "anisotropy": 0.6})
+    model = SurfaceModel(shading_inputs(material), DfgTable(dfg.bake(8)), energy_compensation=False)
+    assert model.anisotropic
+    rng = np.random.default_rng(6)
+    v, l = rng.normal(size=(2, 30, 3))
+    v[:, 2], l[:, 2] = np.abs(v[:, 2]) + 0.2, np.abs(l[:, 2]) + 0.2
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    l /= np.linalg.norm(l, axis=1, keepdims=True)
+    got = model.evaluate(np.tile([0.0, 0.0, 1.0], (30, 1)), v, l)
+    at, ab = 0.25 * 1.6, 0.25 * 0.4
+    for k in range(30):
+        h = (v[k] + l[k]) / np.linalg.norm(v[k] + l[k])
+        d = 1 / (np.pi * at * ab * (h[0] ** 2 / at**2 + h[1] ** 2 / ab**2 + h[2] ** 2) ** 2)
+        vis = 0.5 / (l[k, 2] * np.linalg.norm([at * v[k, 0], ab * v[k, 1], v[k, 2]])
+                     + v[k, 2] * np.linalg.norm([at * l[k, 0], ab * l[k, 1], l[k, 2]]))
+        fresnel = f0 + (1 - f0) * (1 - l[k] @ h) ** 5
+        assert got[k] == pytest.approx(d * vis * fresnel * l[k, 2], rel=1e-9)
+
+
+def test_a_view_below_the_shading_horizon_is_shaded_as_grazing():
+    """Normal maps can tilt n away from the viewer: NoV < 0 is taken as NoV = 1e-5 (grazing) in
+    V_SmithGGXCorrelated = 0.5 / (NoL sqrt(NoV^2 (1 - a2) + a2) + NoV sqrt(NoL^2 (1 - a2) + a2)),
+    with D_GGX = a2 / (pi (NoH^2 (a2 - 1) + 1)^2) and F Schlick at the half vector, written out here."""
+    from pbrtool.material.derived import shading_inputs
+    from pbrtool.material.schema import Material
+    from pbrtool.render.model import SurfaceModel
+
+    f0 = np.array([0.9, 0.6, 0.3])
+    material = Material.model_validate({"metallic": 1, "baseColor": {"linear": f0.tolist()}, "roughness": 0.5})
+    model = SurfaceModel(shading_inputs(material), DfgTable(dfg.bake(8)), energy_compensation=False)
+    v = np.array([[0.0, np.sqrt(1 - 0.1**2), -0.1]])
+    l = np.array([[0.0, -0.6, 0.8]])
+    got = model.evaluate(np.array([[0.0, 0.0, 1.0]]), v, l)[0]
+    a2 = 0.25**2
+    h = (v[0] + l[0]) / np.linalg.norm(v[0] + l[0])
+    nv, nl = 1e-5, 0.8
+    d = a2 / (np.pi * (h[2] ** 2 * (a2 - 1) + 1) ** 2)
+    vis = 0.5 / (nl * np.sqrt(nv**2 * (1 - a2) + a2) + nv * np.sqrt(nl**2 * (1 - a2) + a2))
+    assert got == pytest.approx(d * vis * (f0 + (1 - f0) * (1 - l[0] @ h) ** 5) * nl, rel=1e-9)
