@@ -130,3 +130,43 @@ def test_a_view_below_the_shading_horizon_is_shaded_as_grazing():
     d = a2 / (np.pi * (h[2] ** 2 * (a2 - 1) + 1) ** 2)
     vis = 0.5 / (nl * np.sqrt(nv**2 * (1 - a2) + a2) + nv * np.sqrt(nl**2 * (1 - a2) + a2))
     assert got == pytest.approx(d * vis * (f0 + (1 - f0) * (1 - l[0] @ h) ** 5) * nl, rel=1e-9)
+
+
+def test_sheen_on_a_lit_material_adds_its_albedo_and_scales_what_is_under_it():
+    """Filament.md "Sheen": albedo sheenColor DFG_cloth(NoV, sheenRoughness) and the layers below
+    scaled by 1 - max(sheenColor) DFG_cloth, with DFG_cloth from the scipy reference in tests/ (the
+    table's bilinear reads are within 2e-3 of it at 64 texels)."""
+    from pbrtool.material.derived import shading_inputs
+    from pbrtool.material.schema import Material
+    from pbrtool.render.model import SurfaceModel
+    from tests.ibl.dfg_reference import reference_dfg
+
+    material = Material.model_validate({"baseColor": [0.5] * 3, "sheenColor": {"linear": [0.3, 0.5, 0.1]},
+                                        "sheenRoughness": 0.6})
+    model = SurfaceModel(shading_inputs(material), DfgTable(dfg.bake(64, cloth=True)))
+    n_dot_v = np.array([0.5])
+    albedo, scaling = model.sheen_terms(n_dot_v)
+    cloth = np.array([reference_dfg(nv, 0.6, "cloth", epsabs=1e-6) for nv in n_dot_v])[:, None]
+    assert np.abs(albedo - cloth * [0.3, 0.5, 0.1]).max() < 2e-3
+    assert np.abs(scaling - (1 - 0.5 * cloth)).max() < 2e-3
+    assert cloth.min() > 0.05  # large enough to tell 1 - 0.5 c from 1 + 0.5 c or 2 - 0.5 c
+
+
+def test_taking_pixels_indexes_whichever_colours_are_per_pixel():
+    from pbrtool.material.derived import shading_inputs
+    from pbrtool.material.schema import Material
+    from pbrtool.render.model import SurfaceModel
+
+    inputs = shading_inputs(Material.model_validate({"baseColor": [0.5] * 3}))
+    table = DfgTable(dfg.bake(4))
+    colours = np.arange(12.0).reshape(4, 3)
+    rows = np.array([2, 0, 2])
+    for f0_px, diffuse_px in ((colours, None), (None, colours), (colours, colours + 1)):
+        taken = SurfaceModel(inputs, table, f0_px=f0_px, diffuse_px=diffuse_px).take(rows)
+        assert (taken.f0_px is None) is (f0_px is None) and (taken.diffuse_px is None) is (diffuse_px is None)
+        if f0_px is not None:
+            assert np.array_equal(taken.f0, f0_px[rows])
+        if diffuse_px is not None:
+            assert np.array_equal(taken.diffuse_color, diffuse_px[rows])
+    constant = SurfaceModel(inputs, table)
+    assert constant.take(rows) is constant

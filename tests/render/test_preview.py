@@ -297,3 +297,66 @@ def test_reference_mode_reads_a_cube_environment_as_its_latlong_map():
     mask = cube.sphere_mask
     assert cube.radiance[mask].mean() == pytest.approx(latlong.radiance[mask].mean(), rel=0.02)
     assert cube.radiance[mask].mean() > 0.2
+
+
+def _omega(width, height):
+    """Lat-long cells' solid angles (half cells on the edges), written out here."""
+    lat = np.pi / 2 - np.pi * np.arange(height) / (height - 1)
+    half = np.pi / (2 * (height - 1))
+    band = np.sin(np.minimum(lat + half, np.pi / 2)) - np.sin(np.maximum(lat - half, -np.pi / 2))
+    column = np.full(width, 2 * np.pi / (width - 1))
+    column[[0, -1]] /= 2
+    return band[:, None] * column[None, :]
+
+
+def test_the_share_of_environment_samples_grows_with_the_maps_contrast():
+    """None for a uniform or black map, half from a brightest texel 16x the mean up (a sun), and
+    log2(contrast) / 8 between (contrast: the brightest texel's largest channel over the mean's)."""
+    from pbrtool.render.reference import environment_fraction
+
+    assert environment_fraction(EnvironmentSampler(np.full((8, 16, 3), 0.5, np.float32))) == 0.0
+    assert environment_fraction(EnvironmentSampler(np.zeros((8, 16, 3), np.float32))) == 0.0
+    assert environment_fraction(EnvironmentSampler(procedural.sky_with_sun(64))) == 0.5
+    image = np.full((8, 16, 3), 0.25, np.float32)
+    image[3, 5] = [1.2, 0.3, 0.1]
+    omega = _omega(16, 8)
+    mean = float((image.max(-1) * omega).sum() / omega.sum())
+    contrast = 1.2 / mean
+    assert 2 < contrast < 16
+    assert environment_fraction(EnvironmentSampler(image)) == pytest.approx(np.log2(contrast) / 8, rel=1e-6)
+
+
+def test_a_perspective_preview_sees_the_sphere_through_the_perspective_camera():
+    """The perspective camera frames the sphere as the orthographic one does (the same silhouette) but
+    sees it from a finite distance: other normals and views, so another picture under a sky."""
+    env = procedural.sky_with_sun(64)
+    materials = [inputs(baseColor=[0.5, 0.4, 0.3], roughness=0.4)]
+    perspective = render_preview(materials, PreviewSettings(cell=24, fov_deg=40.0), env, DFG, lighting(env))
+    orthographic = render_preview(materials, PreviewSettings(cell=24), env, DFG, lighting(env))
+    assert np.array_equal(perspective.sphere_mask, intersect_unit_sphere(*primary_rays(24, 24, 40.0)).mask)
+    mask = perspective.sphere_mask
+    assert np.abs(perspective.radiance[mask] - orthographic.radiance[mask]).max() > 0.01
+
+
+def test_reference_seeds_make_the_noise_and_progress_counts_rows_in_both_modes():
+    env = procedural.sky_with_sun(64)
+    materials = [inputs(baseColor=[0.5, 0.4, 0.3], roughness=0.4)]
+    renders, calls = {}, {}
+    for name, mode, seed in (("a", "reference", 1), ("b", "reference", 1), ("c", "reference", 2), ("fast", "fast", 0)):
+        calls[name] = []
+        renders[name] = render_preview(materials, PreviewSettings(cell=16, mode=mode, spp=4, seed=seed), env, DFG,
+                                       lighting(env) if mode == "fast" else None, progress=calls[name].append)
+    assert renders["a"].radiance.tobytes() == renders["b"].radiance.tobytes()
+    assert renders["a"].radiance.tobytes() != renders["c"].radiance.tobytes()
+    assert sum(calls["a"]) == pytest.approx(sum(calls["fast"])) and sum(calls["fast"]) > 0
+
+
+def test_psnr_is_the_peak_over_the_rms_error_in_decibels():
+    from pbrtool.render.preview import error_metrics
+
+    reference = np.array([[0.5, 0.2], [0.1, 0.3]])
+    test = reference + np.array([[0.05, -0.05], [0.05, -0.05]])
+    metrics = error_metrics(test, reference, np.ones((2, 2), bool))
+    assert metrics["rmse"] == pytest.approx(0.05) and metrics["peak"] == 0.5
+    assert metrics["psnr_db"] == pytest.approx(20.0) and metrics["max_error"] == pytest.approx(0.05)
+    assert error_metrics(reference, reference, np.ones((2, 2), bool))["psnr_db"] == float("inf")
