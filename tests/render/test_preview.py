@@ -360,3 +360,33 @@ def test_psnr_is_the_peak_over_the_rms_error_in_decibels():
     assert metrics["rmse"] == pytest.approx(0.05) and metrics["peak"] == 0.5
     assert metrics["psnr_db"] == pytest.approx(20.0) and metrics["max_error"] == pytest.approx(0.05)
     assert error_metrics(reference, reference, np.ones((2, 2), bool))["psnr_db"] == float("inf")
+
+
+def test_the_reference_of_an_unlit_material_is_its_colour_plus_emission_without_noise():
+    model = SurfaceModel(inputs(shadingModel="unlit", baseColor={"linear": [0.2, 0.3, 0.4]},
+                                emissive=[0.5, 0.0, 0.25]), DFG)
+    n = np.tile([0.0, 0.0, 1.0], (5, 1))
+    calls = []
+    result = render_reference(model, n, n, EnvironmentSampler(WHITE), 4, progress=calls.append)
+    assert np.allclose(result.radiance, [0.7, 0.3, 0.65]) and calls == [1.0]
+    assert result.standard_error.shape == (5, 3) and not result.standard_error.any()
+
+
+def test_the_reference_integrator_on_a_map_with_a_bright_texel():
+    """A white Lambertian (diffuse lobe only: f = 1/pi) under a dim 32 x 16 map with one texel
+    20,000x brighter: radiance (1/pi) sum L w max(n.l, 0) over the texels, written out here (each
+    texel's cell integrated at its center). 256 samples: measured within 0.85 % at every lit normal."""
+    image = np.full((16, 32, 3), 0.01, np.float32)
+    image[5, 10] = 200.0
+    model = SurfaceModel(inputs(baseColor={"linear": [1, 1, 1]}), DFG, lobes=("diffuse",))
+    d = envmap.latlong_directions(32, 16).reshape(-1, 3)
+    sun = d[5 * 32 + 10]
+    rng = np.random.default_rng(9)
+    n = sun + 0.5 * rng.normal(size=(12, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    power = image.reshape(-1, 3).astype(np.float64) * _omega(32, 16).reshape(-1, 1)
+    expected = np.maximum(n @ d.T, 0) @ power / np.pi
+    result = render_reference(model, n, n, EnvironmentSampler(image), 256, seed=3)
+    lit = expected[:, 0] > 0.1
+    assert lit.sum() >= 6
+    assert np.abs(result.radiance[lit] / expected[lit] - 1).max() < 0.02
