@@ -162,7 +162,10 @@ def test_taking_pixels_indexes_whichever_colours_are_per_pixel():
     colours = np.arange(12.0).reshape(4, 3)
     rows = np.array([2, 0, 2])
     for f0_px, diffuse_px in ((colours, None), (None, colours), (colours, colours + 1)):
-        taken = SurfaceModel(inputs, table, f0_px=f0_px, diffuse_px=diffuse_px).take(rows)
+        model = SurfaceModel(inputs, table, False, "burley", ("diffuse",), f0_px=f0_px, diffuse_px=diffuse_px)
+        taken = model.take(rows)
+        assert (taken.dfg, taken.energy_compensation, taken.diffuse_model, taken.lobes) == (
+            table, False, "burley", ("diffuse",))
         assert (taken.f0_px is None) is (f0_px is None) and (taken.diffuse_px is None) is (diffuse_px is None)
         if f0_px is not None:
             assert np.array_equal(taken.f0, f0_px[rows])

@@ -390,3 +390,48 @@ def test_the_reference_integrator_on_a_map_with_a_bright_texel():
     lit = expected[:, 0] > 0.1
     assert lit.sum() >= 6
     assert np.abs(result.radiance[lit] / expected[lit] - 1).max() < 0.02
+
+
+@pytest.mark.parametrize("row, column", [(3, 5), (7, 15), (0, 0), (4, 0)])
+def test_environment_samples_pick_a_texel_by_its_weight_then_a_uniform_point_of_its_cell(row, column):
+    """A map whose only light is one texel: the texel holds 99 % of the sampling weight (dark texels
+    keep a floor of 1e-3 the mean), so u_texel from 0.05 to 0.95 picks it, and each sample lies in its
+    cell (half cells on the edges) at sin(latitude) and longitude linear in the two cell coordinates
+    (uniform in solid angle); cell edges written out here."""
+    h, w = 8, 16
+    image = np.zeros((h, w, 3), np.float32)
+    image[row, column] = 1.0
+    sampler = EnvironmentSampler(image)
+    k = 7
+    u_texel = np.linspace(0.05, 0.95, k)[:, None].repeat(k * k, 1)
+    a, b = np.meshgrid((np.arange(k) + 0.5) / k, (np.arange(k) + 0.5) / k)
+    u = np.broadcast_to(np.stack([a.ravel(), b.ravel()], -1), (k, k * k, 2))
+    d = sampler.sample(u_texel, u)
+    assert np.allclose(np.linalg.norm(d, axis=-1), 1.0)
+    lat, lon = np.pi / 2 - np.pi * row / (h - 1), np.pi - 2 * np.pi * column / (w - 1)
+    half_lat, half_lon = np.pi / (2 * (h - 1)), np.pi / (w - 1)
+    top, bottom = min(lat + half_lat, np.pi / 2), max(lat - half_lat, -np.pi / 2)
+    left, right = min(lon + half_lon, np.pi), max(lon - half_lon, -np.pi)
+    sin_lat = d[..., 1]
+    longitude = np.arctan2(d[..., 0], d[..., 2])
+    if column == 0:  # the cell at longitude +pi: atan2 may return -pi for its edge
+        longitude = np.where(longitude < 0, longitude + 2 * np.pi, longitude)
+    assert np.allclose(sin_lat, np.sin(bottom) + u[..., 0] * (np.sin(top) - np.sin(bottom)), atol=1e-12)
+    assert np.allclose(longitude, right + u[..., 1] * (left - right), atol=1e-9)
+
+
+def test_a_direction_reads_the_texel_whose_cell_holds_it():
+    """Each texel's own direction, first and last rows and columns included, finds that texel."""
+    h, w = 8, 16
+    sampler = EnvironmentSampler(np.arange(h * w * 3, dtype=np.float32).reshape(h, w, 3))
+    d = envmap.latlong_directions(w, h)[1:-1].reshape(-1, 3)  # the poles' rows are one direction each
+    rows, columns = np.mgrid[1:h - 1, 0:w]
+    got_rows, got_columns = sampler.texel_of(d)
+    assert np.array_equal(got_rows, rows.ravel())
+    inner = (columns.ravel() > 0) & (columns.ravel() < w - 1)  # the first and last columns share longitude pi
+    assert np.array_equal(got_columns[inner], columns.ravel()[inner])
+    assert set(got_columns[~inner]) <= {0, w - 1}
+    top, bottom = sampler.texel_of(np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]]))[0]
+    assert (top, bottom) == (0, h - 1)
+    assert sampler.texel_of(np.array([[-1e-9, 0.0, -1.0]]))[1][0] == w - 1  # just left of -z: the last column
+    assert sampler.texel_of(np.array([[1e-9, 0.0, -1.0]]))[1][0] == 0
