@@ -435,3 +435,16 @@ def test_a_direction_reads_the_texel_whose_cell_holds_it():
     assert (top, bottom) == (0, h - 1)
     assert sampler.texel_of(np.array([[-1e-9, 0.0, -1.0]]))[1][0] == w - 1  # just left of -z: the last column
     assert sampler.texel_of(np.array([[1e-9, 0.0, -1.0]]))[1][0] == 0
+
+
+def test_preview_images_are_float32_and_their_alpha_is_coverage_only_when_asked():
+    """Radiance and alpha are float32; alpha is the spheres' coverage with settings.alpha, else 1 for
+    every pixel; fast mode has no standard error, and it takes a turned environment (only the reference
+    integrator needs an unturned one)."""
+    env = Environment("latlong", procedural.sky_with_sun(64), rotation=30.0)
+    materials = [inputs()]
+    plain = render_preview(materials, PreviewSettings(cell=16), env, DFG, lighting(WHITE))
+    assert plain.radiance.dtype == np.float32 and plain.alpha.dtype == np.float32
+    assert (plain.alpha == 1).all() and plain.standard_error is None
+    covered = render_preview(materials, PreviewSettings(cell=16, alpha=True), env, DFG, lighting(WHITE))
+    assert 0 < covered.alpha.mean() < 1 and covered.alpha.max() == 1 and covered.alpha.min() == 0
