@@ -448,3 +448,27 @@ def test_preview_images_are_float32_and_their_alpha_is_coverage_only_when_asked(
     assert (plain.alpha == 1).all() and plain.standard_error is None
     covered = render_preview(materials, PreviewSettings(cell=16, alpha=True), env, DFG, lighting(WHITE))
     assert 0 < covered.alpha.mean() < 1 and covered.alpha.max() == 1 and covered.alpha.min() == 0
+
+
+@pytest.mark.parametrize("properties", [
+    {"baseColor": [0.5, 0.4, 0.3], "roughness": 0.4, "clearCoat": 1, "clearCoatRoughness": 0.2,
+     "sheenColor": {"linear": [0.3, 0.3, 0.3]}},
+    {"metallic": 1, "baseColor": [0.9, 0.9, 0.9], "roughness": 0.3, "anisotropy": 0.7},
+    {"shadingModel": "cloth", "baseColor": [0.5, 0.3, 0.3]},
+])
+def test_the_brdf_samplers_pdf_is_the_density_of_its_samples(properties):
+    """E[cos / pdf] over the sampler's own directions is the integral of cos over the hemisphere, pi,
+    when pdf is the density the samples are drawn with (every mixture here has a cosine lobe or
+    covers the hemisphere, so cos / pdf is bounded); 65,536 stratified samples: within 1 %."""
+    from pbrtool.render.reference import _BrdfSampler
+    from pbrtool.shading.sampling import hammersley
+
+    model = SurfaceModel(inputs(**properties), DFG)
+    sampler = _BrdfSampler(model)
+    v = np.array([0.6, 0.0, 0.8])
+    u = hammersley(1 << 16)
+    l = sampler.sample(u, np.broadcast_to(v, (len(u), 3)))
+    pdf = sampler.pdf(l, np.broadcast_to(v, (len(u), 3)))
+    above = l[:, 2] > 0
+    estimate = np.sum(l[above, 2] / pdf[above]) / len(u)
+    assert estimate == pytest.approx(np.pi, rel=0.01)
