@@ -43,6 +43,38 @@ def texels_in_chunks(monkeypatch, texels: int) -> None:
     monkeypatch.setattr(Environment, "texels", lambda self, chunk=0: whole(self, chunk=texels))
 
 
+def spy_on_environment(monkeypatch) -> dict:
+    """Record what Environment is asked: the direction arrays passed to lookup ("lookups") and how
+    often its texels are walked ("texels")."""
+    from pbrtool.ibl.environment import Environment
+
+    seen = {"lookups": [], "texels": 0}
+    lookup, texels = Environment.lookup, Environment.texels
+
+    def spied_lookup(self, directions):
+        seen["lookups"].append(np.array(directions))
+        return lookup(self, directions)
+
+    def spied_texels(self, *args, **kwargs):
+        seen["texels"] += 1
+        return texels(self, *args, **kwargs)
+
+    monkeypatch.setattr(Environment, "lookup", spied_lookup)
+    monkeypatch.setattr(Environment, "texels", spied_texels)
+    return seen
+
+
+def latlong_solid_angles(width: int, height: int) -> np.ndarray:
+    """Each lat-long pixel's cell, written out here: a latitude band of pi/(H-1) (half bands at the
+    poles) times 2 pi/(W-1) of longitude (half columns at the first and last)."""
+    lat = np.pi / 2 - np.pi * np.arange(height) / (height - 1)
+    half = np.pi / (2 * (height - 1))
+    band = np.sin(np.minimum(lat + half, np.pi / 2)) - np.sin(np.maximum(lat - half, -np.pi / 2))
+    column = np.full(width, 2 * np.pi / (width - 1))
+    column[[0, -1]] /= 2
+    return band[:, None] * column[None, :]
+
+
 def latlong_directions(width: int, height: int) -> np.ndarray:
     """OpenEXR's lat-long texel directions (DESIGN.md), written out here: row 0 is +y, the first
     column -z's far side, longitude decreasing left to right."""

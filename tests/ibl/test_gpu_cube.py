@@ -12,7 +12,7 @@ import pytest
 
 from pbrtool.ibl import gpu_cube
 from pbrtool.ibl.environment import Environment
-from tests.common import latlong_directions, unit_vectors
+from tests.common import latlong_directions, spy_on_environment, unit_vectors
 
 TABLE = {0: (0, lambda r: (-r[2], -r[1])), 1: (0, lambda r: (r[2], -r[1])), 2: (1, lambda r: (r[0], r[2])),
          3: (1, lambda r: (r[0], -r[2])), 4: (2, lambda r: (r[0], -r[1])), 5: (2, lambda r: (-r[0], -r[1]))}
@@ -142,30 +142,13 @@ def test_the_zero_direction_reads_some_texel():
     assert np.isfinite(gpu_cube.lookup(np.ones((6, 4, 4, 1)), np.zeros((1, 3)))).all()
 
 
-def count_lookups(monkeypatch):
-    seen = {"lookups": 0, "texels": 0}
-    lookup, texels = Environment.lookup, Environment.texels
-
-    def counted_lookup(self, directions):
-        seen["lookups"] += len(directions)
-        return lookup(self, directions)
-
-    def counted_texels(self, *args, **kwargs):
-        seen["texels"] += 1
-        return texels(self, *args, **kwargs)
-
-    monkeypatch.setattr(Environment, "lookup", counted_lookup)
-    monkeypatch.setattr(Environment, "texels", counted_texels)
-    return seen
-
-
 @pytest.mark.parametrize("width, height, summed", [(12, 8, True), (19, 5, False), (10, 6, False)])
 def test_texels_are_summed_where_the_source_is_twice_as_fine(monkeypatch, width, height, summed):
     """Faces of 2 (24 cells): 96 source texels, 4 per cell, are summed into cells; 95 or 60 are not."""
-    seen = count_lookups(monkeypatch)
+    seen = spy_on_environment(monkeypatch)
     env = Environment("latlong", np.ones((height, width, 3), np.float32))
     gpu_cube.area_average(env, 2)
-    assert (seen["texels"] > 0) is summed and (seen["lookups"] == 0) is summed
+    assert (seen["texels"] > 0) is summed and (not seen["lookups"]) is summed
 
 
 @pytest.mark.parametrize("width, height, size, samples", [(4, 2, 8, 2), (6, 4, 2, 2), (10, 6, 2, 3)])
@@ -173,10 +156,10 @@ def test_supersampling_takes_about_one_and_a_half_lookups_per_source_texel(monke
                                                                             samples):
     """The default: ceil(1.5 sqrt(source texels / cells)) lookups across each cell, 2 to 4
     (8 texels into 384 cells: 2; 24 into 24: 2; 60 into 24: 3)."""
-    seen = count_lookups(monkeypatch)
+    seen = spy_on_environment(monkeypatch)
     env = Environment("latlong", np.ones((height, width, 3), np.float32))
     gpu_cube.area_average(env, size)
-    assert seen["lookups"] == 6 * size * size * samples**2
+    assert sum(len(d) for d in seen["lookups"]) == 6 * size * size * samples**2
 
 
 @pytest.mark.parametrize("mirror", [True, False])

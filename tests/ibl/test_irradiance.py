@@ -7,7 +7,7 @@ from pbrtool.ibl.environment import Environment
 from pbrtool.ibl.gpu_cube import face_directions
 from pbrtool.ibl.irradiance import irradiance_at, irradiance_cube, irradiance_faces, sh_irradiance
 from pbrtool.shading import sh
-from tests.common import latlong_directions, texels_in_chunks, unit_vectors
+from tests.common import latlong_directions, latlong_solid_angles, texels_in_chunks, unit_vectors
 from tests.tolerances import EXACT
 
 
@@ -75,17 +75,6 @@ def test_gpu_irradiance_faces_of_a_linear_map():
     assert np.abs(flipped - (1 + 0.5 * (2 / 3) * -n[..., :1] * [1, 2, 0])).max() < 2e-3
 
 
-def _latlong_solid_angles(width, height):
-    """Each pixel's cell: latitude band of height pi/(H-1) (half bands at the poles) times
-    longitude 2 pi/(W-1) (half columns at the first and last), written out here."""
-    lat = np.pi / 2 - np.pi * np.arange(height) / (height - 1)
-    half = np.pi / (2 * (height - 1))
-    band = np.sin(np.minimum(lat + half, np.pi / 2)) - np.sin(np.maximum(lat - half, -np.pi / 2))
-    column = np.full(width, 2 * np.pi / (width - 1))
-    column[[0, -1]] /= 2
-    return band[:, None] * column[None, :]
-
-
 def test_a_sun_texel_adds_its_exact_cosine_term():
     """A dim 64 x 32 map with one texel 10,000 x brighter (split off as a light): E/pi at every GPU
     texel center against the plain sum (1/pi) sum L w max(n.l, 0) over the map's texels."""
@@ -94,7 +83,7 @@ def test_a_sun_texel_adds_its_exact_cosine_term():
     env = Environment("latlong", image)
     n = face_directions(4).reshape(-1, 3)
     d = latlong_directions(64, 32).reshape(-1, 3)
-    omega = _latlong_solid_angles(64, 32).reshape(-1)
+    omega = latlong_solid_angles(64, 32).reshape(-1)
     expected = np.maximum(n @ d.T, 0.0) @ (image.reshape(-1, 3).astype(np.float64) * omega[:, None]) / np.pi
     got = irradiance_faces(env, 4).reshape(-1, 3)
     # measured 4.4e-6 (the dim part's quadrature); the sun adds up to 0.27 here

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pbrtool.ibl import procedural
-from tests.common import latlong_directions
+from tests.common import latlong_directions, latlong_solid_angles
 
 W, H = 721, 361
 
@@ -91,9 +91,7 @@ def test_a_coarse_sky_puts_the_suns_power_in_the_nearest_texel():
     image = procedural.sky_with_sun(w, h)
     d = latlong_directions(w, h)
     row, column = np.unravel_index(np.argmax(d @ unit(30, 40)), (h, w))
-    lat = np.pi / 2 - np.pi * row / (h - 1)
-    half = np.pi / (2 * (h - 1))
-    omega = (np.sin(lat + half) - np.sin(lat - half)) * 2 * np.pi / (w - 1)
+    omega = latlong_solid_angles(w, h)[row, column]
     power = 5e4 * 2 * np.pi * (1 - np.cos(np.radians(0.75))) * np.array([1.0, 0.95, 0.85])
     assert np.allclose(image[row, column] * omega, power, rtol=1e-5)
     assert (image.max(axis=-1) < 10).sum() == w * h - 1  # the rest is sky and ground

@@ -6,7 +6,7 @@ import pytest
 
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment, resample_to_cube, split_bright
-from tests.common import latlong_directions, texels_in_chunks
+from tests.common import latlong_directions, spy_on_environment, texels_in_chunks
 
 A = np.array([0.3, -0.5, 0.4])
 B = np.array([0.6, 0.7, -0.2]) / np.linalg.norm([0.6, 0.7, -0.2])
@@ -164,27 +164,10 @@ def test_summed_cells_reach_half_a_cell_past_their_face_edge(size):
     assert np.abs(cube - expected).max() < 1.5e-3
 
 
-def _spy(monkeypatch):
-    seen = {"lookups": [], "texels": 0}
-    lookup, texels = Environment.lookup, Environment.texels
-
-    def spied_lookup(self, directions):
-        seen["lookups"].append(np.array(directions))
-        return lookup(self, directions)
-
-    def spied_texels(self, *args, **kwargs):
-        seen["texels"] += 1
-        return texels(self, *args, **kwargs)
-
-    monkeypatch.setattr(Environment, "lookup", spied_lookup)
-    monkeypatch.setattr(Environment, "texels", spied_texels)
-    return seen
-
-
 @pytest.mark.parametrize("width, height, summed", [(12, 8, True), (19, 5, False), (10, 6, False)])
 def test_texels_are_summed_where_the_source_is_twice_as_fine(monkeypatch, width, height, summed):
     """Faces of 2 (24 texels): a source of 96 texels, 4 per cube texel, is summed; 95 or 60 are looked up."""
-    seen = _spy(monkeypatch)
+    seen = spy_on_environment(monkeypatch)
     cube = resample_to_cube(Environment("latlong", np.ones((height, width, 3), np.float32)), 2)
     assert (seen["texels"] > 0) is summed and (not seen["lookups"]) is summed
     assert cube.dtype == np.float32 and np.allclose(cube, 1.0)
@@ -195,7 +178,7 @@ def test_supersampling_takes_about_one_and_a_half_lookups_per_source_texel(monke
                                                                             samples):
     """ceil(1.5 sqrt(source texels / cube texels)) lookups across each cell, 2 to 4 (8 texels into
     384: 2; 24 into 24: 2; 60 into 24: 3)."""
-    seen = _spy(monkeypatch)
+    seen = spy_on_environment(monkeypatch)
     resample_to_cube(Environment("latlong", np.ones((height, width, 3), np.float32)), size)
     assert sum(len(d) for d in seen["lookups"]) == 6 * size * size * samples**2
 
@@ -204,7 +187,7 @@ def test_supersampling_takes_about_one_and_a_half_lookups_per_source_texel(monke
 def test_supersampled_cells_are_read_on_a_grid_over_the_cell(monkeypatch, size):
     """A coarse source: each texel's cell, the square [c - h, c + h]^2 with h = 1/(S - 1), is read at
     the midpoints of a 2 x 2 grid over it; points past the face's edge are read on the edge."""
-    seen = _spy(monkeypatch)
+    seen = spy_on_environment(monkeypatch)
     resample_to_cube(Environment("latlong", np.ones((2, 4, 3), np.float32)), size)
     assert len(seen["lookups"]) == 6
     c = np.linspace(-1, 1, size)

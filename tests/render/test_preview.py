@@ -14,6 +14,7 @@ from pbrtool.render.model import DfgTable, SurfaceModel
 from pbrtool.render.preview import PreviewSettings, render_preview
 from pbrtool.render.reference import EnvironmentSampler, render_reference
 from pbrtool.render.split_sum import IblLighting, shade_split_sum
+from tests.common import latlong_solid_angles
 
 ROUGHNESS = [0.0, 0.25, 0.5, 0.75, 1.0]
 DFG = DfgTable(dfg.bake(64, cloth=True))
@@ -299,16 +300,6 @@ def test_reference_mode_reads_a_cube_environment_as_its_latlong_map():
     assert cube.radiance[mask].mean() > 0.2
 
 
-def _omega(width, height):
-    """Lat-long cells' solid angles (half cells on the edges), written out here."""
-    lat = np.pi / 2 - np.pi * np.arange(height) / (height - 1)
-    half = np.pi / (2 * (height - 1))
-    band = np.sin(np.minimum(lat + half, np.pi / 2)) - np.sin(np.maximum(lat - half, -np.pi / 2))
-    column = np.full(width, 2 * np.pi / (width - 1))
-    column[[0, -1]] /= 2
-    return band[:, None] * column[None, :]
-
-
 def test_the_share_of_environment_samples_grows_with_the_maps_contrast():
     """None for a uniform or black map, half from a brightest texel 16x the mean up (a sun), and
     log2(contrast) / 8 between (contrast: the brightest texel's largest channel over the mean's)."""
@@ -319,7 +310,7 @@ def test_the_share_of_environment_samples_grows_with_the_maps_contrast():
     assert environment_fraction(EnvironmentSampler(procedural.sky_with_sun(64))) == 0.5
     image = np.full((8, 16, 3), 0.25, np.float32)
     image[3, 5] = [1.2, 0.3, 0.1]
-    omega = _omega(16, 8)
+    omega = latlong_solid_angles(16, 8)
     mean = float((image.max(-1) * omega).sum() / omega.sum())
     contrast = 1.2 / mean
     assert 2 < contrast < 16
@@ -384,7 +375,7 @@ def test_the_reference_integrator_on_a_map_with_a_bright_texel():
     rng = np.random.default_rng(9)
     n = sun + 0.5 * rng.normal(size=(12, 3))
     n /= np.linalg.norm(n, axis=1, keepdims=True)
-    power = image.reshape(-1, 3).astype(np.float64) * _omega(32, 16).reshape(-1, 1)
+    power = image.reshape(-1, 3).astype(np.float64) * latlong_solid_angles(32, 16).reshape(-1, 1)
     expected = np.maximum(n @ d.T, 0) @ power / np.pi
     result = render_reference(model, n, n, EnvironmentSampler(image), 256, seed=3)
     lit = expected[:, 0] > 0.1
