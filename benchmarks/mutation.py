@@ -5,6 +5,7 @@
     python benchmarks/mutation.py --report             # print the last run's figures (so far)
     python benchmarks/mutation.py --only render.textured   # the mutants of one module or function
     python benchmarks/mutation.py --resume             # go on with a run that was stopped, where it stopped
+                                                       # (from benchmarks/mutation_results.json in a fresh clone)
     python benchmarks/mutation.py --recheck --only ibl.convolution --tests tests/ibl/test_clusters.py
                                                        # survivors against new tests (safe during a run)
     python benchmarks/mutation.py --recheck --with-slow --only ibl.procedural --tests tests/ibl/test_procedural.py
@@ -72,6 +73,54 @@ def mutmut(*args: str, **kw) -> subprocess.CompletedProcess:
 
 
 RECHECKED = WORK / "rechecked.json"
+# the verdicts kept in the repository, so a run goes on across sessions and fresh clones: per source
+# file, the hash mutmut gave each function and the verdict of each mutant tried; a verdict is used
+# again only while its function's hash is unchanged (mutmut's own rule for its cache)
+STORE = ROOT / "benchmarks" / "mutation_results.json"
+
+
+def _function_of(mutant: str) -> str:
+    """The mangled function a mutant name belongs to, as mutmut keys its hashes ("x_f", "xǁCǁm")."""
+    return mutant.rsplit("__mutmut_", 1)[0].rpartition(".")[2]
+
+
+def save_store() -> None:
+    """The run's verdicts so far (mutmut's, and the rechecks') into the repository's store."""
+    store = json.loads(STORE.read_text()) if STORE.exists() else {"files": {}}
+    rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
+    for meta in sorted((WORK / "mutants").rglob("*.py.meta")):
+        try:
+            data = json.loads(meta.read_text())
+        except json.JSONDecodeError:  # mutmut is writing it: the stored entry stays as it was
+            continue
+        codes = {k: c for k, c in data["exit_code_by_key"].items() if c is not None}
+        store["files"][str(meta.relative_to(WORK / "mutants")).removesuffix(".meta")] = {
+            "hashes": data["hash_by_function_name"], "codes": dict(sorted(codes.items())),
+            "rechecked": {k: c for k, c in sorted(rechecked.items()) if k in data["exit_code_by_key"]}}
+    STORE.write_text(json.dumps(store, indent=0, sort_keys=True, ensure_ascii=False) + "\n")
+
+
+def restore_store() -> int:
+    """Put the stored verdicts of unchanged functions back into a freshly prepared run; returns how many."""
+    if not STORE.exists():
+        return 0
+    stored, restored = json.loads(STORE.read_text())["files"], 0
+    rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
+    for meta in (WORK / "mutants").rglob("*.py.meta"):
+        old = stored.get(str(meta.relative_to(WORK / "mutants")).removesuffix(".meta"))
+        if old is None:
+            continue
+        data = json.loads(meta.read_text())
+        same = {f for f, h in data["hash_by_function_name"].items() if old["hashes"].get(f) == h}
+        for key in data["exit_code_by_key"]:
+            if _function_of(key) in same and key in old["codes"] and data["exit_code_by_key"][key] is None:
+                data["exit_code_by_key"][key] = old["codes"][key]
+                restored += 1
+            if _function_of(key) in same and key in old["rechecked"]:
+                rechecked[key] = old["rechecked"][key]
+        meta.write_text(json.dumps(data))
+    RECHECKED.write_text(json.dumps(rechecked, indent=1))
+    return restored
 
 
 def results() -> dict[str, int | None]:
@@ -141,6 +190,7 @@ def _recheck(name: str, tests: list[str], limit: float, rechecked: dict, where: 
         rechecked[name] = 36
     print(f"rechecked {name}: {({0: 'survived', 1: 'killed'}).get(rechecked[name], 'timeout')}", flush=True)
     RECHECKED.write_text(json.dumps(rechecked, indent=1))
+    save_store()
 
 
 def recheck_timeouts(only: list[str] = (), limit: float = 300.0) -> None:
@@ -238,7 +288,7 @@ def main() -> int:
     if args.report:
         return report(sampled=args.sample > 0)
     jobs = ["--max-children", str(args.jobs)] if args.jobs else []
-    if not args.resume:
+    if not args.resume or not (WORK / "mutants").exists():
         copy_repository()
         shutil.rmtree(WORK / "mutants", ignore_errors=True)
         RECHECKED.unlink(missing_ok=True)
@@ -247,6 +297,8 @@ def main() -> int:
         if not results():
             print(prepare.stdout[-3000:], prepare.stderr[-3000:])
             return 2
+        if args.resume:  # a fresh copy (a new clone, a lost build/): go on from the stored verdicts
+            print(f"{restore_store()} verdicts restored from {STORE.relative_to(ROOT)}", flush=True)
     names = sorted((n for n, code in results().items() if (not args.resume or code is None) and _picked(n, args.only)),
                    key=lambda n: (module_of(n) not in MODULES[:5], n))  # issue 12's modules first
     if args.sample:
@@ -256,7 +308,15 @@ def main() -> int:
         rng = random.Random(args.seed)
         names = [n for m in MODULES for n in rng.sample(by_module[m], min(args.sample, len(by_module[m])))]
     for start in range(0, len(names), 500):  # mutmut takes the names on its command line
-        mutmut("run", *jobs, *names[start:start + 500])
+        run = subprocess.Popen([sys.executable, "-m", "mutmut", "run", *jobs, *names[start:start + 500]], cwd=WORK,
+                               env=ENVIRONMENT)
+        while True:  # the store follows the run every two minutes, so a lost session loses little
+            try:
+                run.wait(timeout=120)
+                break
+            except subprocess.TimeoutExpired:
+                save_store()
+        save_store()
     recheck_timeouts()
     return report(sampled=args.sample > 0)
 

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 MATERIALS = ROOT / "materials"
@@ -22,6 +23,14 @@ def run_pbrtool(*args, cwd: Path, stdin: str | None = None, timeout: float = 300
     """`pbrtool ARGS...` as a subprocess in `cwd`, text output captured."""
     return subprocess.run([PBRTOOL, *map(str, args)], cwd=cwd, capture_output=True, text=True, input=stdin,
                           timeout=timeout)
+
+
+def fast_lane_keeps(cases: list, keep: int = 1) -> list:
+    """Parametrize cases of a test that starts real processes: the first `keep` run in the fast lane,
+    the rest are marked slow (CI runs them all). The fast lane is the in-process tests (mutation
+    testing's, which a subprocess running the installed code cannot serve) and a few such cases."""
+    return [*cases[:keep], *(pytest.param(*(case if isinstance(case, tuple) else (case,)), marks=pytest.mark.slow)
+                             for case in cases[keep:])]
 
 
 def sha256(path: Path) -> str:

@@ -2,9 +2,20 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 import pytest
+
+# Bytecode caches, in build/pycache (not beside the sources), even where PYTHONDONTWRITEBYTECODE is
+# set: without them each run compiles the 150 test modules again (pytest rewrites their asserts: 8 s
+# of the fast lane) and every pbrtool subprocess compiles pbrtool again.
+_CACHE = Path(__file__).resolve().parents[1] / "build" / "pycache"
+sys.dont_write_bytecode = False
+sys.pycache_prefix = str(_CACHE)
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+os.environ["PYTHONPYCACHEPREFIX"] = str(_CACHE)
 
 
 @pytest.fixture

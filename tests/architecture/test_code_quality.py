@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.common import fast_lane_keeps
+
 ROOT = Path(__file__).resolve().parents[2]
 HEAVY = ("colour", "scipy", "OpenImageIO", "numpy", "distributed", "tqdm", "pygltflib")
 
@@ -36,8 +38,11 @@ def _modules_loaded(arguments: list[str], cwd: Path) -> set[str]:
     return set(result.stderr.split())
 
 
-@pytest.mark.parametrize("arguments", [["--help"], ["lint", "materials/gold.json"], ["lint", "materials/"],
-                                       ["lint", "--ignore", "PBR203", "--format", "sarif", "materials/"]])
+COMMANDS_WITHOUT_HEAVY_PACKAGES = [["--help"], ["lint", "materials/gold.json"], ["lint", "materials/"],
+                                   ["lint", "--ignore", "PBR203", "--format", "sarif", "materials/"]]
+
+
+@pytest.mark.parametrize("arguments", fast_lane_keeps(COMMANDS_WITHOUT_HEAVY_PACKAGES, keep=2))
 def test_lint_and_help_load_no_heavy_package(arguments):
     loaded = _modules_loaded(arguments, ROOT)
     assert "pbrtool" in loaded

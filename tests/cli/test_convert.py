@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from pbrtool.material.loading import load_material
-from tests.common import MATERIALS, run_pbrtool
+from tests.common import MATERIALS, fast_lane_keeps, run_pbrtool
 from tests.gltf_files import png_bytes
 
 SHARED = {
@@ -106,13 +106,13 @@ def test_khronos_validator_accepts_the_output(tmp_path):
     assert result.stdout.split() == ["0", "0"]
 
 
-@pytest.mark.parametrize("args, words", [
+@pytest.mark.parametrize("args, words", fast_lane_keeps([
     (["gold.json", "-o", "gold.png"], "name a .gltf or .glb output"),
     (["gold.json", "-o", "gold.json"], "is the file being converted"),
     (["two.gltf", "-o", "one.json"], "has 2 materials ('a', 'b'); choose one with --material"),
     (["two.gltf", "--material", "c", "-o", "one.json"], "has no material 'c'"),
     (["two.gltf", "-o", "one.glb"], "name a .json output"),
-])
+]))
 def test_usage_errors_are_one_line(tmp_path, args, words):
     shutil.copy(MATERIALS / "gold.json", tmp_path / "gold.json")
     (tmp_path / "two.gltf").write_text(json.dumps({"asset": {"version": "2.0"},

@@ -15,6 +15,9 @@ import pytest
 
 from tests.common import MATERIALS, PBRTOOL, run_pbrtool, sha256
 
+# each case starts one or more real processes: the module runs in CI, outside the fast lane
+pytestmark = pytest.mark.slow
+
 
 def pbrtool(*args, cwd: Path) -> subprocess.CompletedProcess:
     return run_pbrtool(*args, cwd=cwd, timeout=120)
@@ -41,7 +44,6 @@ def test_non_finite_options_of_other_commands(tmp_path, args):
     assert result.returncode == 2 and "finite" in result.stderr
 
 
-@pytest.mark.slow
 def test_outputs_never_replace_inputs_or_each_other(tmp_path):
     pbrtool("env", "sky", "--width", "32", "-o", "env.exr", cwd=tmp_path)
     pbrtool("prefilter", "env.exr", "--size", "8", "-o", "x_ibl.exr", "-q", cwd=tmp_path)
@@ -68,7 +70,6 @@ def test_outputs_never_replace_inputs_or_each_other(tmp_path):
 
 @pytest.mark.parametrize("signum, code, word", [(signal.SIGINT, 130, "interrupted"),
                                                 (signal.SIGTERM, 143, "terminated")])
-@pytest.mark.slow
 def test_a_signal_exits_with_its_code_and_leaves_no_temporary(tmp_path, signum, code, word):
     """Ctrl-C (130) and kill / a CI timeout (143): one line, no traceback, no file left behind."""
     process = subprocess.Popen([PBRTOOL, "preview", MATERIALS / "gold.json", "--mode", "reference", "--samples",
@@ -115,7 +116,6 @@ def limit_file_size(size: int):
     return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("args", [
     ["prefilter", "sky.exr", "--size", "32", "-o", "out.exr"],
     ["prefilter", "sky.exr", "--size", "128", "--format", "ktx", "-o", "k"],
@@ -148,7 +148,6 @@ SCENE_CASES = {
 }
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("case", list(SCENE_CASES))
 @pytest.mark.parametrize("command", ["plan", "lint", "bake"])
 def test_broken_scenes_are_one_line_errors_everywhere(tmp_path, case, command):
@@ -163,7 +162,6 @@ def test_broken_scenes_are_one_line_errors_everywhere(tmp_path, case, command):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "scene.json"]  # nothing written
 
 
-@pytest.mark.slow
 def test_a_second_bake_into_a_locked_output_folder_is_refused(tmp_path):
     """While one pbrtool holds the output folder (here: this test, as a bake would), another bake is an
     error naming it; afterwards bakes go through and leave no lock file behind."""
@@ -185,7 +183,6 @@ def test_a_second_bake_into_a_locked_output_folder_is_refused(tmp_path):
     assert (tmp_path / "out" / "manifest.json").exists() and not (tmp_path / "out" / ".pbrtool.lock").exists()
 
 
-@pytest.mark.slow
 def test_a_rerun_removes_the_temporaries_a_killed_run_left(tmp_path):
     """SIGKILL (or a power cut) during a write leaves .NAME.PID.XXXXXXXX.EXT beside the output; the next
     write of that output removes those whose process is gone, and nobody else's."""
@@ -219,7 +216,6 @@ def special_outputs(tmp_path: Path) -> dict[str, Path]:
     return made
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("command", [["bake-dfg", "--size", "8", "-o"], ["env", "white", "--width", "32", "-o"],
                                      ["preview", "--size", "16", "-o"], ["lint", "f.json", "-o"]])
 def test_outputs_onto_devices_fifos_and_folders_are_refused_and_leave_them_be(tmp_path, command):
@@ -234,7 +230,6 @@ def test_outputs_onto_devices_fifos_and_folders_are_refused_and_leave_them_be(tm
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["nested", "folder", "garbage"])
 def test_a_damaged_manifest_means_a_full_rebake_or_a_clear_error(tmp_path, damage):
     import json
@@ -284,7 +279,6 @@ def serve(reply: bytes | None) -> tuple[int, object]:
     return server.getsockname()[1], server
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("peer, words", [("silent", "no Dask scheduler answered within 1 s"),
                                          ("ssh", "not a Dask scheduler"), ("closed", "cannot reach"),
                                          ("address", "not a scheduler address")])
@@ -310,7 +304,6 @@ def test_a_scheduler_that_is_not_dask_is_reported_quickly(tmp_path, peer, words)
         server.close()
 
 
-@pytest.mark.slow
 def test_running_out_of_memory_is_a_message_not_a_traceback(tmp_path):
     """Under ulimit -v (1.5 GiB here) a 6-sphere sheet of 4096 px (1.6 GB for its pixels alone) cannot be made."""
     import resource
@@ -326,7 +319,6 @@ def test_running_out_of_memory_is_a_message_not_a_traceback(tmp_path):
     assert "Traceback" not in result.stderr
 
 
-@pytest.mark.slow
 def test_an_input_inside_the_output_folder_under_an_outputs_name_is_refused(tmp_path):
     """environment.path: out/environment_ibl.exr was overwritten by the bake that read it."""
     import json
@@ -355,7 +347,6 @@ def test_a_material_path_that_is_a_folder_is_one_line(tmp_path):
         assert "Traceback" not in result.stderr
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("output", ["outfile", "outfile/sub"])
 def test_an_output_folder_that_cannot_be_made_is_one_line(tmp_path, output):
     import json
@@ -368,7 +359,6 @@ def test_an_output_folder_that_cannot_be_made_is_one_line(tmp_path, output):
     assert "Traceback" not in result.stderr and (tmp_path / "outfile").read_text() == "x"
 
 
-@pytest.mark.slow
 def test_an_output_outside_the_scenes_folder_needs_allow_outside(tmp_path):
     import json
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.common import ROOT
+from tests.common import ROOT, fast_lane_keeps
 from tests.common import run_pbrtool as pbrtool
 
 
@@ -104,6 +104,7 @@ def test_an_output_that_cannot_be_written_exits_1(tmp_path):
         (tmp_path / "ro").chmod(0o700)
 
 
+@pytest.mark.slow
 def test_an_output_into_a_missing_folder_exits_1(tmp_path):
     result = pbrtool("bake-dfg", "--size", "8", "-q", "-o", "missing/dfg.exr", cwd=tmp_path)
     assert_clean_failure(result, 1, "cannot write")
@@ -111,8 +112,9 @@ def test_an_output_into_a_missing_folder_exits_1(tmp_path):
     assert_clean_failure(lint, 1, "cannot write the report")
 
 
-@pytest.mark.parametrize("args", [["--ignore", "PBR203"], ["--select", "PBR2"], ["--severity", "PBR203=error"],
-                                  ["--ignore", "metallic-not-binary"], ["--select", "PBR2,PBR3"]])
+@pytest.mark.parametrize("args", fast_lane_keeps([["--ignore", "PBR203"], ["--select", "PBR2"],
+                                                  ["--severity", "PBR203=error"], ["--ignore", "metallic-not-binary"],
+                                                  ["--select", "PBR2,PBR3"]]))
 def test_rule_options_know_every_rule_in_a_fresh_process(tmp_path, args):
     """The bug of issue 12: rule lookups at option parsing ran before the rules were registered."""
     (tmp_path / "half.json").write_text('{"metallic": 0.5, "baseColor": [0.8, 0.8, 0.8]}')

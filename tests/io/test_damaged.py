@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.common import PBRTOOL
+from tests.common import PBRTOOL, fast_lane_keeps
 
 DAMAGED = Path(__file__).resolve().parents[1] / "data" / "openexr-images" / "Damaged"
 FILES = sorted(DAMAGED.glob("*.exr"))
@@ -43,7 +43,7 @@ def test_every_damaged_file_is_refused_with_a_message():
         assert len(outcome) > len(f"refused {path}: ") + 10
 
 
-@pytest.mark.parametrize("index", [0, 42, 99, 169])
+@pytest.mark.parametrize("index", fast_lane_keeps([0, 42, 99, 169]))
 def test_the_command_line_refuses_them_without_a_traceback(tmp_path, index):
     for command in (["prefilter", str(FILES[index]), "--size", "8"], ["preview", "--env", str(FILES[index]),
                                                                         "--size", "16", "-o", "p.exr"]):
