@@ -116,6 +116,34 @@ def test_lambert_albedo_is_one():
     assert 2 * np.pi * np.sum(w * brdf.fd_lambert() * np.cos(theta) * np.sin(theta)) == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_lambert_is_one_over_pi_in_the_shape_and_type_asked_for(dtype):
+    """The float32 shading path asks for float32 blocks: a float64 one would widen the whole block."""
+    block = brdf.fd_lambert((3, 2), dtype)
+    assert block.shape == (3, 2) and block.dtype == dtype and np.all(block == dtype(1 / np.pi))
+
+
+def test_half_precision_inputs_are_computed_in_float32():
+    """Kernels compute in their inputs' float type but never below float32 (float16 has 3 digits)."""
+    assert brdf.d_ggx(np.float16(0.9), np.float16(0.5)).dtype == np.float32
+    assert brdf.f_schlick(np.array([0.5], np.float16), 0.04).dtype == np.float32
+
+
+def test_a_given_sine_takes_the_cosines_float_type():
+    """A float64 |n x h|^2 beside float32 cosines does not widen the float32 block."""
+    d = brdf.d_ggx(np.array([0.9], np.float32), np.float32(0.5), np.array([0.19]))
+    assert d.dtype == np.float32
+
+
+def test_float32_charlie_near_the_normal_uses_the_given_sine():
+    """NoH = cos(1e-4) is 1.0 in float32, so 1 - NoH^2 is 0 there; the given sin^2 = 1e-8 keeps
+    D = (2 + 1/alpha) sin(theta)^(1/alpha) / (2 pi) = 3e-4 / (2 pi) at alpha = 1 (Estevez and Kulla 2017)."""
+    n_dot_h = np.float32(np.cos(1e-4))
+    assert n_dot_h == 1.0
+    d = brdf.d_charlie(n_dot_h, np.float32(1.0), np.float32(1e-8))
+    assert d == pytest.approx(3e-4 / (2 * np.pi), rel=1e-6)
+
+
 def test_float32_ggx_peak_is_accurate_with_the_cross_product_form():
     """Near NoH = 1, 1 - NoH^2 in float32 is pure round-off; |n x h|^2 is not (Filament.md)."""
     theta = np.float32(1e-4)

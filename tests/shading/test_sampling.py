@@ -110,6 +110,67 @@ def test_float32_inputs_are_computed_in_float64():
         2 / (1 + np.sqrt(1 + 0.25 * (0.3**2 + 0.4**2) / 0.866**2)), rel=1e-7)
 
 
+@pytest.mark.parametrize("alpha", [0.0, 0.3])
+def test_float32_half_vectors_and_roughness_give_the_float64_pdfs(alpha):
+    """The same float32 numbers, converted to float64 first or not: the pdfs agree to 1e-12, at
+    roughness 0 too (the floor ALPHA_MIN is a float64 1e-7, not float32's nearest), and a grazing
+    view (v.z = 0) has pdf 0, not 0/0."""
+    rng = np.random.default_rng(21)
+    h = rng.normal(size=(50, 3))
+    h[:, 2] = np.abs(h[:, 2])
+    h32 = (h / np.linalg.norm(h, axis=-1, keepdims=True)).astype(np.float32)
+    v32 = np.vstack([h32[25:], [[1.0, 0.0, 0.0]] * 25]).astype(np.float32)
+    a32 = np.float32(alpha)
+    h64, v64, a64 = h32.astype(np.float64), v32.astype(np.float64), np.float64(a32)
+    for got, want in [(sampling.pdf_ggx_ndf(h32, a32), sampling.pdf_ggx_ndf(h64, a64)),
+                      (sampling.pdf_ggx_vndf(h32, v32, a32, a32), sampling.pdf_ggx_vndf(h64, v64, a64, a64))]:
+        assert got.dtype == np.float64 and np.all(np.isfinite(got))
+        assert np.allclose(got, want, rtol=1e-12, atol=0)
+    assert np.all(sampling.pdf_ggx_vndf(h32, v32, a32, a32)[25:] == 0)
+
+
+@pytest.mark.parametrize("alpha", [0.0, 0.3])
+def test_float32_random_numbers_give_the_float64_samples(alpha):
+    """The same float32 numbers, converted first or not: cosine and GGX samples agree to 1e-12."""
+    u32 = np.random.default_rng(23).random((200, 2)).astype(np.float32)
+    a32 = np.float32(alpha)
+    u64, a64 = u32.astype(np.float64), np.float64(a32)
+    v = np.array([0.6, 0.0, 0.8])
+    pairs = [(sampling.sample_cosine_hemisphere(u32), sampling.sample_cosine_hemisphere(u64)),
+             (sampling.sample_ggx_ndf(u32, a32), sampling.sample_ggx_ndf(u64, a64)),
+             (sampling.sample_ggx_vndf(u32, v, a32), sampling.sample_ggx_vndf(u64, v, a64)),
+             (sampling.sample_ggx_vndf(u64, v, a32, a32), sampling.sample_ggx_vndf(u64, v, a64, a64))]
+    for got, want in pairs:
+        assert got.dtype == np.float64 and np.allclose(got, want, rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("alpha", [0.0, 0.5])
+def test_smith_masking_is_zero_on_and_below_the_horizon(alpha):
+    """G1 = 0 where v.z <= 0 (Heitz 2014 eq. 43 with its characteristic function chi+(v.z)), smooth
+    surfaces too, where the formula alone would give 1."""
+    v = np.array([[1.0, 0.0, 0.0], [0.6, 0.0, -0.8], [0.0, 0.0, -1.0]])
+    assert np.array_equal(sampling.smith_g1_ggx(v, alpha, alpha), [0.0, 0.0, 0.0])
+
+
+def test_the_visible_normals_pdf_is_isotropic_without_a_second_roughness():
+    rng = np.random.default_rng(22)
+    h = rng.normal(size=(20, 3))
+    h[:, 2] = np.abs(h[:, 2])
+    h /= np.linalg.norm(h, axis=-1, keepdims=True)
+    v = np.array([0.3, 0.1, 0.9]) / np.linalg.norm([0.3, 0.1, 0.9])
+    assert np.array_equal(sampling.pdf_ggx_vndf(h, v, 0.4), sampling.pdf_ggx_vndf(h, v, 0.4, 0.4))
+
+
+def test_the_half_vector_pdf_near_the_normal_uses_its_tangent_components():
+    """h = (1e-5, 0, sqrt(1 - 1e-10)): |n x h|^2 = 1e-10 exactly from h's x, while 1 - NoH^2 keeps
+    only six digits of it. At alpha = 1e-5 (alpha^2 = 1e-10), D NoH = alpha^2 NoH / (pi (1e-10 + alpha^2 NoH^2)^2)
+    (Walter et al. 2007 eq. 33 and 24), to 1e-9."""
+    cos = np.sqrt(1 - 1e-10)
+    h = np.array([1e-5, 0.0, cos])
+    expected = 1e-10 * cos / (np.pi * (1e-10 + 1e-10 * cos * cos) ** 2)
+    assert sampling.pdf_ggx_ndf(h, 1e-5) == pytest.approx(expected, rel=1e-9)
+
+
 def test_visible_normals_of_a_view_along_the_normal_are_finite():
     """v = n exactly: the orthonormal basis about v has no preferred direction (Heitz 2018, its
     lensq = 0 branch), and the samples are still unit half vectors in the upper hemisphere."""

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from pbrtool.shading import sh
-from tests.common import unit_vectors
+from tests.common import latlong_directions, latlong_solid_angles, unit_vectors
 from tests.tolerances import EXACT, FLOAT32
 
 
@@ -79,6 +79,23 @@ def test_shader_coefficients_are_what_filaments_shader_expects():
     n = unit_vectors(300, seed=6)
     assert np.allclose(filament_shader(sh.to_shader(c), n), sh.evaluate(c, n), atol=EXACT)
     assert np.allclose(sh.from_shader(sh.to_shader(c)), c, atol=1e-15)
+
+
+def test_image_shaped_samples_project_like_a_list():
+    """Directions [H, W, 3], solid angles [H, W], radiance [H, W, C]: constant radiance 1 over the
+    whole sphere is L_00 = 4 pi Y_00 = 2 sqrt(pi) and nothing in the other bands (the lat-long grid
+    is symmetric under x, y, z -> -x, -y, -z)."""
+    directions, omega = latlong_directions(7, 5), latlong_solid_angles(7, 5)
+    coefficients = sh.project(directions, omega, np.ones((5, 7, 3)))
+    assert coefficients.shape == (9, 3)
+    assert np.allclose(coefficients[0], 2 * np.sqrt(np.pi), rtol=EXACT)
+    assert np.allclose(coefficients[1:4], 0, atol=EXACT)
+
+
+def test_mirroring_integer_coefficients_gives_floats():
+    c = [[1, 2, 3]] * 9
+    mirrored = sh.mirror_x(c)
+    assert mirrored.dtype == np.float64 and list(mirrored[:, 0]) == [1, 1, 1, -1, -1, 1, 1, -1, 1]
 
 
 def test_mirroring_the_coefficients_is_mirroring_the_map():
