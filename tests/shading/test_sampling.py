@@ -183,5 +183,6 @@ def test_visible_normals_of_a_view_along_the_normal_are_finite():
 def test_samplers_take_any_leading_shape():
     """u [..., 2] -> directions [..., 3]: a [4, 5, 2] block gives the [20, 2] rows' samples, reshaped."""
     u = np.random.default_rng(14).random((4, 5, 2))
-    for sample in (sampling.sample_cosine_hemisphere, lambda x: sampling.sample_ggx_ndf(x, 0.3)):
+    for sample in (sampling.sample_cosine_hemisphere, lambda x: sampling.sample_ggx_ndf(x, 0.3),
+                   lambda x: sampling.sample_ggx_vndf(x, np.array([0.6, 0.0, 0.8]), 0.3)):
         assert np.array_equal(sample(u), sample(u.reshape(20, 2)).reshape(4, 5, 3))

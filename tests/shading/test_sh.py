@@ -92,6 +92,12 @@ def test_image_shaped_samples_project_like_a_list():
     assert np.allclose(coefficients[1:4], 0, atol=EXACT)
 
 
+def test_float32_directions_give_the_float64_basis():
+    n32 = unit_vectors(100, seed=9).astype(np.float32)
+    basis = sh.sh_basis(n32)
+    assert basis.dtype == np.float64 and np.allclose(basis, sh.sh_basis(n32.astype(np.float64)), rtol=1e-12, atol=0)
+
+
 def test_mirroring_integer_coefficients_gives_floats():
     c = [[1, 2, 3]] * 9
     mirrored = sh.mirror_x(c)
