@@ -173,3 +173,66 @@ def test_taking_pixels_indexes_whichever_colours_are_per_pixel():
             assert np.array_equal(taken.diffuse_color, diffuse_px[rows])
     constant = SurfaceModel(inputs, table)
     assert constant.take(rows) is constant
+
+
+@pytest.mark.parametrize("material", [
+    {"metallic": 1, "baseColor": [0.9, 0.6, 0.3], "roughness": 0},
+    {"baseColor": [0.5, 0.5, 0.5], "roughness": 0.5, "clearCoat": 1, "clearCoatRoughness": 0},
+    {"baseColor": [0.5, 0.5, 0.5], "roughness": 0, "sheenColor": [0.5, 0.5, 0.5], "sheenRoughness": 0},
+])
+def test_float32_directions_at_a_smooth_peak_give_the_float64_result(material):
+    """Half vectors within 0.006 rad of n, at the smallest roughness (alpha = 0.045^2, alpha^2 = 4e-6):
+    1 - NoH^2 in float32 is round-off of the size of alpha^2 there, |n x h|^2 is not (Filament.md),
+    so float32 normals and directions (normal maps') give the float64 BRDF to 1e-4."""
+    from pbrtool.material.derived import shading_inputs
+    from pbrtool.material.schema import Material
+    from pbrtool.render.model import SurfaceModel
+
+    model = SurfaceModel(shading_inputs(Material.model_validate(material)), DfgTable(dfg.bake(8, cloth=True)))
+    offsets = np.linspace(-0.006, 0.006, 25)
+    n = np.tile([0.0, 0.0, 1.0], (25, 1))
+    v = np.tile([np.sin(0.3), 0.0, np.cos(0.3)], (25, 1))
+    l = np.stack([-np.sin(0.3 + 2 * offsets), np.zeros(25), np.cos(0.3 + 2 * offsets)], axis=-1)
+    exact = model.evaluate(n, v, l)
+    single = model.evaluate(n.astype(np.float32), v.astype(np.float32), l.astype(np.float32))
+    assert np.allclose(single, exact, rtol=1e-4, atol=0)
+
+
+def test_an_unlit_surface_reflects_nothing():
+    """Unlit materials show their emission only (Filament's unlit model): f(v, l) = 0."""
+    from pbrtool.material.derived import shading_inputs
+    from pbrtool.material.schema import Material
+    from pbrtool.render.model import SurfaceModel
+
+    material = Material.model_validate({"shadingModel": "unlit", "baseColor": [0.8, 0.8, 0.8]})
+    model = SurfaceModel(shading_inputs(material), DfgTable(dfg.bake(8)))
+    n = np.tile([0.0, 0.0, 1.0], (3, 1))
+    v = np.array([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [0.0, 0.6, 0.8]])
+    assert np.array_equal(model.evaluate(n, v, v[::-1]), np.zeros((3, 3)))
+
+
+def test_the_clear_coat_layer_is_filaments_at_oblique_half_vectors():
+    """Filament.md 'Clear coat', written out here: f = f_base (1 - Fc) + Dc Vc Fc, Fc = clearCoat
+    (0.04 + 0.96 (1 - LoH)^5), Dc GGX at alpha_c = 0.6^2, Vc = 1 / (4 LoH^2); the base is the same
+    material without the coat. LoH down to 0.2, where (1 - LoH)^5 is a third."""
+    from pbrtool.material.derived import shading_inputs
+    from pbrtool.material.schema import Material
+    from pbrtool.render.model import SurfaceModel
+
+    common = {"baseColor": [0.5, 0.4, 0.3], "roughness": 0.5}
+    table = DfgTable(dfg.bake(8))
+    coated = SurfaceModel(shading_inputs(Material.model_validate({**common, "clearCoat": 0.7,
+                                                                  "clearCoatRoughness": 0.6})), table)
+    base = SurfaceModel(shading_inputs(Material.model_validate(common)), table)
+    angles = np.radians([5.0, 30.0, 60.0, 78.0])
+    n = np.tile([0.0, 0.0, 1.0], (4, 1))
+    v = np.stack([np.sin(angles), np.zeros(4), np.cos(angles)], axis=-1)
+    l = np.stack([-np.sin(angles + 0.1), np.zeros(4), np.cos(angles + 0.1)], axis=-1)
+    h = (v + l) / np.linalg.norm(v + l, axis=-1, keepdims=True)
+    loh, noh, nol = np.sum(l * h, -1), h[:, 2], l[:, 2]
+    fc = 0.7 * (0.04 + 0.96 * (1 - loh) ** 5)
+    alpha = 0.36
+    dc = alpha**2 / (np.pi * (noh**2 * (alpha**2 - 1) + 1) ** 2)
+    expected = base.evaluate(n, v, l) * (1 - fc)[:, None] + (dc / (4 * loh**2) * fc * nol)[:, None]
+    assert loh.min() < 0.25
+    assert np.allclose(coated.evaluate(n, v, l), expected, rtol=1e-9, atol=0)

@@ -9,6 +9,7 @@ from pbrtool.ibl.irradiance import sh_irradiance
 from pbrtool.ibl.prefilter import prefilter_levels
 from pbrtool.material.derived import shading_inputs
 from pbrtool.material.schema import Material
+from pbrtool.render import preview as preview_module
 from pbrtool.render.camera import intersect_unit_sphere, primary_rays
 from pbrtool.render.model import DfgTable, SurfaceModel
 from pbrtool.render.preview import PreviewSettings, render_preview
@@ -276,14 +277,19 @@ def test_preview_reports_progress_and_masks_the_spheres_in_both_modes():
         assert 0.6 < mask.mean() < 0.75  # pi / (4 1.05^2) = 0.71 of each cell
 
 
-def test_reference_mode_on_two_workers_gives_the_same_bytes():
+def test_reference_mode_on_two_workers_gives_the_same_bytes(monkeypatch):
     """Reference blocks shaded by 2 forked workers or by this process: each block's seed is its own,
     so the radiance and its standard error are the same to the byte (two spheres, one unlit: a block
     with no lit pixel)."""
     env = procedural.sky_with_sun(64)
     materials = [inputs(baseColor=[0.5, 0.4, 0.3], roughness=0.4), inputs(shadingModel="unlit")]
     one = render_preview(materials, PreviewSettings(cell=16, columns=2, mode="reference", spp=4), env, DFG)
-    two = render_preview(materials, PreviewSettings(cell=16, columns=2, mode="reference", spp=4, jobs=2), env, DFG)
+    done, pools = [], []
+    real_pool = preview_module.fork_pool
+    monkeypatch.setattr(preview_module, "fork_pool", lambda jobs: pools.append(jobs) or real_pool(jobs))
+    two = render_preview(materials, PreviewSettings(cell=16, columns=2, mode="reference", spp=4, jobs=2), env, DFG,
+                         progress=done.append)
+    assert pools == [2] and sum(done) == 2 * 16  # two processes; every row of both cells reported once
     assert one.radiance.tobytes() == two.radiance.tobytes()
     assert one.standard_error.tobytes() == two.standard_error.tobytes()
     assert one.radiance[one.sphere_mask].max() > 0
@@ -340,6 +346,18 @@ def test_reference_seeds_make_the_noise_and_progress_counts_rows_in_both_modes()
     assert renders["a"].radiance.tobytes() == renders["b"].radiance.tobytes()
     assert renders["a"].radiance.tobytes() != renders["c"].radiance.tobytes()
     assert sum(calls["a"]) == pytest.approx(sum(calls["fast"])) and sum(calls["fast"]) > 0
+
+
+def test_reference_blocks_shaded_in_parts_report_their_share_of_rows(monkeypatch):
+    """With 16-pixel parts (a 64-sample chunk at 4 spp), a block's rows are reported in shares as
+    its parts finish; the shares add up to the cell's 16 rows."""
+    from functools import partial
+
+    monkeypatch.setattr(preview_module, "render_reference", partial(render_reference, chunk=64))
+    done = []
+    render_preview([inputs(roughness=0.5)], PreviewSettings(cell=16, mode="reference", spp=4), WHITE, DFG,
+                   progress=done.append)
+    assert sum(done) == pytest.approx(16) and any(share != int(share) for share in done)
 
 
 def test_psnr_is_the_peak_over_the_rms_error_in_decibels():
