@@ -29,6 +29,7 @@ import random
 import shutil
 import subprocess
 import sys
+import time
 from collections import defaultdict
 from pathlib import Path
 
@@ -126,7 +127,12 @@ def restore_store() -> int:
 def results() -> dict[str, int | None]:
     out: dict[str, int | None] = {}
     for meta in (WORK / "mutants").rglob("*.py.meta"):
-        out.update(json.loads(meta.read_text())["exit_code_by_key"])
+        for _ in range(50):  # mutmut rewrites a file after each mutant: read it again if caught mid-write
+            try:
+                out.update(json.loads(meta.read_text())["exit_code_by_key"])
+                break
+            except json.JSONDecodeError:
+                time.sleep(0.1)
     if RECHECKED.exists():
         out.update({name: code for name, code in json.loads(RECHECKED.read_text()).items() if name in out})
     return out

@@ -1,7 +1,10 @@
 import subprocess
 import sys
 
+import pytest
 
+
+@pytest.mark.slow  # a real process
 def test_no_warning_about_colour_sciences_optional_dependencies():
     """A plain install has neither SciPy nor Matplotlib: colour-science warns at import that
     their features are missing; pbrtool uses none of them and users should not see it."""

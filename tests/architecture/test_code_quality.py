@@ -49,6 +49,7 @@ def test_lint_and_help_load_no_heavy_package(arguments):
     assert not loaded & set(HEAVY), sorted(loaded & set(HEAVY))
 
 
+@pytest.mark.slow  # real processes
 def test_the_probe_sees_heavy_packages_where_a_command_needs_them(tmp_path):
     """The check above can fail: `pbrtool env` does load NumPy and OpenImageIO."""
     loaded = _modules_loaded(["env", "white", "--width", "8", "-o", str(tmp_path / "w.exr")], tmp_path)

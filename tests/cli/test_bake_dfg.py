@@ -107,6 +107,7 @@ def test_glsl_format(tmp_path):
     assert np.allclose(values, dfg.bake(4).astype(np.float32).ravel(), atol=1e-7)
 
 
+@pytest.mark.slow  # real processes, twice
 def test_one_or_two_workers_bake_the_same_table_and_estimate(tmp_path):
     """--jobs 2 computes the error estimate's reference in workers beside the bake: the same bytes."""
     outputs = []

@@ -106,7 +106,7 @@ def test_khronos_validator_accepts_the_output(tmp_path):
     assert result.stdout.split() == ["0", "0"]
 
 
-@pytest.mark.parametrize("args, words", fast_lane_keeps([
+@pytest.mark.parametrize("args, words", fast_lane_keeps(keep=0, cases=[
     (["gold.json", "-o", "gold.png"], "name a .gltf or .glb output"),
     (["gold.json", "-o", "gold.json"], "is the file being converted"),
     (["two.gltf", "-o", "one.json"], "has 2 materials ('a', 'b'); choose one with --material"),

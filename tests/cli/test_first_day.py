@@ -206,6 +206,7 @@ def test_outputs_record_the_command_and_their_inputs(tmp_path):
 
 # 6. labels and figures --------------------------------------------------------------------------
 
+@pytest.mark.slow  # real processes
 def test_a_one_level_file_labels_its_copies_as_the_mirror(tmp_path):
     pbrtool("env", "sky", "--width", "64", "-o", "sky.exr", cwd=tmp_path)
     pbrtool("prefilter", "sky.exr", "--levels", "1", "--size", "16", "-o", "one.exr", "-q", cwd=tmp_path)
@@ -350,6 +351,7 @@ def test_every_option_has_help_and_samples_is_one_name():
     assert {"--samples", "--spp"} <= {o for p in preview.params for o in p.opts}
 
 
+@pytest.mark.slow  # real processes
 def test_sarif_locations_are_relative_to_srcroot(tmp_path):
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "m.json").write_text('{"metallic": 0.5}')

@@ -156,6 +156,7 @@ def test_missing_input_is_a_usage_error(tmp_path):
     assert run(str(tmp_path / "none.exr")).exit_code == 2
 
 
+@pytest.mark.slow  # real processes, twice
 def test_sh_only_writes_the_full_paths_coefficients_and_nothing_else(tmp_path):
     """On a captured map (OpenEXR's KernerEnvLatLong, a copy in tests/data): --sh-only projects the
     same SH as a prefilter run, and writes no level."""

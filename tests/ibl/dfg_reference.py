@@ -41,8 +41,8 @@ def _neubelt_v(nov, nol):
     return 1.0 / (4.0 * (nol + nov - nol * nov))
 
 
-def reference_dfg(nov, roughness, channel, epsabs=1e-10):
-    """x, y or cloth at one (NoV, perceptual roughness), to about epsabs."""
+def reference_dfg(nov, roughness, channel, epsabs=1e-10, epsrel=1e-10):
+    """x, y or cloth at one (NoV, perceptual roughness), to about epsabs (or epsrel of the value)."""
     alpha = roughness * roughness
 
     def integrand(phi, theta_h):
@@ -62,10 +62,10 @@ def reference_dfg(nov, roughness, channel, epsabs=1e-10):
     if channel != "cloth":
         breaks += [alpha * k for k in (0.1, 0.3, 1.0, 3.0, 10.0) if alpha * k < 0.5 * math.pi]
     inner = lambda theta_h: integrate.quad(integrand, 0.0, math.pi, args=(theta_h,), epsabs=epsabs,
-                                           epsrel=1e-10, limit=200)[0]
+                                           epsrel=epsrel, limit=200)[0]
     with warnings.catch_warnings():
         # quad warns that round-off stops it short of 1e-10; the result is still good to ~1e-9
         warnings.simplefilter("ignore", integrate.IntegrationWarning)
         value, _ = integrate.quad(inner, 0.0, 0.5 * math.pi, points=sorted(breaks), epsabs=epsabs,
-                                  epsrel=1e-10, limit=400)
+                                  epsrel=epsrel, limit=400)
     return value

@@ -201,7 +201,9 @@ FAST_TEXELS = [(0.5, 0.5), (FIRST, 0.7)]
 
 @pytest.fixture(scope="module")
 def fast_references():
-    return np.array([[reference_dfg(nv, r, c, epsabs=1e-8) for c in ("x", "y", "cloth")] for nv, r in FAST_TEXELS])
+    """To 1e-6: a hundredth of the smallest tolerance checked against them (1e-4)."""
+    return np.array([[reference_dfg(nv, r, c, epsabs=1e-6, epsrel=1e-6) for c in ("x", "y", "cloth")]
+                     for nv, r in FAST_TEXELS])
 
 
 def test_default_quadrature_meets_the_goal_at_two_texels(fast_references):

@@ -12,7 +12,7 @@ import pytest
 
 from pbrtool.ibl import gpu_cube
 from pbrtool.ibl.environment import Environment
-from tests.common import latlong_directions, spy_on_environment, unit_vectors
+from tests.common import latlong_directions, spy_on_environment, texels_in_chunks, unit_vectors
 
 TABLE = {0: (0, lambda r: (-r[2], -r[1])), 1: (0, lambda r: (r[2], -r[1])), 2: (1, lambda r: (r[0], r[2])),
          3: (1, lambda r: (r[0], -r[2])), 4: (2, lambda r: (r[0], -r[1])), 5: (2, lambda r: (-r[0], -r[1]))}
@@ -111,7 +111,8 @@ def smooth(v):
 # the source's own error: texels assigned to cells by their centers (shrinks as the source's texel size),
 # bilinear reads of a coarse source; measured 1.3e-3, 5.9e-3 and 1.7e-2 with this field (a wrong face,
 # orientation or weight is off by 0.1 to 1)
-@pytest.mark.parametrize("source, size, tolerance", [(2048, 4, 1e-3), (1024, 4, 2e-3), (512, 8, 9e-3), (32, 8, 2.5e-2)])
+@pytest.mark.parametrize("source, size, tolerance", [pytest.param(2048, 4, 1e-3, marks=pytest.mark.slow),
+                                                    (1024, 4, 2e-3), (512, 8, 9e-3), (32, 8, 2.5e-2)])
 def test_area_average_is_the_mean_over_each_cell(source, size, tolerance):
     """A fine source is summed into cells (1024x512 into faces of 4; 2048x1024 comes in two chunks of
     texels); a coarse one is supersampled."""
@@ -125,6 +126,18 @@ def test_area_average_is_the_mean_over_each_cell(source, size, tolerance):
     expected_flipped = np.array([[[cell_mean(lambda v: smooth(v * [-1, 1, 1]), size, f, j, i) for i in range(size)]
                                   for j in range(size)] for f in range(6)])
     assert np.abs(flipped[..., 0] - expected_flipped).max() < tolerance
+
+
+def test_a_source_read_in_chunks_sums_into_the_same_cells(monkeypatch):
+    """1024x512 in chunks of 32 rows (the path of sources past one default chunk): the same cell
+    means as in one read, to float32 rounding, and the same as the cells' true means."""
+    env = Environment("latlong", smooth(latlong_directions(1024, 512))[..., None].astype(np.float32))
+    whole = gpu_cube.area_average(env, 4)
+    texels_in_chunks(monkeypatch, 32 * 1024)
+    chunked = gpu_cube.area_average(env, 4)
+    assert np.allclose(chunked, whole, rtol=1e-5, atol=1e-6)
+    expected = np.array([[[cell_mean(smooth, 4, f, j, i) for i in range(4)] for j in range(4)] for f in range(6)])
+    assert np.abs(chunked[..., 0] - expected).max() < 2e-3
 
 
 def test_area_average_keeps_a_constant_and_fills_empty_cells():

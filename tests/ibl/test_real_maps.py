@@ -151,7 +151,7 @@ def test_the_scene_planners_prefilter_curve_holds_on_the_real_maps(real_map, qua
     assert worst <= PREFILTER_CURVE[quality], (quality, worst)
 
 
-@pytest.mark.parametrize("scene", ["Kerner", "Stage"])
+@pytest.mark.parametrize("scene", ["Kerner", pytest.param("Stage", marks=pytest.mark.slow)])
 def test_the_two_layouts_give_the_same_levels(scene):
     """OpenEXR's lat-long and cube copies of one scene prefilter to the same levels (the mirror
     level 0 excepted: it is the maps themselves, at their own resolutions)."""

@@ -69,6 +69,7 @@ def test_eight_bit_images_are_refused_unless_ldr(tmp_path):
     assert "clipped" in decoded.note(png)
 
 
+@pytest.mark.slow  # real processes
 def test_the_command_line_says_what_it_clamped(tmp_path):
     process = subprocess.run([PBRTOOL, "prefilter", str(DWAB), "--size", "16", "-o", str(tmp_path / "w.exr")],
                              capture_output=True, text=True, cwd=tmp_path)
