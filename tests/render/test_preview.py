@@ -481,3 +481,29 @@ def test_the_brdf_samplers_pdf_is_the_density_of_its_samples(properties):
     above = l[:, 2] > 0
     estimate = np.sum(l[above, 2] / pdf[above]) / len(u)
     assert estimate == pytest.approx(np.pi, rel=0.01)
+
+
+def test_environment_samples_are_a_hammersley_set_rotated_by_independent_shifts(monkeypatch):
+    """Cranley-Patterson (1976) rotation, as reference.py says: a pixel's environment samples are the
+    points ((k + 0.5)/N, radical_inverse(k), k/N), k < N, each coordinate shifted by its own uniform
+    random number. So within a pixel the points minus the first are those of the unshifted set, and
+    across pixels the differences between two coordinates' shifts are spread over [0, 1)."""
+    seen = []
+    sample = EnvironmentSampler.sample
+    monkeypatch.setattr(EnvironmentSampler, "sample", lambda self, u_texel, u: seen.append((u_texel, u))
+                        or sample(self, u_texel, u))
+    model = SurfaceModel(inputs(baseColor=[0.5, 0.5, 0.5], roughness=0.5), DFG)
+    n = np.tile([0.0, 0.0, 1.0], (200, 1))
+    render_reference(model, n, n, EnvironmentSampler(procedural.sky_with_sun(64)), spp=32)
+    u_texel, u_cell = seen[0]
+    points = np.concatenate([u_texel[..., None], u_cell], axis=-1)  # [pixels, N, 3]
+    count = points.shape[1]
+    k = np.arange(count)
+    radical = np.array([int(f"{i:032b}"[::-1], 2) / 2**32 for i in k])
+    unshifted = np.stack([(k + 0.5) / count, radical, k / count], axis=-1)
+    offset = (points - points[:, :1]) - (unshifted - unshifted[:1])
+    assert np.abs(np.mod(offset + 0.5, 1.0) - 0.5).max() < 1e-9  # equal up to whole turns
+    shifts = np.mod(points[:, 0] - unshifted[0], 1.0)  # [pixels, 3]
+    for a, b in ((0, 1), (1, 2), (0, 2)):
+        differences = np.mod(shifts[:, a] - shifts[:, b], 1.0)
+        assert np.histogram(differences, bins=4, range=(0, 1))[0].min() > 25  # 50 expected in each
