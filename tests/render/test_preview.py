@@ -507,3 +507,65 @@ def test_environment_samples_are_a_hammersley_set_rotated_by_independent_shifts(
     for a, b in ((0, 1), (1, 2), (0, 2)):
         differences = np.mod(shifts[:, a] - shifts[:, b], 1.0)
         assert np.histogram(differences, bins=4, range=(0, 1))[0].min() > 25  # 50 expected in each
+
+
+def test_two_samples_half_a_turn_apart_give_the_two_tone_skys_exact_mean_and_spread():
+    """At 2 spp the cosine samples (Hammersley (0, 0) and (1/2, 1/2), one shift) are half a turn apart
+    in azimuth, so at n = +Z one sees each half of the two-tone sky (2 above y = 0, 0.5 below):
+    estimates 2 and 0.5 for a white Lambertian, the exact 1.25, and a standard error of
+    sqrt(sum (x - 1.25)^2 / (2 - 1) / 2) = 0.75. At n = +Y both see the bright half: 2, error 0.
+    At 1 spp the one estimate is 2 or 0.5, with no spread to report."""
+    model = SurfaceModel(inputs(baseColor={"linear": [1, 1, 1]}), DFG, lobes=("diffuse",))
+    sampler = EnvironmentSampler(two_tone())
+    n = np.concatenate([np.tile([0.0, 0.0, 1.0], (100, 1)), np.tile([0.0, 1.0, 0.0], (100, 1))])
+    two = render_reference(model, n, n, sampler, spp=2, seed=3)
+    assert np.allclose(two.radiance[:100], 1.25, rtol=1e-12)
+    assert np.allclose(two.standard_error[:100], 0.75, rtol=1e-12)
+    assert np.allclose(two.radiance[100:], 2.0, rtol=1e-12) and np.all(two.standard_error[100:] < 1e-12)
+    one = render_reference(model, n[:100], n[:100], sampler, spp=1, seed=3)
+    assert set(np.round(one.radiance[:, 0], 12)) == {0.5, 2.0} and np.all(one.standard_error == 0)
+
+
+def test_a_pixels_samples_split_between_the_strategies_add_up_to_spp(monkeypatch):
+    """A sun's sky takes half of the 32 samples for the environment (environment_fraction): 16 + 16."""
+    from pbrtool.render.reference import _BrdfSampler
+
+    counts = []
+    brdf_sample, environment_sample = _BrdfSampler.sample, EnvironmentSampler.sample
+    monkeypatch.setattr(_BrdfSampler, "sample", lambda self, u, v: counts.append(("brdf", u.shape[1]))
+                        or brdf_sample(self, u, v))
+    monkeypatch.setattr(EnvironmentSampler, "sample", lambda self, u_texel, u: counts.append(("env", u.shape[1]))
+                        or environment_sample(self, u_texel, u))
+    n = np.tile([0.0, 0.0, 1.0], (10, 1))
+    model = SurfaceModel(inputs(baseColor=[0.5, 0.5, 0.5], roughness=0.5), DFG)
+    render_reference(model, n, n, EnvironmentSampler(procedural.sky_with_sun(64)), spp=32)
+    assert counts == [("brdf", 16), ("env", 16)]
+
+
+def test_the_reference_reports_each_parts_share_of_the_pixels_once():
+    n = np.tile([0.0, 0.0, 1.0], (40, 1))
+    shares = []
+    model = SurfaceModel(inputs(roughness=0.5), DFG)
+    render_reference(model, n, n, EnvironmentSampler(WHITE), spp=4, chunk=64, progress=shares.append)
+    assert shares == [16 / 40, 16 / 40, 8 / 40]
+
+
+def test_an_emissive_surface_in_the_dark_shows_its_emission():
+    """No light: the reference is the emission alone (Filament: emissive is added to the lit colour)."""
+    model = SurfaceModel(inputs(baseColor=[0.8, 0.8, 0.8], emissive=[0.5, 0.25, 0.0]), DFG)
+    n = np.tile([0.0, 0.0, 1.0], (4, 1))
+    dark = EnvironmentSampler(np.zeros((16, 32, 3), np.float32))
+    assert np.array_equal(render_reference(model, n, n, dark, spp=4).radiance, np.tile([0.5, 0.25, 0.0], (4, 1)))
+
+
+def test_a_normal_tilted_from_the_viewer_reads_the_albedo_at_grazing(monkeypatch):
+    """Normal maps can turn n away from v: the energy terms are read at NoV = 1e-5, as the BRDF is."""
+    seen = []
+    exact = SurfaceModel.exact_albedo_terms
+    monkeypatch.setattr(SurfaceModel, "exact_albedo_terms", lambda self, nov: seen.append(np.array(nov))
+                        or exact(self, nov))
+    model = SurfaceModel(inputs(roughness=0.5), DFG)
+    n = np.tile([0.0, 0.0, 1.0], (3, 1))
+    v = np.array([[0.0, 0.6, -0.8], [0.0, 1.0, 0.0], [0.0, 0.6, 0.8]])
+    render_reference(model, n, v, EnvironmentSampler(WHITE), spp=4)
+    assert np.allclose(seen[0], [1e-5, 1e-5, 0.8], rtol=1e-12)
