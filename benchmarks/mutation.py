@@ -180,9 +180,26 @@ def recheck_survivors(only: list[str], tests: list[str], limit: float = 120.0, s
         _recheck(name, tests or MODULE_TESTS[module_of(name)], limit, rechecked, where, slow)
 
 
+_CLEAN: set[tuple] = set()  # the test lists seen to pass with no mutant on
+
+
+def _clean_pass(tests: list[str], where: Path, slow: bool) -> None:
+    """The tests must pass on the unmutated code first: a test that fails anyway would 'kill' every mutant."""
+    if (tuple(tests), slow) in _CLEAN:
+        return
+    run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-m",
+                          "" if slow else "not slow", f"--basetemp={where / '.pytest-tmp'}", *tests],
+                         cwd=where, capture_output=True, env={**ENVIRONMENT, "MUTANT_UNDER_TEST": ""})
+    if run.returncode:
+        sys.exit(f"these tests fail with no mutant on, so they cannot recheck one: {' '.join(tests)}\n"
+                 + run.stdout.decode()[-3000:])
+    _CLEAN.add((tuple(tests), slow))
+
+
 def _recheck(name: str, tests: list[str], limit: float, rechecked: dict, where: Path, slow: bool = False) -> None:
     """Run `tests` (fast lane only) with mutant `name` on, in a fresh pytest process under a
     wall-clock limit; record 0 (survived), 1 (killed) or 36 (timeout) in `rechecked` and on disk."""
+    _clean_pass(tests, where, slow)
     try:
         run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
                               "-m", "" if slow else "not slow", f"--basetemp={where / '.pytest-tmp'}", *tests],

@@ -569,3 +569,32 @@ def test_a_normal_tilted_from_the_viewer_reads_the_albedo_at_grazing(monkeypatch
     v = np.array([[0.0, 0.6, -0.8], [0.0, 1.0, 0.0], [0.0, 0.6, 0.8]])
     render_reference(model, n, v, EnvironmentSampler(WHITE), spp=4)
     assert np.allclose(seen[0], [1e-5, 1e-5, 0.8], rtol=1e-12)
+
+
+def test_the_cells_of_a_two_by_two_map_cover_the_sphere():
+    """The smallest lat-long map, 2 x 2: texel centres at the poles and on the meridian of longitude
+    +-pi, so each cell is a quarter of the sphere: latitude 0..pi/2 or -pi/2..0 (sin uniform over the
+    cell in solid angle: mean +-1/2) times longitude 0..pi or -pi..0 (mean +-pi/2)."""
+    sampler = EnvironmentSampler(np.ones((2, 2, 3)))
+    edges = np.concatenate([[0.0], sampler.cdf]) / sampler.total
+    grid = (np.arange(50) + 0.5) / 50
+    u = np.stack(np.meshgrid(grid, grid), axis=-1).reshape(-1, 2)
+    for index, (sin_mean, longitude_mean) in enumerate([(0.5, np.pi / 2), (0.5, -np.pi / 2), (-0.5, np.pi / 2),
+                                                         (-0.5, -np.pi / 2)]):
+        l = sampler.sample(np.full(len(u), 0.5 * (edges[index] + edges[index + 1])), u)
+        assert np.mean(l[:, 1]) == pytest.approx(sin_mean, abs=1e-9)
+        assert np.mean(np.arctan2(l[:, 0], l[:, 2])) == pytest.approx(longitude_mean, abs=1e-9)
+
+
+def test_black_texels_keep_a_small_probability_and_a_float32_map_samples_as_float64():
+    """Every texel can be drawn (MIS needs the pdf positive where the BRDF may sample), the floor
+    being 1e-3 of the mean radiance; the importance table is the same for the map in float32."""
+    image = np.zeros((8, 16, 3), np.float32)
+    image[2, 5] = 100.0
+    sampler = EnvironmentSampler(image)
+    assert np.all(sampler.probability > 0) and sampler.probability.sum() == pytest.approx(1.0, abs=1e-12)
+    mean = 100.0 / (8 * 16)  # one texel of 100 in every channel
+    expected = (image.max(axis=-1).astype(np.float64) + 1e-3 * mean) * sampler.omega
+    assert np.allclose(sampler.probability, expected / expected.sum(), rtol=1e-12, atol=0)
+    as_float64 = EnvironmentSampler(image.astype(np.float64))
+    assert np.array_equal(sampler.cdf, as_float64.cdf) and sampler.image.dtype == np.float64
