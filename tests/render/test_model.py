@@ -236,3 +236,32 @@ def test_the_clear_coat_layer_is_filaments_at_oblique_half_vectors():
     expected = base.evaluate(n, v, l) * (1 - fc)[:, None] + (dc / (4 * loh**2) * fc * nol)[:, None]
     assert loh.min() < 0.25
     assert np.allclose(coated.evaluate(n, v, l), expected, rtol=1e-9, atol=0)
+
+
+@pytest.mark.parametrize("anisotropy, roughness", [(0.6, 0.1), (-0.6, 0.1), (0.8, 0.5), (-0.3, 0.7)])
+def test_the_bent_reflection_is_filaments(anisotropy, roughness):
+    """Filament.md "Anisotropic model" (McAuley 2016), written out here at n = +Z (tangent +X,
+    bitangent +Y): direction = bitangent for anisotropy >= 0, else tangent; the anisotropic normal
+    (direction x v) x direction; bend = |anisotropy| saturate(5 roughness); bent = normalize(mix(n,
+    anisotropic normal, bend)); r = reflect(-v, bent) = 2 (bent.v) bent - v."""
+    from pbrtool.material.derived import shading_inputs
+    from pbrtool.material.schema import Material
+    from pbrtool.render.model import SurfaceModel
+    from pbrtool.render.split_sum import bent_reflection
+
+    material = Material.model_validate({"metallic": 1, "roughness": roughness, "anisotropy": anisotropy})
+    model = SurfaceModel(shading_inputs(material), DfgTable(dfg.bake(8)))
+    rng = np.random.default_rng(31)
+    v = rng.normal(size=(6, 3))
+    v[:, 2] = np.abs(v[:, 2]) + 0.1
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    n = np.tile([0.0, 0.0, 1.0], (6, 1))
+    direction = np.array([0.0, 1.0, 0.0]) if anisotropy >= 0 else np.array([1.0, 0.0, 0.0])
+    bend = abs(anisotropy) * min(max(5 * roughness, 0.0), 1.0)
+    expected = []
+    for view in v:
+        normal = np.cross(np.cross(direction, view), direction)
+        bent = (1 - bend) * np.array([0.0, 0.0, 1.0]) + bend * normal
+        bent /= np.linalg.norm(bent)
+        expected.append(2 * (bent @ view) * bent - view)
+    assert np.allclose(bent_reflection(model, n, v), expected, rtol=0, atol=1e-12)

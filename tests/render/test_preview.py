@@ -598,3 +598,15 @@ def test_black_texels_keep_a_small_probability_and_a_float32_map_samples_as_floa
     assert np.allclose(sampler.probability, expected / expected.sum(), rtol=1e-12, atol=0)
     as_float64 = EnvironmentSampler(image.astype(np.float64))
     assert np.array_equal(sampler.cdf, as_float64.cdf) and sampler.image.dtype == np.float64
+
+
+def test_a_lobe_that_no_point_picks_leaves_the_others_their_samples():
+    """Specular + diffuse: points whose first coordinates all fall in the diffuse lobe's interval
+    still get cosine-hemisphere directions (unit, upper hemisphere), none left at zero."""
+    from pbrtool.render.reference import _BrdfSampler
+
+    sampler = _BrdfSampler(SurfaceModel(inputs(baseColor=[0.8, 0.8, 0.8], roughness=0.5), DFG))
+    assert sampler.lobes == ["specular", "cosine"]
+    u = np.stack([np.linspace(sampler.weights[0] + 0.01, 0.99, 20), np.linspace(0.0, 0.95, 20)], axis=-1)
+    l = sampler.sample(u, np.tile([0.0, 0.0, 1.0], (20, 1)))
+    assert np.allclose(np.linalg.norm(l, axis=-1), 1.0) and np.all(l[:, 2] > 0)
