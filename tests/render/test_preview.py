@@ -610,3 +610,20 @@ def test_a_lobe_that_no_point_picks_leaves_the_others_their_samples():
     u = np.stack([np.linspace(sampler.weights[0] + 0.01, 0.99, 20), np.linspace(0.0, 0.95, 20)], axis=-1)
     l = sampler.sample(u, np.tile([0.0, 0.0, 1.0], (20, 1)))
     assert np.allclose(np.linalg.norm(l, axis=-1), 1.0) and np.all(l[:, 2] > 0)
+
+
+@pytest.mark.parametrize("roughness, expected", [(0.0, 1.0), (1 - np.sqrt(0.75), 1.5), (0.5, 2.5), (1.0, 3.0)])
+def test_the_prefiltered_lookup_is_linear_between_levels(roughness, expected):
+    """Three constant levels 1, 2, 3 and lod = 2 r (2 - r) (Filament): r = 1 - sqrt(3/4) is lod 1/2,
+    r = 1/2 is lod 3/2, between the last two levels."""
+    levels = [np.full((6, size, size, 3), value, np.float32) for size, value in ((8, 1.0), (4, 2.0), (2, 3.0))]
+    ibl = IblLighting(levels, np.array([0.0, 0.5, 1.0]), np.zeros((9, 3)))
+    directions = np.array([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [0.0, -1.0, 0.0]])
+    assert np.allclose(ibl.prefiltered(directions, roughness), expected, rtol=1e-6)
+
+
+def test_an_emissive_surface_under_a_black_ibl_shows_its_emission():
+    model = SurfaceModel(inputs(baseColor=[0.8, 0.8, 0.8], emissive=[0.5, 0.25, 0.0]), DFG)
+    black = IblLighting([np.zeros((6, 4, 4, 3), np.float32)] * 3, np.array([0.0, 0.5, 1.0]), np.zeros((9, 3)))
+    n = np.tile([0.0, 0.0, 1.0], (4, 1))
+    assert np.array_equal(shade_split_sum(model, n, n, black), np.tile([0.5, 0.25, 0.0], (4, 1)))

@@ -60,6 +60,34 @@ def test_normal_map_follows_gltf_tangent_space():
     assert tilted == pytest.approx((1, 0, 0), abs=1e-6)
 
 
+def test_the_maps_x_is_the_direction_of_increasing_u_all_round_the_sphere():
+    """n = (sin t sin p, cos t, sin t cos p): the tangent dn/dp / |dn/dp| = (cos p, 0, -sin p), at
+    every longitude (at p = 0 the sign of its z does not show)."""
+    p = np.radians([0.0, 50.0, 130.0, 200.0, 290.0])
+    t = np.radians([90.0, 60.0, 120.0, 80.0, 30.0])
+    n = np.stack([np.sin(t) * np.sin(p), np.cos(t), np.sin(t) * np.cos(p)], axis=-1)
+    texture = np.full((4, 8, 3), (1.0, 0.5, 0.5), np.float32)
+    got = perturbed_normals(n, sphere_uv(n), SphereTextures(normal=texture))
+    assert got == pytest.approx(np.stack([np.cos(p), np.zeros(5), -np.sin(p)], axis=-1), abs=1e-6)
+
+
+@pytest.mark.parametrize("srgb", [False, True])
+def test_texels_of_every_type_come_out_float32_in_unit_range(srgb):
+    """8- and 16-bit codes over 255 and 65535, floats clamped to [0, 1]; the sRGB curve of
+    IEC 61966-2-1 (c <= 0.04045: c / 12.92, else ((c + 0.055) / 1.055)^2.4) when asked."""
+    def decode(c):
+        c = np.asarray(c, np.float64)
+        return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4) if srgb else c
+
+    cases = [(np.array([0, 51, 255], np.uint8), decode([0.0, 0.2, 1.0])),
+             (np.array([0, 32768, 65535], np.uint16), decode([0.0, 32768 / 65535, 1.0])),
+             (np.array([-0.5, 0.25, 2.0], np.float64), decode([0.0, 0.25, 1.0])),
+             (np.array([0.25], np.float16), decode([0.25]))]
+    for texels, expected in cases:
+        got = linear_texels(texels, srgb)
+        assert got.dtype == np.float32 and np.allclose(got, expected, rtol=1e-6, atol=1e-7), texels.dtype
+
+
 def test_bilinear_lookup_wraps_in_u_and_clamps_in_v():
     texture = np.arange(8, dtype=np.float32).reshape(2, 4, 1)  # rows [0 1 2 3], [4 5 6 7]
     uv = np.array([[0.0, 0.25], [1.0 / 8, 0.25], [0.5, 1.0], [0.5, 0.0]])
