@@ -627,3 +627,52 @@ def test_an_emissive_surface_under_a_black_ibl_shows_its_emission():
     black = IblLighting([np.zeros((6, 4, 4, 3), np.float32)] * 3, np.array([0.0, 0.5, 1.0]), np.zeros((9, 3)))
     n = np.tile([0.0, 0.0, 1.0], (4, 1))
     assert np.array_equal(shade_split_sum(model, n, n, black), np.tile([0.5, 0.25, 0.0], (4, 1)))
+
+
+def constant_ibl(radiance: float, irradiance: float) -> IblLighting:
+    """Every level `radiance`; SH with only L_00 = irradiance / Y_00 (Y_00 = 1 / (2 sqrt(pi)))."""
+    sh_coefficients = np.zeros((9, 3))
+    sh_coefficients[0] = irradiance * 2 * np.sqrt(np.pi)
+    return IblLighting([np.full((6, 4, 4, 3), radiance, np.float32)] * 3, np.array([0.0, 0.5, 1.0]), sh_coefficients)
+
+
+def test_cloth_in_the_fast_mode_is_emission_plus_sheen_plus_diffuse():
+    """Filament's cloth model under constant light: emissive + DFG_cloth(NoV) sheenColor L + diffuse E."""
+    model = SurfaceModel(inputs(shadingModel="cloth", baseColor=[0.5, 0.4, 0.3], sheenColor=[0.6, 0.6, 0.6],
+                                roughness=0.6, emissive=[0.1, 0.0, 0.0]), DFG)
+    n = np.tile([0.0, 0.0, 1.0], (3, 1))
+    v = np.array([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [0.0, 0.96, 0.28]])
+    nov = v[:, 2]
+    expected = (np.array([0.1, 0.0, 0.0]) + model.cloth_albedo(nov) * 2.0
+                + np.asarray(model.diffuse_color) * 0.7)
+    assert np.allclose(shade_split_sum(model, n, v, constant_ibl(2.0, 0.7)), expected, rtol=1e-6)
+
+
+def test_the_fast_mode_reads_energy_terms_at_grazing_for_a_tilted_normal(monkeypatch):
+    seen = []
+    terms = SurfaceModel.albedo_terms
+    monkeypatch.setattr(SurfaceModel, "albedo_terms", lambda self, nov: seen.append(np.array(nov)) or terms(self, nov))
+    model = SurfaceModel(inputs(roughness=0.5), DFG)
+    n = np.tile([0.0, 0.0, 1.0], (2, 1))
+    shade_split_sum(model, n, np.array([[0.0, 0.6, -0.8], [0.0, 0.6, 0.8]]), constant_ibl(1.0, 1.0))
+    assert np.allclose(seen[0], [1e-5, 0.8], rtol=1e-12)
+
+
+def test_an_anisotropic_material_looks_up_the_bent_reflection():
+    """A light that varies with direction (each cube face its own value): the specular lookup is at
+    bent_reflection(n, v) (Filament's, checked in test_model), not at the plain mirror direction."""
+    from pbrtool.render.split_sum import bent_reflection
+
+    levels = [np.broadcast_to(np.arange(1.0, 7.0)[:, None, None, None], (6, 4, 4, 3)).astype(np.float32)] * 3
+    ibl = IblLighting(levels, np.array([0.0, 0.5, 1.0]), np.zeros((9, 3)))
+    model = SurfaceModel(inputs(metallic=1, baseColor=[1, 1, 1], roughness=0.3, anisotropy=0.9), DFG)
+    rng = np.random.default_rng(41)
+    v = rng.normal(size=(20, 3))
+    v[:, 2] = np.abs(v[:, 2]) + 0.3
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    n = np.tile([0.0, 0.0, 1.0], (20, 1))
+    e, ec = model.albedo_terms(v[:, 2])
+    expected = e * ec * ibl.prefiltered(bent_reflection(model, n, v), 0.3)
+    assert np.allclose(shade_split_sum(model, n, v, ibl), expected, rtol=1e-6)
+    plain = e * ec * ibl.prefiltered(2 * v[:, 2:3] * n - v, 0.3)
+    assert not np.allclose(expected, plain, rtol=1e-3)
