@@ -676,3 +676,20 @@ def test_an_anisotropic_material_looks_up_the_bent_reflection():
     assert np.allclose(shade_split_sum(model, n, v, ibl), expected, rtol=1e-6)
     plain = e * ec * ibl.prefiltered(2 * v[:, 2:3] * n - v, 0.3)
     assert not np.allclose(expected, plain, rtol=1e-3)
+
+
+def test_fast_clear_coat_and_sheen_compose_as_filament_says():
+    """Constant light (levels 2, irradiance 0.7): a coat of 0.5 gives base (1 - Fc) + Fc 2 with
+    Fc = 0.5 (0.04 + 0.96 (1 - NoV)^5) (Filament.md 'Clear coat', Schlick at NoV); sheen gives
+    base x scaling + albedo 2 (Filament.md 'Sheen'), scaling and albedo from sheen_terms."""
+    n = np.tile([0.0, 0.0, 1.0], (3, 1))
+    v = np.array([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [0.0, 0.96, 0.28]])
+    ibl = constant_ibl(2.0, 0.7)
+    common = {"baseColor": [0.5, 0.4, 0.3], "roughness": 0.5}
+    base = shade_split_sum(SurfaceModel(inputs(**common), DFG), n, v, ibl)
+    coated = shade_split_sum(SurfaceModel(inputs(**common, clearCoat=0.5, clearCoatRoughness=0.2), DFG), n, v, ibl)
+    fc = (0.5 * (0.04 + 0.96 * (1 - v[:, 2]) ** 5))[:, None]
+    assert np.allclose(coated, base * (1 - fc) + fc * 2.0, rtol=1e-9)
+    sheen_model = SurfaceModel(inputs(**common, sheenColor=[0.5, 0.5, 0.5], sheenRoughness=0.3), DFG)
+    albedo, scaling = sheen_model.sheen_terms(v[:, 2])
+    assert np.allclose(shade_split_sum(sheen_model, n, v, ibl), base * scaling + albedo * 2.0, rtol=1e-9)

@@ -225,3 +225,31 @@ def test_a_flat_normal_map_leaves_the_sphere_as_it_is():
                           normal=np.full((4, 8, 3), (0.5, 0.5, 1.0), np.float32))
     got = render([textured], {0: (textured, flat)}).radiance
     assert np.allclose(got, render([constant], {}).radiance, rtol=1e-5, atol=1e-6)
+
+
+def test_normal_maps_scale_their_xy_ignore_alpha_and_keep_n_where_they_are_flat():
+    """glTF normalTexture: n' = normalize((x s, y s, z)) in the tangent frame (scale s); a texel
+    (0.5, 0.5, 0.5) encodes the zero vector, which leaves n as it is; an RGBA map's alpha is unused."""
+    n = np.array([[0.0, 0.0, 1.0]])
+    uv = sphere_uv(n)
+    texture = np.full((4, 8, 4), (1.0, 0.5, 0.5 + 0.5 / np.sqrt(2), 0.2), np.float32)  # (1, 0, 0.707) and alpha
+    got = perturbed_normals(n, uv, SphereTextures(normal=texture, normal_scale=0.5))[0]
+    expected = np.array([0.5, 0.0, 1 / np.sqrt(2)])
+    assert got == pytest.approx(expected / np.linalg.norm(expected), abs=1e-6)
+    flat = np.full((4, 8, 3), 0.5, np.float32)
+    assert np.array_equal(perturbed_normals(n, uv, SphereTextures(normal=flat)), n)
+
+
+def test_the_roughness_groups_are_the_textures_quantised_roughness():
+    """Roughness = G x the material's roughness (glTF metallicRoughnessTexture), on a grid of
+    ROUGHNESS_STEPS values over [0, 1]; without a texture, the material's own roughness."""
+    material = Material.model_validate({"roughness": 0.8})
+    assert SphereTextures().roughness_values(material) == [0.8]
+    texture = np.zeros((2, 3, 3), np.float32)
+    texture[..., 1] = [[0.0, 0.5, 1.0], [1.0, 0.5, 0.5]]
+    texture[..., 2] = 0.9  # blue is metallic, not roughness
+    grid = ROUGHNESS_STEPS - 1
+    expected = [round(r * grid) / grid for r in (0.0, 0.4, 0.8)]
+    assert SphereTextures(metallic_roughness=texture).roughness_values(material) == pytest.approx(expected)
+    rough = Material.model_validate({"roughness": 1.0})
+    assert SphereTextures(metallic_roughness=np.ones((1, 1, 3), np.float32)).roughness_values(rough) == [1.0]
