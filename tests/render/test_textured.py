@@ -101,6 +101,26 @@ def test_bilinear_lookup_between_rows():
     assert sample(texture, np.array([[0.5, 0.75], [0.5, 0.5]]))[:, 0] == pytest.approx([1.75, 1.0])
 
 
+def test_bilinear_lookup_between_uneven_rows_and_at_the_bottom():
+    """Rows 0, 1, 5, 2 (not a line, so no extrapolation passes for interpolation): v = 0.6 is
+    y = 1.9, 1 + 0.9 (5 - 1) = 4.6; v = 0.9 is past the last centre, the last row, 2."""
+    texture = np.array([0.0, 1.0, 5.0, 2.0], np.float32).reshape(4, 1, 1)
+    assert sample(texture, np.array([[0.5, 0.6], [0.5, 0.9], [0.5, 1.0]]))[:, 0] == pytest.approx([4.6, 2.0, 2.0])
+
+
+def test_normals_a_rounding_past_the_poles_have_finite_uv():
+    """A normalised vector's y can come out 1 + 2e-16: v is 0 (or 1 at the south pole), not NaN."""
+    n = np.array([[0.0, 1.0 + 2e-16, 0.0], [0.0, -1.0 - 2e-16, 0.0]])
+    assert sphere_uv(n)[:, 1] == pytest.approx([0.0, 1.0])
+
+
+def test_an_rgba_base_texture_uses_its_rgb():
+    material = Material.model_validate({"baseColor": {"linear": [0.5, 0.5, 0.5]}})
+    rgba = np.full((2, 2, 4), (0.5, 1.0, 0.25, 0.1), np.float32)
+    (group,) = texel_groups(material, SphereTextures(base=rgba), np.array([[0.25, 0.5]]))
+    assert group.diffuse[0] == pytest.approx([0.25, 0.5, 0.125])
+
+
 def test_float_texels_are_clamped_and_decoded_only_when_srgb():
     values = np.array([[[-0.5, 0.5, 2.0]]], np.float32)
     assert linear_texels(values, srgb=False)[0, 0] == pytest.approx([0.0, 0.5, 1.0])
