@@ -144,6 +144,27 @@ def test_srgb8_is_the_exposed_tone_curve_encoded_and_rounded(block_pixels):
     assert to_srgb8(linear, 0.25).shape == (9, 5, 3)
 
 
+def test_the_meter_averages_over_the_whole_visible_disk():
+    """W(n) = 1000 (1 + n_x + n_y^2): over the disk seen from +Z, n_x averages 0 and n_y^2 1/4
+    (the integral of y^2 over the unit disk, pi/4, over its area), so with the highlight cap out of
+    the way EV100 = log2(pi 1250 100 / 250)."""
+    ev = metered_ev100(lambda n: 1000 * (1 + n[:, 0] + n[:, 1] ** 2), highlight=1e9)
+    assert ev == pytest.approx(math.log2(math.pi * 1250 * 100 / 250), abs=0.01)
+
+
+def test_a_float32_light_is_metered_in_float64():
+    """The mean of float32 luminances taken in float64: the EV of the same numbers, to 1e-12."""
+    seen = []
+
+    def white(n):
+        seen.append(n)
+        return (1000 * (1.5 + n[:, 0] * n[:, 1])).astype(np.float32)
+
+    ev = metered_ev100(white, highlight=1e9)
+    values = white(seen[0]).astype(np.float64)
+    assert ev == pytest.approx(math.log2(math.pi * values.mean() * 100 / 250), abs=1e-12)
+
+
 def test_metering_reads_the_light_as_an_incident_meter_and_caps_the_highlight():
     """A uniform white sphere of luminance W everywhere: E = pi W, EV100 = log2(pi W 100 / 250), unless
     1 / (1.2 2^EV100) W exceeds the highlight 4, then EV100 = log2(W / (1.2 4))."""
