@@ -158,7 +158,7 @@ def test_a_float32_light_is_metered_in_float64():
 
     def white(n):
         seen.append(n)
-        return (1000 * (1.5 + n[:, 0] * n[:, 1])).astype(np.float32)
+        return (1000 * (1.5 + 0.3 * n[:, 0] + 0.7 * n[:, 1] ** 2) + 0.001 * n[:, 2]).astype(np.float32)
 
     ev = metered_ev100(white, highlight=1e9)
     values = white(seen[0]).astype(np.float64)
