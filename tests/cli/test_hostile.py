@@ -68,18 +68,39 @@ def test_outputs_never_replace_inputs_or_each_other(tmp_path):
     assert not (tmp_path / "x.exr").exists() and not (tmp_path / "same.exr").exists()
 
 
+def _in_session(session: int) -> list[int]:
+    """Live (not zombie) processes of a session, from /proc/PID/stat (field 6 is the session id)."""
+    found = []
+    for status in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = status.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[3]) == session and fields[0] != "Z":
+            found.append(int(status.parent.name))
+    return found
+
+
 @pytest.mark.parametrize("signum, code, word", [(signal.SIGINT, 130, "interrupted"),
                                                 (signal.SIGTERM, 143, "terminated")])
 def test_a_signal_exits_with_its_code_and_leaves_no_temporary(tmp_path, signum, code, word):
-    """Ctrl-C (130) and kill / a CI timeout (143): one line, no traceback, no file left behind."""
+    """Ctrl-C (130) and kill / a CI timeout (143): one line, no traceback, no file left behind, and
+    no worker process left shading (the render runs in 2 workers, in a session of its own here)."""
     process = subprocess.Popen([PBRTOOL, "preview", MATERIALS / "gold.json", "--mode", "reference", "--samples",
-                                "4096", "--size", "256", "-q", "-o", "r.exr"], cwd=tmp_path,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                "4096", "--size", "256", "--jobs", "2", "-q", "-o", "r.exr"], cwd=tmp_path,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     time.sleep(3)
     process.send_signal(signum)
-    _, err = process.communicate(timeout=60)
+    try:
+        _, err = process.communicate(timeout=60)
+    finally:
+        time.sleep(0.5)
+        left = _in_session(process.pid)
+        if left:
+            os.killpg(process.pid, signal.SIGKILL)  # do not leave them to slow the tests after this one
     assert process.returncode == code and "Traceback" not in err and word in err
     assert list(tmp_path.iterdir()) == []
+    assert left == [], f"worker processes {left} outlived the command"
 
 
 # special files, huge numbers, full disks ------------------------------------------------------
