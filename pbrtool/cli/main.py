@@ -88,12 +88,12 @@ class LazyGroup(click.Group):
             return super().invoke(ctx)
         except _Terminated:  # kill PID, a CI timeout: clean up (temporaries go), 143 as shells expect
             click.echo("terminated", err=True)
-            _exit_past_workers(ctx, 143)
+            ctx.exit(143)
         except PbrtoolError as error:
             raise as_click_error(error) from None
         except KeyboardInterrupt:  # Ctrl-C: no traceback, and 130 as shells expect (128 + SIGINT)
             click.echo("interrupted", err=True)
-            _exit_past_workers(ctx, 130)
+            ctx.exit(130)
         except MemoryError:  # ulimit -v, a container's limit: say so, not a traceback
             click.echo(f"Error: out of memory{_memory_limit()}; use a smaller input or output (--size), or raise "
                        "the limit", err=True)
@@ -107,25 +107,6 @@ class LazyGroup(click.Group):
             click.echo(f"Error: cannot write the output: {error.strerror} (is the disk, or standard output, "
                        "full or closed?)", err=True)
             ctx.exit(1)
-
-
-def _exit_past_workers(ctx, code: int) -> None:
-    """Exit with `code` after an interruption. Worker processes still shading (a pool whose
-    generator the interruption left unfinished) are killed, and the process ends without
-    multiprocessing's exit-time pool teardown, which can wait on them: the temporaries are gone
-    already (removed as the interruption unwound), so only the output streams need flushing."""
-    multiprocessing = sys.modules.get("multiprocessing")
-    children = multiprocessing.active_children() if multiprocessing is not None else []
-    if not children:
-        ctx.exit(code)
-    for child in children:
-        child.kill()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):
-            pass
-    os._exit(code)
 
 
 def _memory_limit() -> str:

@@ -68,6 +68,12 @@ def test_outputs_never_replace_inputs_or_each_other(tmp_path):
     assert not (tmp_path / "x.exr").exists() and not (tmp_path / "same.exr").exists()
 
 
+def _default_interrupt() -> None:
+    """Ctrl-C as at a terminal: a job started in the background of a script (as CI may start the
+    tests) inherits SIGINT ignored, and Python then never raises KeyboardInterrupt."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _in_session(session: int) -> list[int]:
     """Live (not zombie) processes of a session, from /proc/PID/stat (field 6 is the session id)."""
     found = []
@@ -85,10 +91,12 @@ def _in_session(session: int) -> list[int]:
                                                 (signal.SIGTERM, 143, "terminated")])
 def test_a_signal_exits_with_its_code_and_leaves_no_temporary(tmp_path, signum, code, word):
     """Ctrl-C (130) and kill / a CI timeout (143): one line, no traceback, no file left behind, and
-    no worker process left shading (the render runs in 2 workers, in a session of its own here)."""
+    no worker process left shading (the render runs in 2 workers, in a session of its own here).
+    SIGINT's handler starts as at a terminal, whatever this test process inherited."""
     process = subprocess.Popen([PBRTOOL, "preview", MATERIALS / "gold.json", "--mode", "reference", "--samples",
                                 "4096", "--size", "256", "--jobs", "2", "-q", "-o", "r.exr"], cwd=tmp_path,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                               preexec_fn=_default_interrupt)
     time.sleep(3)
     process.send_signal(signum)
     try:
