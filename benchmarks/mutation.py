@@ -125,7 +125,14 @@ def restore_store() -> int:
 
 
 def results() -> dict[str, int | None]:
+    """Each mutant's verdict: from the run's copy under build/mutation/, or, where there is none (a
+    fresh clone), from the stored record (which holds only the mutants tried)."""
     out: dict[str, int | None] = {}
+    if not (WORK / "mutants").exists() and STORE.exists():
+        for entry in json.loads(STORE.read_text())["files"].values():
+            out.update(entry["codes"])
+            out.update(entry["rechecked"])
+        return out
     for meta in (WORK / "mutants").rglob("*.py.meta"):
         for _ in range(50):  # mutmut rewrites a file after each mutant: read it again if caught mid-write
             try:

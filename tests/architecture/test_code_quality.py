@@ -42,7 +42,7 @@ COMMANDS_WITHOUT_HEAVY_PACKAGES = [["--help"], ["lint", "materials/gold.json"], 
                                    ["lint", "--ignore", "PBR203", "--format", "sarif", "materials/"]]
 
 
-@pytest.mark.parametrize("arguments", fast_lane_keeps(COMMANDS_WITHOUT_HEAVY_PACKAGES, keep=2))
+@pytest.mark.parametrize("arguments", fast_lane_keeps(COMMANDS_WITHOUT_HEAVY_PACKAGES))
 def test_lint_and_help_load_no_heavy_package(arguments):
     loaded = _modules_loaded(arguments, ROOT)
     assert "pbrtool" in loaded

@@ -125,6 +125,7 @@ def test_rule_options_know_every_rule_in_a_fresh_process(tmp_path, args):
     assert expected, result.stdout
 
 
+@pytest.mark.slow  # a real process; the rule options above have the fast lane's one
 def test_an_unknown_rule_is_still_a_usage_error(tmp_path):
     (tmp_path / "m.json").write_text("{}")
     result = pbrtool("lint", "--ignore", "PBR999", "m.json", cwd=tmp_path)
