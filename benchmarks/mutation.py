@@ -80,6 +80,11 @@ RECHECKED = WORK / "rechecked.json"
 STORE = ROOT / "benchmarks" / "mutation_results.json"
 
 
+def _rechecked() -> dict[str, int]:
+    """The recheck verdicts so far (mutant -> 0, 1 or 36)."""
+    return json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
+
+
 def _function_of(mutant: str) -> str:
     """The mangled function a mutant name belongs to, as mutmut keys its hashes ("x_f", "xǁCǁm")."""
     return mutant.rsplit("__mutmut_", 1)[0].rpartition(".")[2]
@@ -88,7 +93,7 @@ def _function_of(mutant: str) -> str:
 def save_store() -> None:
     """The run's verdicts so far (mutmut's, and the rechecks') into the repository's store."""
     store = json.loads(STORE.read_text()) if STORE.exists() else {"files": {}}
-    rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
+    rechecked = _rechecked()
     for meta in sorted((WORK / "mutants").rglob("*.py.meta")):
         try:
             data = json.loads(meta.read_text())
@@ -106,7 +111,7 @@ def restore_store() -> int:
     if not STORE.exists():
         return 0
     stored, restored = json.loads(STORE.read_text())["files"], 0
-    rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
+    rechecked = _rechecked()
     for meta in (WORK / "mutants").rglob("*.py.meta"):
         old = stored.get(str(meta.relative_to(WORK / "mutants")).removesuffix(".meta"))
         if old is None:
@@ -140,8 +145,7 @@ def results() -> dict[str, int | None]:
                 break
             except json.JSONDecodeError:
                 time.sleep(0.1)
-    if RECHECKED.exists():
-        out.update({name: code for name, code in json.loads(RECHECKED.read_text()).items() if name in out})
+    out.update({name: code for name, code in _rechecked().items() if name in out})
     return out
 
 
@@ -180,11 +184,17 @@ def recheck_survivors(only: list[str], tests: list[str], limit: float = 120.0, s
     given, replaces the module's tests: the new and changed test files are enough, since the
     survivor passed all the others. With `slow`, the slow tests run too (as in CI)."""
     where, known = _scratch(), equivalent()
-    rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
+    rechecked = _rechecked()
     for name, code in sorted(results().items()):
         if code not in SURVIVED | NO_TESTS or name in known or not _picked(name, only):
             continue  # (mutmut sees no test reach code that only forked workers run: a new test may)
         _recheck(name, tests or MODULE_TESTS[module_of(name)], limit, rechecked, where, slow)
+
+
+def _pytest(tests: list[str], where: Path, slow: bool) -> list[str]:
+    """The pytest command of a recheck: `tests` in `where`, the fast lane's unless `slow`."""
+    return [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-m", "" if slow else "not slow",
+            f"--basetemp={where / '.pytest-tmp'}", *tests]
 
 
 _CLEAN: set[tuple] = set()  # the test lists seen to pass with no mutant on
@@ -194,9 +204,8 @@ def _clean_pass(tests: list[str], where: Path, slow: bool) -> None:
     """The tests must pass on the unmutated code first: a test that fails anyway would 'kill' every mutant."""
     if (tuple(tests), slow) in _CLEAN:
         return
-    run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-m",
-                          "" if slow else "not slow", f"--basetemp={where / '.pytest-tmp'}", *tests],
-                         cwd=where, capture_output=True, env={**ENVIRONMENT, "MUTANT_UNDER_TEST": ""})
+    run = subprocess.run(_pytest(tests, where, slow), cwd=where, capture_output=True,
+                         env={**ENVIRONMENT, "MUTANT_UNDER_TEST": ""})
     if run.returncode:
         sys.exit(f"these tests fail with no mutant on, so they cannot recheck one: {' '.join(tests)}\n"
                  + run.stdout.decode()[-3000:])
@@ -208,9 +217,7 @@ def _recheck(name: str, tests: list[str], limit: float, rechecked: dict, where: 
     wall-clock limit; record 0 (survived), 1 (killed) or 36 (timeout) in `rechecked` and on disk."""
     _clean_pass(tests, where, slow)
     try:
-        run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
-                              "-m", "" if slow else "not slow", f"--basetemp={where / '.pytest-tmp'}", *tests],
-                             cwd=where, capture_output=True,
+        run = subprocess.run(_pytest(tests, where, slow), cwd=where, capture_output=True,
                              timeout=limit, env={**ENVIRONMENT, "MUTANT_UNDER_TEST": name})
         rechecked[name] = 0 if run.returncode == 0 else 1
         if run.returncode:  # what killed it, for a look
@@ -229,7 +236,7 @@ def recheck_timeouts(only: list[str] = (), limit: float = 300.0) -> None:
     seen to spin past their CPU limit on mutants whose tests pass in 3 s. A pass is a survivor, a
     failure a kill, and only a run past `limit` seconds stays a timeout."""
     where = _scratch()
-    rechecked = json.loads(RECHECKED.read_text()) if RECHECKED.exists() else {}
+    rechecked = _rechecked()
     for name, code in sorted(results().items()):
         if code not in TIMEOUT or name in rechecked or not _picked(name, only):
             continue
