@@ -5,8 +5,11 @@ workers, not of the command line: Ctrl-C reaches the parent, which stops them.""
 from __future__ import annotations
 
 import signal
+from contextlib import contextmanager
 
-__all__ = ["fork_pool"]
+__all__ = ["fork_pool", "sharing_pool", "shared"]
+
+_SHARED: object = None  # what the workers of sharing_pool read: inherited by fork, never pickled
 
 
 def _worker_signals() -> None:
@@ -19,3 +22,21 @@ def fork_pool(processes: int):
     import multiprocessing  # lazy: commands that never fork (pbrtool lint of a file) do not load it
 
     return multiprocessing.get_context("fork").Pool(processes, initializer=_worker_signals)
+
+
+@contextmanager
+def sharing_pool(processes: int, data: object):
+    """fork_pool whose workers see `data` as shared(): large read-only inputs (an environment, a
+    band's clusters) reach them through the fork, so that tasks carry only indices."""
+    global _SHARED
+    _SHARED = data
+    try:
+        with fork_pool(processes) as pool:
+            yield pool
+    finally:
+        _SHARED = None
+
+
+def shared() -> object:
+    """The `data` of the sharing_pool this worker was forked by (in the parent: while it is open)."""
+    return _SHARED

@@ -44,12 +44,12 @@ def unit_vectors(count: int = 200, seed: int = 0) -> np.ndarray:
 
 
 def texels_in_chunks(monkeypatch, texels: int) -> None:
-    """Make Environment.texels yield `texels` texels (whole rows) at a time, to reach the code paths
+    """Make Environment.texels (and row_chunks) yield `texels` texels (whole rows) at a time, to reach the code paths
     that only maps larger than one default chunk take."""
     from pbrtool.ibl.environment import Environment
 
-    whole = Environment.texels
-    monkeypatch.setattr(Environment, "texels", lambda self, chunk=0: whole(self, chunk=texels))
+    whole = Environment.row_chunks
+    monkeypatch.setattr(Environment, "row_chunks", lambda self, chunk=0: whole(self, chunk=texels))
 
 
 def spy_on_environment(monkeypatch) -> dict:

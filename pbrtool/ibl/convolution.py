@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment, resample_to_cube
-from pbrtool.workers import fork_pool
+from pbrtool.workers import shared, sharing_pool
 
 __all__ = ["ConvolutionQuality", "ClusterPyramid", "Band", "plan_bands", "lobe_quadrature", "band_mass",
            "band_sum", "convolve", "kernel_weights"]
@@ -124,30 +124,53 @@ def _merge(cell: NDArray, moment: NDArray, power: NDArray) -> tuple[NDArray, NDA
 DENSE_CELLS = 1 << 23  # grids up to this many cells are summed densely (no sorting), ~450 MB at most
 
 
-def _finest_clusters(environment: Environment, face: int) -> tuple[NDArray, NDArray, NDArray]:
-    """(cells, first moments, (power, solid angle)) of the non-empty cells of the finest grid."""
+def _finest_part(environment: Environment, face: int, rows: slice) -> tuple[NDArray, NDArray, NDArray]:
+    """(cells, first moments, (power, solid angle)) of the cells of grid `face` that texel rows
+    `rows` of the environment fall in (every texel has a solid angle > 0, so these are the
+    non-empty ones)."""
+    directions, omega, radiance = environment.texels_in(rows)
+    radiance = radiance.astype(np.float64)
+    brightness = np.maximum(radiance.max(axis=1), 0.0) * omega + 1e-30 * omega
+    weighted = np.concatenate([radiance * omega[:, None], omega[:, None]], axis=1)
+    cell = _cells(directions, face)
     grid_cells = 6 * face * face
-    dense = grid_cells <= DENSE_CELLS
-    if dense:
-        moment, power = np.zeros((grid_cells, 3)), np.zeros((grid_cells, 4))
-    parts = []
-    for directions, omega, radiance in environment.texels():
-        radiance = radiance.astype(np.float64)
-        brightness = np.maximum(radiance.max(axis=1), 0.0) * omega + 1e-30 * omega
-        weighted = np.concatenate([radiance * omega[:, None], omega[:, None]], axis=1)
-        cell = _cells(directions, face)
-        if dense:
-            for k in range(3):
-                moment[:, k] += np.bincount(cell, weights=directions[:, k] * brightness, minlength=grid_cells)
-            for k in range(4):
-                power[:, k] += np.bincount(cell, weights=weighted[:, k], minlength=grid_cells)
-        else:
-            parts.append(_merge(cell, directions * brightness[:, None], weighted))
-    if dense:
-        used = np.flatnonzero(power[:, 3] > 0)
-        return used, moment[used], power[used]
-    cells, moment, power = (np.concatenate(column) for column in zip(*parts, strict=True))
-    return _merge(cells, moment, power) if len(parts) > 1 else (cells, moment, power)
+    if grid_cells > DENSE_CELLS:
+        return _merge(cell, directions * brightness[:, None], weighted)
+    solid = np.bincount(cell, weights=weighted[:, 3], minlength=grid_cells)
+    used = np.flatnonzero(solid > 0)
+    moment = np.stack([np.bincount(cell, weights=directions[:, k] * brightness, minlength=grid_cells)[used]
+                       for k in range(3)], axis=1)
+    power = np.stack([np.bincount(cell, weights=weighted[:, k], minlength=grid_cells)[used] for k in range(3)]
+                     + [solid[used]], axis=1)
+    return used, moment, power
+
+
+def _finest_task(arguments: tuple[int, slice]) -> tuple[NDArray, NDArray, NDArray]:
+    face, rows = arguments
+    return _finest_part(shared(), face, rows)
+
+
+def _finest_clusters(environment: Environment, face: int, pool=None) -> tuple[NDArray, NDArray, NDArray]:
+    """(cells, first moments, (power, solid angle)) of the non-empty cells of the finest grid:
+    each chunk of texel rows summed alone (in `pool`'s workers, forked by sharing_pool with this
+    environment, if given), then the chunks' sums added in row order, so that the result is the
+    same to the byte whoever sums which chunk."""
+    chunks = environment.row_chunks()
+    if pool is None:
+        parts = (_finest_part(environment, face, rows) for rows in chunks)
+    else:
+        parts = pool.imap(_finest_task, [(face, rows) for rows in chunks])
+    grid_cells = 6 * face * face
+    if grid_cells > DENSE_CELLS:
+        parts = list(parts)
+        cells, moment, power = (np.concatenate(column) for column in zip(*parts, strict=True))
+        return _merge(cells, moment, power) if len(parts) > 1 else (cells, moment, power)
+    moment, power = np.zeros((grid_cells, 3)), np.zeros((grid_cells, 4))
+    for cells, part_moment, part_power in parts:  # memory: one chunk's sums at a time
+        moment[cells] += part_moment
+        power[cells] += part_power
+    used = np.flatnonzero(power[:, 3] > 0)
+    return used, moment[used], power[used]
 
 
 def source_face(environment: Environment) -> int:
@@ -173,13 +196,16 @@ class ClusterPyramid:
     levels: list[ClusterLevel]
 
     @classmethod
-    def build(cls, environment: Environment, finest: int | None = None, bucket_ratio: float = 4.0) -> ClusterPyramid:
+    def build(cls, environment: Environment, finest: int | None = None, bucket_ratio: float = 4.0,
+              pool=None) -> ClusterPyramid:
         """Clusters of the environment's texels on cube grids of face `finest` (default: the power of
-        two whose cells are no larger than the source's texels) down to 4."""
+        two whose cells are no larger than the source's texels) down to 4. `pool`: workers of a
+        sharing_pool forked with this environment, which then sum the finest grid's chunks."""
         if environment.texel_count < MIN_TEXELS:  # a texel is a point only when it is small
             environment = Environment("cube", resample_to_cube(environment, 16))
+            pool = None  # the workers hold the original, not this resampled cube
         finest = finest or source_face(environment)
-        cells, moment, power = _finest_clusters(environment, finest)
+        cells, moment, power = _finest_clusters(environment, finest, pool)
         levels = []
         face = finest
         while True:
@@ -376,64 +402,100 @@ def _tile_sum(directions: NDArray, rows: NDArray, index: NDArray, table: KernelT
     return total
 
 
-def _near_buckets(tile_grid: int, bucket_grid: int, reach: float) -> list[NDArray]:
-    """For each tile, the buckets whose centers are within `reach` (radians) of its center."""
-    tiles = _cell_centers(tile_grid).astype(np.float32)
-    buckets = _cell_centers(bucket_grid).astype(np.float32)
-    threshold = np.float32(np.cos(min(reach, np.pi)))
+def _near_buckets(tile_grid: int, bucket_grid: int, reach: float, tiles: NDArray) -> list[NDArray]:
+    """For each of the given tiles, the buckets whose centers are within `reach` (radians) of its
+    center. The cosines are summed element by element in float64, so a tile's buckets are the same
+    whichever tiles it is computed with (a matrix product may round by the batch's shape)."""
+    centers = _cell_centers(tile_grid)[tiles]
+    buckets = _cell_centers(bucket_grid)
+    threshold = np.cos(min(reach, np.pi))
     near: list[NDArray] = []
-    step = max(1, (1 << 22) // len(buckets))
-    for start in range(0, len(tiles), step):
-        rows, columns = np.nonzero(tiles[start:start + step] @ buckets.T >= threshold)
-        near.extend(np.split(columns, np.searchsorted(rows, np.arange(1, min(step, len(tiles) - start)))))
+    step = max(1, (1 << 20) // len(buckets))
+    for start in range(0, len(centers), step):
+        block = centers[start:start + step]
+        cosine = block[:, 0:1] * buckets[:, 0]
+        cosine += block[:, 1:2] * buckets[:, 1]
+        cosine += block[:, 2:3] * buckets[:, 2]
+        rows, columns = np.nonzero(cosine >= threshold)
+        near.extend(np.split(columns, np.searchsorted(rows, np.arange(1, len(block)))))
     return near
 
 
-PARALLEL_MIN_TILES = 64  # a band with fewer tiles is summed in this process: workers would cost more
-_WORKER_BAND: tuple | None = None  # what forked workers of band_sum read (inherited, not pickled)
+PARALLEL_MIN_TILES = 64  # bands with fewer tiles in all are summed in this process: workers would cost more
+PIECES_PER_JOB = 4  # each band's tiles are split into this many pieces a worker
 
 
-def _tiles_sum(tiles: NDArray) -> list[tuple[NDArray, NDArray]]:
-    """(rows, sums) of each tile of `tiles`, from the band set up in _WORKER_BAND."""
-    d32, order, tile_starts, near, clusters, table, scaled = _WORKER_BAND
+@dataclass(frozen=True)
+class _BandSetup:
+    """What summing one band's tiles needs: evaluation points (d, 1) in float32 sorted into tiles,
+    the band's clusters, and its kernel table."""
+
+    points: NDArray  # [n, 4] float32
+    order: NDArray  # points by tile
+    tile_starts: NDArray  # [6 tile_grid^2 + 1]
+    tile_grid: int
+    reach: float
+    clusters: ClusterLevel
+    table: KernelTable
+    scaled: NDArray
+    todo: NDArray  # the non-empty tiles
+
+    @classmethod
+    def of(cls, points: NDArray, directions: NDArray, alpha: float, band: Band, tile_grid: int) -> _BandSetup:
+        tiles = _cells(directions, tile_grid)
+        order = np.argsort(tiles, kind="stable")
+        tile_starts = np.concatenate([[0], np.cumsum(np.bincount(tiles, minlength=6 * tile_grid ** 2))])
+        reach = _chord_angle(band.outer) + _cell_radius(tile_grid) + _cell_radius(band.clusters.bucket_grid)
+        table = KernelTable.build(alpha, band.inner, band.outer)
+        todo = np.flatnonzero(tile_starts[1:] > tile_starts[:-1])
+        return cls(points, order, tile_starts, tile_grid, reach, band.clusters, table,
+                   table.scaled(band.clusters.directions), todo)
+
+
+def _points(directions: NDArray) -> NDArray:
+    return np.concatenate([directions, np.ones((len(directions), 1))], axis=1).astype(np.float32)
+
+
+def _tiles_sum(setup: _BandSetup, tiles: NDArray) -> list[tuple[NDArray, NDArray]]:
+    """(rows, sums) of each of the band's `tiles` that has clusters within reach."""
     out = []
-    for tile in tiles:
-        rows = order[tile_starts[tile]:tile_starts[tile + 1]]
-        index = _gather(clusters, near[tile])
+    clusters = setup.clusters
+    for tile, buckets in zip(tiles, _near_buckets(setup.tile_grid, clusters.bucket_grid, setup.reach, tiles)):
+        rows = setup.order[setup.tile_starts[tile]:setup.tile_starts[tile + 1]]
+        index = _gather(clusters, buckets)
         if index.size:
-            out.append((rows, _tile_sum(d32, rows, index, table, scaled, clusters.power)))
+            out.append((rows, _tile_sum(setup.points, rows, index, setup.table, setup.scaled, clusters.power)))
+    return out
+
+
+def _band_task(arguments: tuple[int, NDArray]) -> tuple[int, list[tuple[NDArray, NDArray]]]:
+    band, tiles = arguments
+    return band, _tiles_sum(shared()[band], tiles)
+
+
+def _sum_bands(setups: list[_BandSetup], jobs: int) -> list[NDArray]:
+    """Each band's sums [n, 4]. With jobs > 1 the bands' tiles are summed in one pool of that many
+    forked processes, largest bands first; a tile's sums are the same whoever computes them, so
+    the result is the same to the byte."""
+    out = [np.zeros((len(setup.order), 4)) for setup in setups]
+    if jobs > 1 and sum(len(setup.todo) for setup in setups) >= PARALLEL_MIN_TILES:
+        tasks = [(band, piece) for band in np.argsort([-len(s.order) * len(s.clusters.power) for s in setups])
+                 for piece in np.array_split(setups[band].todo, PIECES_PER_JOB * jobs) if piece.size]
+        with sharing_pool(jobs, setups) as pool:
+            for band, part in pool.imap_unordered(_band_task, tasks):
+                for rows, sums in part:
+                    out[band][rows] = sums
+    else:
+        for band, setup in enumerate(setups):
+            for rows, sums in _tiles_sum(setup, setup.todo):
+                out[band][rows] = sums
     return out
 
 
 def band_sum(directions: NDArray, alpha: float, band: Band, tile_grid: int, jobs: int = 1) -> NDArray:
     """sum over the band's clusters of (power, solid angle) x K (phi_outer - phi_inner) / (alpha^2 / pi): [n, 4].
-    With jobs > 1 the tiles are summed in that many forked processes; each tile's sums are the
-    same whoever computes them, so the result is the same to the byte."""
-    global _WORKER_BAND
-    clusters = band.clusters
-    out = np.zeros((len(directions), 4))
-    tiles = _cells(directions, tile_grid)
-    order = np.argsort(tiles, kind="stable")
-    tile_starts = np.concatenate([[0], np.cumsum(np.bincount(tiles, minlength=6 * tile_grid ** 2))])
-    reach = _chord_angle(band.outer) + _cell_radius(tile_grid) + _cell_radius(clusters.bucket_grid)
-    near = _near_buckets(tile_grid, clusters.bucket_grid, reach)
-    d32 = np.concatenate([directions, np.ones((len(directions), 1))], axis=1).astype(np.float32)
-    table = KernelTable.build(alpha, band.inner, band.outer)
-    scaled = table.scaled(clusters.directions)
-    todo = np.flatnonzero(tile_starts[1:] > tile_starts[:-1])
-    _WORKER_BAND = (d32, order, tile_starts, near, clusters, table, scaled)
-    try:
-        if jobs > 1 and len(todo) >= PARALLEL_MIN_TILES:
-            with fork_pool(jobs) as pool:
-                parts = pool.map(_tiles_sum, np.array_split(todo, 4 * jobs))
-        else:
-            parts = [_tiles_sum(todo)]
-    finally:
-        _WORKER_BAND = None
-    for part in parts:
-        for rows, sums in part:
-            out[rows] = sums
-    return out
+    With jobs > 1 the tiles are summed in that many forked processes (the same bytes)."""
+    return _sum_bands([_BandSetup.of(_points(directions), directions, alpha, band, tile_grid)], jobs)[0]
 
 
 def _tile_grid(band: Band, spacing: float, tile_factor: float) -> int:
@@ -462,13 +524,22 @@ def convolve(directions: NDArray, alpha: float, pyramid: ClusterPyramid, quality
     whether the directions are the output's texels or any others. The denominator is the same
     sum over solid angles, so a constant map stays constant to rounding and lobes narrower than
     a texel stay normalized, as in the reference."""
-    total = np.zeros((len(directions), 4))
-    for band in plan_bands(alpha, pyramid, quality, spacing):
+    bands = plan_bands(alpha, pyramid, quality, spacing)
+    setups = []
+    output_points = None
+    for band in bands:  # every band's tiles are summed at once, in one pool of workers
         if band.face:
-            points = envmap.unit_cube_directions(band.face)
+            grid_points = envmap.unit_cube_directions(band.face)
             grid = _tile_grid(band, 2.0 / (band.face - 1), quality.tile_factor)
-            values = band_sum(points, alpha, band, grid, jobs).reshape(6, band.face, band.face, 4)
-            total += envmap.cube_lookup(values, directions)
+            setups.append(_BandSetup.of(_points(grid_points), grid_points, alpha, band, grid))
         else:
-            total += band_sum(directions, alpha, band, _tile_grid(band, spacing, quality.tile_factor), jobs)
+            output_points = _points(directions) if output_points is None else output_points
+            grid = _tile_grid(band, spacing, quality.tile_factor)
+            setups.append(_BandSetup.of(output_points, directions, alpha, band, grid))
+    total = np.zeros((len(directions), 4))
+    for band, sums in zip(bands, _sum_bands(setups, jobs), strict=True):
+        if band.face:
+            total += envmap.cube_lookup(sums.reshape(6, band.face, band.face, 4), directions)
+        else:
+            total += sums
     return total[:, :3] / np.maximum(total[:, 3:], 1e-300)

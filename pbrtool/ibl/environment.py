@@ -78,15 +78,22 @@ class Environment:
         omega = self.solid_angles()
         return omega if self.layout == "latlong" else omega.reshape(6 * self.image.shape[1], -1)
 
-    def texels(self, chunk: int = CHUNK_TEXELS) -> Iterator[tuple[NDArray, NDArray, NDArray]]:
-        """(directions [n, 3], solid angles [n], radiance [n, 3]) in chunks of whole rows."""
+    def row_chunks(self, chunk: int = CHUNK_TEXELS) -> list[slice]:
+        """Rows of row_image() in chunks of about `chunk` texels, whole rows each."""
+        rows, columns = self.row_image().shape[:2]
+        step = max(1, chunk // columns)
+        return [slice(start, min(start + step, rows)) for start in range(0, rows, step)]
+
+    def texels_in(self, rows: slice) -> tuple[NDArray, NDArray, NDArray]:
+        """(directions [n, 3], solid angles [n], radiance [n, 3]) of the texels of row_image() rows."""
         image = self.row_image()
-        omega = self.row_solid_angles()
-        step = max(1, chunk // image.shape[1])
-        for start in range(0, image.shape[0], step):
-            rows = slice(start, min(start + step, image.shape[0]))
-            yield (self.directions(rows).reshape(-1, 3), omega[rows].reshape(-1),
-                   image[rows].reshape(-1, image.shape[-1]))
+        return (self.directions(rows).reshape(-1, 3), self.row_solid_angles()[rows].reshape(-1),
+                image[rows].reshape(-1, image.shape[-1]))
+
+    def texels(self, chunk: int = CHUNK_TEXELS) -> Iterator[tuple[NDArray, NDArray, NDArray]]:
+        """(directions [n, 3], solid angles [n], radiance [n, 3]) in chunks of whole rows (row_chunks)."""
+        for rows in self.row_chunks(chunk):
+            yield self.texels_in(rows)
 
     def lookup(self, directions: NDArray) -> NDArray:
         """Bilinear radiance in the given (world) directions."""

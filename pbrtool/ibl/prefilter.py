@@ -29,6 +29,7 @@ from pbrtool.ibl.environment import Environment, resample_to_cube
 from pbrtool.ibl.gpu_cube import area_average, face_directions
 from pbrtool.ibl.levels import levels_read, lod_for  # noqa: F401  (re-exported)
 from pbrtool.shading.brdf import d_ggx
+from pbrtool.workers import shared, sharing_pool
 
 __all__ = [
     "level_roughness",
@@ -127,6 +128,14 @@ def _mirror_level(environment: Environment, layout: str, w: int, d: NDArray, sha
     return envmap.cube_lookup(resample_to_cube(environment, w), d).reshape(*shape, 3).astype(np.float32)
 
 
+def _mirror_task(arguments: tuple[str, int, bool]) -> NDArray:
+    """Level 0 of face `face`, in a worker of a sharing_pool forked with the environment."""
+    layout, face, mirror = arguments
+    w = max(face, 1)
+    shape, d = _level_directions(layout, w, mirror)
+    return _mirror_level(shared(), layout, w, d, shape, mirror)
+
+
 def finest_face(environment: Environment, alpha: float, quality: PrefilterQuality) -> int:
     """Face of the finest clusters: as fine as the source's texels, but no finer than the
     sharpest computed lobe can use (4 ratio / alpha: its first band's clusters are alpha / ratio
@@ -148,21 +157,31 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
     computed; the others are None (a renderer that reads two levels per roughness needs no more).
     `jobs`: processes for the convolutions' tiles (the same bytes for any count)."""
     roughness = level_roughness(levels)
+    wanted = [k for k in range(levels) if needed is None or k in needed]
+    convolved = [k for k in wanted if k > 0]
     pyramid = None
+    mirror_level = None
+    if convolved:
+        sharpest = min(float(roughness[k] ** 2) for k in convolved)
+        finest = quality.finest or finest_face(environment, sharpest, quality)
+        if jobs > 1:  # level 0 in one worker while the others and this process sum the pyramid's chunks
+            with sharing_pool(jobs, environment) as pool:
+                pending = pool.apply_async(_mirror_task, ((layout, face, mirror),)) if 0 in wanted else None
+                pyramid = ClusterPyramid.build(environment, finest, pool=pool)
+                mirror_level = pending.get() if pending is not None else None
+        else:
+            pyramid = ClusterPyramid.build(environment, finest)
     out: list[NDArray | None] = []
     for k, r in enumerate(roughness):
-        if needed is not None and k not in needed:
+        if k not in wanted:
             out.append(None)
         else:
             w = max(face >> k, 1)
             shape, d = _level_directions(layout, w, mirror)
             if k == 0:
-                out.append(_mirror_level(environment, layout, w, d, shape, mirror))
+                out.append(mirror_level if mirror_level is not None
+                           else _mirror_level(environment, layout, w, d, shape, mirror))
             else:
-                if pyramid is None:
-                    sharpest = min(float(roughness[j] ** 2) for j in range(1, levels) if needed is None or j in needed)
-                    pyramid = ClusterPyramid.build(environment, quality.finest or
-                                                   finest_face(environment, sharpest, quality))
                 value = prefilter_directions(d, float(r * r), pyramid, quality, level_spacing(layout, w), jobs)
                 out.append(value.reshape(*shape, 3).astype(np.float32))
         if progress is not None:

@@ -10,7 +10,7 @@ from pbrtool.ibl.convolution import ClusterPyramid
 from pbrtool.ibl.environment import Environment, resample_to_cube, split_bright
 from pbrtool.jobs.prefilter import read_source
 from pbrtool.shading.brdf import d_ggx
-from tests.common import DATA, latlong_directions, unit_vectors
+from tests.common import DATA, latlong_directions, texels_in_chunks, unit_vectors
 from tests.tolerances import PREFILTER_GOALS
 
 LEVELS = 5
@@ -247,10 +247,15 @@ def test_light_bands_may_use_coarser_clusters_and_heavy_ones_may_not():
     assert factors == sorted(factors, reverse=True) and factors[0] == COARSER and factors[-1] == factors[-3] == 1.0
 
 
-def test_one_or_two_workers_prefilter_the_same_bytes(monkeypatch):
-    """The convolutions' tiles summed by 2 forked workers (every band, however few its tiles) or by
-    this process: the same levels to the byte, on a captured map (KernerEnvLatLong)."""
+@pytest.mark.parametrize("chunk_rows", [None, 37])  # one chunk of texels, or several
+def test_one_or_two_workers_prefilter_the_same_bytes(monkeypatch, chunk_rows):
+    """The convolutions' tiles summed by 2 forked workers (every band, however few its tiles), the
+    finest clusters' texel chunks summed by them and level 0 computed by one of them, or everything
+    in this process: the same levels to the byte, on a captured map (KernerEnvLatLong)."""
     environment, _ = read_source(DATA / "KernerEnvLatLong.exr")
+    if chunk_rows:
+        texels_in_chunks(monkeypatch, environment.image.shape[1] * chunk_rows)
+        assert len(environment.row_chunks()) > 2
     monkeypatch.setattr(convolution, "PARALLEL_MIN_TILES", 1)
     one = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=1)
     two = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=2)
