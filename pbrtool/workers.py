@@ -5,9 +5,10 @@ workers, not of the command line: Ctrl-C reaches the parent, which stops them.""
 from __future__ import annotations
 
 import signal
+import sys
 from contextlib import contextmanager
 
-__all__ = ["fork_pool", "sharing_pool", "shared"]
+__all__ = ["fork_pool", "sharing_pool", "shared", "keep_freed_memory"]
 
 _SHARED: object = None  # what the workers of sharing_pool read: inherited by fork, never pickled
 
@@ -40,3 +41,25 @@ def sharing_pool(processes: int, data: object):
 def shared() -> object:
     """The `data` of the sharing_pool this worker was forked by (in the parent: while it is open)."""
     return _SHARED
+
+
+# glibc's mallopt parameters (malloc.h)
+_M_TOP_PAD, _M_MMAP_THRESHOLD = -2, -3
+MMAP_THRESHOLD = 32 << 20  # glibc's largest: arrays up to this size come from the heap, not from mmap
+TOP_PAD = 256 << 20  # free memory the heap keeps when it shrinks
+
+
+def keep_freed_memory() -> bool:
+    """Make glibc keep and reuse freed memory (up to TOP_PAD) rather than unmap it: NumPy's large
+    temporaries are otherwise page-faulted in afresh each time, which measured as much system
+    time as arithmetic on a virtual machine (bake-dfg: 0.9 s of system time of 2.5 s; 0.1 s with
+    this). Forked workers inherit it. Returns whether it applied (not on other C libraries)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt  # the C library the interpreter runs on
+    except (OSError, AttributeError):
+        return False
+    return bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(_M_TOP_PAD, TOP_PAD))

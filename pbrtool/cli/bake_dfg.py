@@ -72,4 +72,4 @@ def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_for
     click.echo(f"wrote {settings.output} ({size}x{size}, {layout}, {method}, {settings.sample_count} samples/texel)")
     if png is not None:
         click.echo(f"wrote {png}")
-    click.echo(f"estimated max abs error: {figures} (measured against a 16x finer quadrature)")
+    click.echo(f"estimated max abs error: {figures} (measured against an 8x finer quadrature)")

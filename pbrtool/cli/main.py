@@ -17,6 +17,7 @@ import click
 from pbrtool import __version__
 from pbrtool.cli.options import as_click_error
 from pbrtool.errors import PbrtoolError
+from pbrtool.jobs.process import prepare_computing_process
 
 # pydantic looks for plugins through every installed package's entry points at its first model;
 # pbrtool uses none, and the look costs `pbrtool lint` a tenth of its start-up
@@ -39,6 +40,8 @@ COMMANDS = {
     "bake": "pbrtool.cli.scene:bake",
 }
 
+# commands whose arrays are large: glibc is told to reuse freed memory (pbrtool.jobs.process)
+COMPUTING = {"bake", "bake-dfg", "env", "prefilter", "preview"}
 
 # what `pbrtool --help` lists, without importing every command (tests check it against each
 # command's own help)
@@ -78,6 +81,8 @@ class LazyGroup(click.Group):
         target = COMMANDS.get(name)
         if target is None:
             return None
+        if name in COMPUTING:
+            prepare_computing_process()
         module, attribute = target.split(":")
         return getattr(importlib.import_module(module), attribute)
 

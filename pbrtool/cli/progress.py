@@ -1,5 +1,6 @@
-"""Progress bars on stderr (tqdm), for the commands that show them: in a module of their own so
-that `pbrtool lint` and `--help` do not import tqdm."""
+"""Progress bars on stderr (tqdm), for the commands that show them: in a module of their own, and
+tqdm imported only when a bar may show (a terminal, no --quiet), so that `pbrtool lint`, `--help`
+and scripted runs do not import it."""
 
 from __future__ import annotations
 
@@ -8,13 +9,14 @@ import sys
 from contextlib import contextmanager
 
 import click
-from tqdm import tqdm
 
 __all__ = ["progress_factory", "say"]
 
 
 @contextmanager
 def _bar(label: str, total: int):
+    from tqdm import tqdm
+
     size = shutil.get_terminal_size((80, 24))  # a terminal that reports no size (0 x 0): 80 x 24
     with tqdm(total=total, desc=label, file=sys.stderr, leave=False, ncols=size.columns or 80, nrows=size.lines or 24,
               bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}") as bar:
@@ -36,6 +38,8 @@ def say(message: str, quiet: bool = False, err: bool = False) -> None:
     if quiet:
         return
     if sys.stderr.isatty():
+        from tqdm import tqdm
+
         tqdm.write(message, file=sys.stderr if err else sys.stdout)
     else:
         click.echo(message, err=err)

@@ -385,40 +385,51 @@ class KernelTable:
         return np.concatenate([directions * self.scale, np.full((len(directions), 1), -self.low * self.scale)],
                               axis=1).astype(np.float32)
 
-    def lookup(self, positions: NDArray) -> NDArray:
-        """Weights at table positions (c - low) x scale (the array is overwritten)."""
+    def lookup(self, positions: NDArray, entries: NDArray | None = None, out: NDArray | None = None) -> NDArray:
+        """Weights at table positions (c - low) x scale (the array is overwritten; `entries`, int32,
+        and `out`, float32, shaped like it, are scratch arrays to reuse)."""
         np.clip(positions, -1.0, TABLE_ENTRIES, out=positions)
-        return np.take(self.values, positions.astype(np.int32))  # -1 reads the last entry, 0
+        if entries is None:
+            entries = np.empty(positions.shape, np.int32)
+        np.copyto(entries, positions, casting="unsafe")  # truncation, as astype
+        return np.take(self.values, entries, out=out, mode="wrap")  # -1 reads the last entry, 0
+
+
+_BUFFERS: dict[tuple[str, int], NDArray] = {}
+
+
+def _buffer(name: str, dtype, shape: tuple[int, int]) -> NDArray:
+    """A reused scratch array (one per name and process): fresh large temporaries are page-faulted
+    in afresh at every chunk, which costs as much system time as the arithmetic."""
+    size = shape[0] * shape[1]
+    key = (name, np.dtype(dtype).num)
+    if key not in _BUFFERS or _BUFFERS[key].size < size:
+        _BUFFERS[key] = np.empty(max(size, PAIRS_PER_CHUNK), dtype)
+    return _BUFFERS[key][:size].reshape(shape)
 
 
 def _tile_sum(directions: NDArray, rows: NDArray, index: NDArray, table: KernelTable, scaled: NDArray,
               power: NDArray) -> NDArray:
     total = np.zeros((len(rows), power.shape[1]))
     step = max(1, PAIRS_PER_CHUNK // len(rows))
+    points = np.take(directions, rows, axis=0)
     for start in range(0, index.size, step):
         part = index[start:start + step]
-        weights = table.lookup(np.take(directions, rows, axis=0) @ np.take(scaled, part, axis=0).T)
+        shape = (len(rows), len(part))
+        positions = np.matmul(points, np.take(scaled, part, axis=0).T, out=_buffer("positions", np.float32, shape))
+        weights = table.lookup(positions, _buffer("entries", np.int32, shape), _buffer("weights", np.float32, shape))
         total += weights @ np.take(power, part, axis=0)
     return total
 
 
 def _near_buckets(tile_grid: int, bucket_grid: int, reach: float, tiles: NDArray) -> list[NDArray]:
     """For each of the given tiles, the buckets whose centers are within `reach` (radians) of its
-    center. The cosines are summed element by element in float64, so a tile's buckets are the same
-    whichever tiles it is computed with (a matrix product may round by the batch's shape)."""
-    centers = _cell_centers(tile_grid)[tiles]
-    buckets = _cell_centers(bucket_grid)
-    threshold = np.cos(min(reach, np.pi))
-    near: list[NDArray] = []
-    step = max(1, (1 << 20) // len(buckets))
-    for start in range(0, len(centers), step):
-        block = centers[start:start + step]
-        cosine = block[:, 0:1] * buckets[:, 0]
-        cosine += block[:, 1:2] * buckets[:, 1]
-        cosine += block[:, 2:3] * buckets[:, 2]
-        rows, columns = np.nonzero(cosine >= threshold)
-        near.extend(np.split(columns, np.searchsorted(rows, np.arange(1, len(block)))))
-    return near
+    center: one matrix-vector product a tile, so that a tile's buckets are the same whichever
+    tiles it is computed with (a matrix product's rounding may depend on the batch's shape)."""
+    centers = _cell_centers(tile_grid)[tiles].astype(np.float32)
+    buckets = _cell_centers(bucket_grid).astype(np.float32)
+    threshold = np.float32(np.cos(min(reach, np.pi)))
+    return [np.flatnonzero(buckets @ center >= threshold) for center in centers]
 
 
 PARALLEL_MIN_TILES = 64  # bands with fewer tiles in all are summed in this process: workers would cost more

@@ -337,11 +337,11 @@ def bake_rows(size: int, rows: ArrayLike, *, cloth: bool = False, quality: DfgQu
     return evaluate(n_dot_v, roughness, cloth=cloth, quality=quality)
 
 
-def error_texels(size: int, texels: int = 1024) -> tuple[NDArray, NDArray]:
-    """(rows, columns) of the texels estimate_error measures: every grazing and smoothest texel,
-    and a regular grid of about `texels`."""
+def error_texels(size: int, texels: int = 256) -> tuple[NDArray, NDArray]:
+    """(rows, columns) of the texels estimate_error measures: every grazing and smoothest texel
+    (where the table's largest errors are), and a regular grid of about `texels`."""
     step = max(1, int(np.ceil(size / np.sqrt(texels))))
-    index = np.unique(np.r_[0, 1, size - 1, np.arange(0, size, step)])
+    index = np.array(sorted({0, 1, size - 1, *range(0, size, step)}))  # (np.unique would import numpy.ma)
     rows, columns = np.meshgrid(index, index, indexing="ij")
     rows = np.r_[rows.ravel(), np.arange(size), np.zeros(size, int)]
     columns = np.r_[columns.ravel(), np.zeros(size, int), np.arange(size)]
@@ -349,13 +349,13 @@ def error_texels(size: int, texels: int = 1024) -> tuple[NDArray, NDArray]:
 
 
 def reference_quality(quality: DfgQuality, cloth: bool) -> DfgQuality:
-    """The quadrature estimate_error measures against: 16x the samples (of the default, for mc),
-    whose own error is under 1e-7 (tests/ibl/test_dfg.py)."""
+    """The quadrature estimate_error measures against: 8x the samples (of the default, for mc),
+    whose own error is under 1e-6 (tests/ibl/test_dfg.py), a percent of the default table's."""
     quality = quality.resolved(cloth)
     samples = (
         DEFAULT_SAMPLES if quality.method == "mc" else min(max(quality.samples, DEFAULT_SAMPLES), 4 * DEFAULT_SAMPLES)
     )
-    return DfgQuality("quadrature", 16 * samples)
+    return DfgQuality("quadrature", 8 * samples)
 
 
 def reference_at(size: int, rows: NDArray, columns: NDArray, *, cloth: bool, quality: DfgQuality) -> NDArray:
@@ -364,7 +364,7 @@ def reference_at(size: int, rows: NDArray, columns: NDArray, *, cloth: bool, qua
     return evaluate(centers[columns], centers[rows], cloth=cloth, quality=reference_quality(quality, cloth))
 
 
-def estimate_error(size: int, table: NDArray, *, cloth: bool, quality: DfgQuality, texels: int = 1024,
+def estimate_error(size: int, table: NDArray, *, cloth: bool, quality: DfgQuality, texels: int = 256,
                    reference: NDArray | None = None) -> NDArray:
     """Max absolute error per channel of `table`, measured on the texels error_texels names against
     the reference quadrature (`reference`: its values there, where already computed)."""

@@ -11,7 +11,7 @@ from pbrtool import __version__
 from pbrtool.errors import UsageError
 from pbrtool.ibl.dfg import (
     DfgQuality,
-    bake,
+    bake_rows,
     default_samples,
     error_texels,
     estimate_error,
@@ -50,7 +50,7 @@ class DfgSettings:
     output_format: str = "exr"
     png: Path | None = None
     command: str | None = None  # recorded in the file; None: the equivalent pbrtool bake-dfg line
-    jobs: int = 1  # processes: the error estimate's reference is computed beside the bake
+    jobs: int = 1  # processes for the table's rows and the error estimate's texels (the same bytes)
 
     @property
     def sample_count(self) -> int:
@@ -71,7 +71,7 @@ class DfgSettings:
 class DfgResult:
     table: np.ndarray  # [N, N, 2 or 3] float64: x, y (and cloth), Filament's layout
     image: np.ndarray  # the table in the requested layout
-    estimated_error: np.ndarray  # max abs error per channel, against a 16x finer quadrature
+    estimated_error: np.ndarray  # max abs error per channel, against an 8x finer quadrature
     attributes: dict
     files: list[Path] = field(default_factory=list)
 
@@ -114,25 +114,47 @@ def _write(settings: DfgSettings, image: np.ndarray, attributes: dict) -> list[P
     return written
 
 
-def _reference_part(arguments: tuple) -> np.ndarray:
-    size, rows, columns, cloth, quality = arguments
-    return reference_at(size, rows, columns, cloth=cloth, quality=quality)
+BAKE_ROWS = 8  # table rows a task
+REFERENCE_TEXELS = 64  # error-estimate texels a task (each costs 8x a table texel or more)
 
 
-def _reference(settings: DfgSettings, quality: DfgQuality, bake_table):
-    """(table, reference values for the error estimate): with jobs > 1 the reference quadrature
-    runs in workers, in pieces, while this process bakes (each texel's value is its own, so the
-    pieces are the values of one call)."""
-    rows, columns = error_texels(settings.size)
-    if settings.jobs <= 1:
-        table = bake_table()
-        return table, reference_at(settings.size, rows, columns, cloth=settings.cloth, quality=quality)
-    pieces = np.array_split(np.arange(len(rows)), settings.jobs)
-    with fork_pool(settings.jobs) as pool:
-        pending = pool.map_async(_reference_part, [(settings.size, rows[p], columns[p], settings.cloth, quality)
-                                                   for p in pieces])
-        table = bake_table()
-        reference = np.concatenate(pending.get())
+def _task(arguments: tuple) -> tuple[str, np.ndarray, np.ndarray]:
+    """One piece of the bake: ("table", rows, their texels) or ("reference", positions, their values)."""
+    kind, size, where, cloth, quality = arguments
+    if kind == "table":
+        return kind, where, bake_rows(size, where, cloth=cloth, quality=quality)
+    rows, columns, first = where
+    return kind, np.arange(first, first + len(rows)), reference_at(size, rows, columns, cloth=cloth, quality=quality)
+
+
+def _compute(settings: DfgSettings, quality: DfgQuality, advance) -> tuple[np.ndarray, np.ndarray]:
+    """(table, reference values for the error estimate), in pieces of fixed size: the table's rows
+    (BAKE_ROWS a piece) and the estimate's texels (REFERENCE_TEXELS), in this process or, with
+    jobs > 1, in that many workers. A texel's value does not depend on which others it is computed
+    with, so the result is the same to the byte whatever the count."""
+    size, cloth = settings.size, settings.cloth
+    rows, columns = error_texels(size)
+    channels = 3 if cloth else 2
+    table, reference = np.empty((size, size, channels)), np.empty((len(rows), channels))
+    tasks = [("reference", size, (rows[i:i + REFERENCE_TEXELS], columns[i:i + REFERENCE_TEXELS], i), cloth, quality)
+             for i in range(0, len(rows), REFERENCE_TEXELS)]
+    tasks += [("table", size, np.arange(i, min(i + BAKE_ROWS, size)), cloth, quality)
+              for i in range(0, size, BAKE_ROWS)]
+    if settings.jobs > 1:
+        pool = fork_pool(min(settings.jobs, len(tasks)))
+        results = pool.imap_unordered(_task, tasks)  # the heavier reference pieces first
+    else:
+        pool, results = None, map(_task, tasks)
+    try:
+        for kind, where, values in results:
+            if kind == "table":
+                table[where] = values
+                advance(len(where))
+            else:
+                reference[where] = values
+    finally:
+        if pool is not None:
+            pool.terminate()
     return table, reference
 
 
@@ -141,8 +163,7 @@ def bake_dfg(settings: DfgSettings, progress: Progress | None = None) -> DfgResu
     settings.check()
     quality = DfgQuality(settings.method, settings.sample_count)
     with stage(progress, "DFG", settings.size) as advance:
-        table, reference = _reference(settings, quality, lambda: bake(settings.size, cloth=settings.cloth,
-                                                                      quality=quality, progress=advance))
+        table, reference = _compute(settings, quality, advance)
     image = to_layout(table, settings.layout)
     stored = table
     if settings.half or settings.output_format == "cmgen":  # what the file holds: half floats

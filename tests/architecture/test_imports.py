@@ -44,6 +44,9 @@ LAZY_PLACES = {
     # pathspec (gitignore patterns) only where folders are walked: not for linting one file
     ("pbrtool.io.files", "pathspec"),
     ("pbrtool.workers", "multiprocessing"),
+    ("pbrtool.workers", "ctypes"),  # mallopt, for the computing commands only
+    # tqdm (and the package metadata it reads) only where a progress bar may show: a terminal, no --quiet
+    ("pbrtool.cli.progress", "tqdm"),
 }
 
 

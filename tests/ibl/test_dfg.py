@@ -35,10 +35,11 @@ def test_default_quadrature_meets_the_goal_at_hard_texels(references):
 
 
 @pytest.mark.slow
-def test_fine_quadrature_is_far_below_the_goal(references):
-    """16x the default samples: the estimate_error reference, itself accurate to 1e-6."""
+@pytest.mark.parametrize("factor", [8, 16])
+def test_fine_quadrature_is_far_below_the_goal(references, factor):
+    """8x the default samples (the estimate_error reference) and 16x: each accurate to 1e-6."""
     nv, r = np.array(HARD_TEXELS).T
-    table = dfg.evaluate(nv, r, cloth=True, quality=dfg.DfgQuality("quadrature", 16 * dfg.DEFAULT_SAMPLES))
+    table = dfg.evaluate(nv, r, cloth=True, quality=dfg.DfgQuality("quadrature", factor * dfg.DEFAULT_SAMPLES))
     assert np.max(np.abs(table - references)) <= 1e-6
 
 
@@ -183,7 +184,7 @@ def test_the_scene_planners_dfg_curve_holds_against_scipy(references):
 
 
 def test_the_estimated_error_of_a_coarse_table_is_its_measured_error():
-    """bake-dfg's estimate (the table against 16x the samples at a subset of texels) is what a
+    """bake-dfg's estimate (the table against 8x the samples at a subset of texels) is what a
     direct comparison with the fine quadrature at those texels gives: here every texel of a 6^2 table."""
     coarse = dfg.DfgQuality("quadrature", 36)
     table = dfg.bake(6, quality=coarse)
@@ -249,11 +250,28 @@ def test_a_split_sum_image_reads_back_as_x_and_y():
     assert dfg.from_layout(image, "filament") is image
 
 
-def test_error_texels_are_the_grazing_row_and_column_and_a_grid():
-    rows, columns = dfg.error_texels(128)
+@pytest.mark.parametrize("size, step", [(128, 8), (1009, 64)])  # 256 texels: a grid every ceil(size / 16)
+def test_error_texels_are_the_grazing_row_and_column_and_a_grid(size, step):
+    rows, columns = dfg.error_texels(size)
     pairs = set(zip(rows.tolist(), columns.tolist(), strict=True))
-    grid = {0, 1, 127, *range(0, 128, 4)}  # 1024 texels: a grid every ceil(128 / 32) = 4
-    assert {(r, c) for r in grid for c in grid} | {(j, 0) for j in range(128)} | {(0, i) for i in range(128)} == pairs
+    grid = {0, 1, size - 1, *range(0, size, step)}
+    edges = {(j, 0) for j in range(size)} | {(0, i) for i in range(size)}
+    assert {(r, c) for r in grid for c in grid} | edges == pairs
+
+
+def test_the_estimate_is_the_largest_difference_on_those_texels():
+    """estimate_error with given reference values: max |table - reference| per channel over the
+    grid every ceil(1009 / 16) = 64, the grazing column and the smoothest row, no other texel."""
+    size = 1009
+    table = np.random.default_rng(3).uniform(0.0, 0.5, (size, size, 2))
+    grid = sorted({0, 1, size - 1, *range(0, size, 64)})
+    table[5, 7] = 9.0  # on no measured texel
+    rows, columns = dfg.error_texels(size)
+    reference = np.full((len(rows), 2), 0.25)
+    expected = max(np.abs(table[np.ix_(grid, grid)] - 0.25).max(axis=(0, 1)).max(),
+                   np.abs(table[:, 0] - 0.25).max(), np.abs(table[0, :] - 0.25).max())
+    error = dfg.estimate_error(size, table, cloth=False, quality=dfg.DfgQuality(), reference=reference)
+    assert error.shape == (2,) and error.max() == pytest.approx(expected, rel=1e-15) and error.max() < 1
 
 
 def test_the_sample_count_sets_the_quadrature_nodes():
@@ -289,8 +307,8 @@ def test_each_lobes_importance_variable_inverts_its_angle(alpha):
 
 
 def test_the_reference_quadrature_is_finer_than_the_default_bake():
-    """The estimate of a default table compares it with 16x the samples: not with itself (0)."""
+    """The estimate of a default table compares it with 8x the samples: not with itself (0)."""
     quality = dfg.DfgQuality()
     reference = dfg.reference_quality(quality, cloth=False)
-    assert reference.method == "quadrature" and reference.samples == 16 * dfg.DEFAULT_SAMPLES
+    assert reference.method == "quadrature" and reference.samples == 8 * dfg.DEFAULT_SAMPLES
     assert dfg.estimate_error(8, dfg.bake(8, quality=quality), cloth=False, quality=quality).max() > 1e-7
