@@ -35,10 +35,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
-from pbrtool.ibl.environment import Environment, resample_to_cube
+from pbrtool.ibl.environment import CHUNK_TEXELS, Environment, resample_to_cube
 from pbrtool.workers import shared, sharing_pool
 
-__all__ = ["ConvolutionQuality", "ClusterPyramid", "Band", "plan_bands", "lobe_quadrature", "band_mass",
+__all__ = ["ConvolutionQuality", "ClusterPyramid", "LazyPyramid", "Band", "plan_bands", "lobe_quadrature", "band_mass",
            "band_sum", "convolve", "kernel_weights"]
 
 MIN_TEXELS = 6 * 16 * 16  # smaller sources are resampled (area-correctly) to a 16-face cube first
@@ -155,12 +155,14 @@ def _finest_clusters(environment: Environment, face: int, pool=None) -> tuple[ND
     each chunk of texel rows summed alone (in `pool`'s workers, forked by sharing_pool with this
     environment, if given), then the chunks' sums added in row order, so that the result is the
     same to the byte whoever sums which chunk."""
-    chunks = environment.row_chunks()
+    grid_cells = 6 * face * face
+    # chunks of about one texel a cell (at least 2^18 texels): a few for workers to share; the same
+    # chunks whatever the worker count, so the same sums
+    chunks = environment.row_chunks(min(max(grid_cells, 1 << 18), CHUNK_TEXELS))
     if pool is None:
         parts = (_finest_part(environment, face, rows) for rows in chunks)
     else:
         parts = pool.imap(_finest_task, [(face, rows) for rows in chunks])
-    grid_cells = 6 * face * face
     if grid_cells > DENSE_CELLS:
         parts = list(parts)
         cells, moment, power = (np.concatenate(column) for column in zip(*parts, strict=True))
@@ -216,13 +218,76 @@ class ClusterPyramid:
             face //= 2
         return cls(levels)
 
+    @property
+    def faces(self) -> list[int]:
+        return [level.face for level in self.levels]
+
+    @property
+    def finest_width(self) -> float:
+        return self.levels[0].width
+
+    def level(self, face: int) -> ClusterLevel:
+        return self.levels[self.faces.index(face)]
+
     def level_for(self, width: float) -> ClusterLevel:
         """The coarsest level whose clusters are at most `width` wide (the finest if none is)."""
-        choice = self.levels[0]
-        for level in self.levels:
-            if level.width <= width * 1.0001:
-                choice = level
-        return choice
+        return self.level(_face_for(self.faces, width))
+
+
+def _face_for(faces: list[int], width: float) -> int:
+    """The coarsest of `faces` (finest first) whose clusters (2 / face wide) are at most `width` wide."""
+    choice = faces[0]
+    for face in faces:
+        if 2.0 / face <= width * 1.0001:
+            choice = face
+    return choice
+
+
+class LazyPyramid:
+    """The levels of ClusterPyramid.build(environment, finest), each built when first asked for: a
+    prefilter whose lobes never use the finest clusters does not sum them. A level asked for is
+    binned from the texels, and the coarser levels not yet built are merged from it; a finer level
+    asked for later is binned from the texels too. The same requests give the same levels."""
+
+    def __init__(self, environment: Environment, finest: int | None = None, bucket_ratio: float = 4.0):
+        if environment.texel_count < MIN_TEXELS:  # as ClusterPyramid.build
+            environment = Environment("cube", resample_to_cube(environment, 16))
+            self.resampled = True
+        else:
+            self.resampled = False
+        self.environment = environment
+        self.bucket_ratio = bucket_ratio
+        face = finest or source_face(environment)
+        self.faces = [face]
+        while face > 4:  # the faces ClusterPyramid.build has
+            face //= 2
+            self.faces.append(face)
+        self.built: dict[int, ClusterLevel] = {}
+        self.pool = None  # a sharing_pool's workers forked with the environment, while set
+
+    @property
+    def finest_width(self) -> float:
+        return 2.0 / self.faces[0]
+
+    def level(self, face: int) -> ClusterLevel:
+        if face not in self.built:
+            pool = None if self.resampled else self.pool  # the workers hold the original, not the cube
+            cells, moment, power = _finest_clusters(self.environment, face, pool)
+            grid = face
+            while True:
+                self.built.setdefault(grid, _level(grid, moment, power, self.bucket_ratio))
+                if grid <= 4 or grid // 2 in self.built:
+                    break
+                cells, moment, power = _merge(_parent_cells(cells, grid), moment, power)
+                grid //= 2
+        return self.built[face]
+
+    def level_for(self, width: float) -> ClusterLevel:
+        return self.level(_face_for(self.faces, width))
+
+    @property
+    def finest_built(self) -> ClusterLevel | None:
+        return self.built[max(self.built)] if self.built else None
 
 
 def _level(face: int, moment: NDArray, power: NDArray, bucket_ratio: float) -> ClusterLevel:
@@ -282,12 +347,13 @@ def band_mass(alpha: float, inner: float, outer: float, nodes: int = 256) -> flo
     return float(np.sum(density * weight) / np.sum(density))
 
 
-def plan_bands(alpha: float, pyramid: ClusterPyramid, quality: ConvolutionQuality, spacing: float) -> list[Band]:
+def plan_bands(alpha: float, pyramid: ClusterPyramid | LazyPyramid, quality: ConvolutionQuality,
+               spacing: float) -> list[Band]:
     """Bands from R_0 = max(core x alpha, 4 finest cluster widths) doubling up to chord 2, for an
     output whose texels are `spacing` apart. Each band's clusters are 1/ratio of its kernel's
     scale, coarser for small shares of the lobe (SHARE), and finer while that costs fewer than
     pair_budget texel pairs (then it is nearly free)."""
-    outer = max(quality.core * alpha, 4.0 * pyramid.levels[0].width)
+    outer = max(quality.core * alpha, 4.0 * pyramid.finest_width)
     inner = 0.0
     bands = []
     output_points = 6.0 * (2.0 / spacing + 1.0) ** 2
@@ -301,8 +367,13 @@ def plan_bands(alpha: float, pyramid: ClusterPyramid, quality: ConvolutionQualit
         face = _evaluation_face(inner, quality, spacing)
         points = 6.0 * face * face if face else output_points
         level = pyramid.level_for(scale / quality.ratio * coarsening)
-        for finer in pyramid.levels[:pyramid.levels.index(level)][::-1]:
-            if points * len(finer.power) * min(band_outer, 2.0) ** 2 / 4.0 > quality.pair_budget:
+        area = min(band_outer, 2.0) ** 2 / 4.0
+        for finer_face in pyramid.faces[:pyramid.faces.index(level.face)][::-1]:
+            # a finer level has at least as many clusters: no need to build it to know it is too many
+            if points * len(level.power) * area > quality.pair_budget:
+                break
+            finer = pyramid.level(finer_face)
+            if points * len(finer.power) * area > quality.pair_budget:
                 break
             level = finer
         bands.append(Band(level, inner, band_outer, face))
@@ -528,14 +599,14 @@ def _evaluation_face(inner: float, quality: ConvolutionQuality, spacing: float) 
     return face + 1
 
 
-def convolve(directions: NDArray, alpha: float, pyramid: ClusterPyramid, quality: ConvolutionQuality,
-             spacing: float, jobs: int = 1) -> NDArray:
+def convolve(directions: NDArray, alpha: float, pyramid: ClusterPyramid | LazyPyramid, quality: ConvolutionQuality,
+             spacing: float, jobs: int = 1, bands: list[Band] | None = None) -> NDArray:
     """P(d) [n, 3] at unit directions, for an output whose texels are `spacing` apart (chord):
     bands smoother than that are evaluated on coarser cubes and read bilinearly, the same way
     whether the directions are the output's texels or any others. The denominator is the same
     sum over solid angles, so a constant map stays constant to rounding and lobes narrower than
     a texel stay normalized, as in the reference."""
-    bands = plan_bands(alpha, pyramid, quality, spacing)
+    bands = bands if bands is not None else plan_bands(alpha, pyramid, quality, spacing)
     setups = []
     output_points = None
     for band in bands:  # every band's tiles are summed at once, in one pool of workers

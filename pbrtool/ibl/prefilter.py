@@ -24,7 +24,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
-from pbrtool.ibl.convolution import ClusterPyramid, ConvolutionQuality, convolve, lobe_quadrature, source_face
+from pbrtool.ibl.convolution import (
+    ClusterPyramid,
+    ConvolutionQuality,
+    LazyPyramid,
+    convolve,
+    lobe_quadrature,
+    plan_bands,
+    source_face,
+)
 from pbrtool.ibl.environment import Environment, resample_to_cube
 from pbrtool.ibl.gpu_cube import area_average, face_directions
 from pbrtool.ibl.levels import levels_read, lod_for  # noqa: F401  (re-exported)
@@ -161,16 +169,28 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
     convolved = [k for k in wanted if k > 0]
     pyramid = None
     mirror_level = None
+    plans: dict[int, list] = {}
     if convolved:
         sharpest = min(float(roughness[k] ** 2) for k in convolved)
-        finest = quality.finest or finest_face(environment, sharpest, quality)
-        if jobs > 1:  # level 0 in one worker while the others and this process sum the pyramid's chunks
+        pyramid = LazyPyramid(environment, quality.finest or finest_face(environment, sharpest, quality))
+
+        def plan() -> None:  # planning builds the cluster levels the bands use, and only those
+            for k in convolved:
+                w = max(face >> k, 1)
+                plans[k] = plan_bands(float(roughness[k] ** 2), pyramid, quality.convolution,
+                                      level_spacing(layout, w))
+
+        if jobs > 1:  # level 0 in one worker while the others and this process sum the clusters' texel chunks
             with sharing_pool(jobs, environment) as pool:
                 pending = pool.apply_async(_mirror_task, ((layout, face, mirror),)) if 0 in wanted else None
-                pyramid = ClusterPyramid.build(environment, finest, pool=pool)
+                pyramid.pool = pool
+                try:
+                    plan()
+                finally:
+                    pyramid.pool = None
                 mirror_level = pending.get() if pending is not None else None
         else:
-            pyramid = ClusterPyramid.build(environment, finest)
+            plan()
     out: list[NDArray | None] = []
     for k, r in enumerate(roughness):
         if k not in wanted:
@@ -182,9 +202,10 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
                 out.append(mirror_level if mirror_level is not None
                            else _mirror_level(environment, layout, w, d, shape, mirror))
             else:
-                value = prefilter_directions(d, float(r * r), pyramid, quality, level_spacing(layout, w), jobs)
+                value = convolve(d, float(r * r), pyramid, quality.convolution, level_spacing(layout, w), jobs,
+                                 plans[k])
                 out.append(value.reshape(*shape, 3).astype(np.float32))
         if progress is not None:
             progress(1)
-    clusters = len(pyramid.levels[0].power) if pyramid is not None else 0
+    clusters = len(pyramid.finest_built.power) if pyramid is not None and pyramid.finest_built else 0
     return Prefiltered(roughness, out, clusters)

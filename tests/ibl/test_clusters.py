@@ -296,3 +296,44 @@ def test_a_map_smaller_than_a_16_cube_is_resampled_to_one_and_a_map_that_size_is
     assert finest.power[:, :3].sum(0) == pytest.approx(power, rel=1e-3)  # resampled area-correctly (3e-4 here)
     exact = Environment("latlong", np.ones((32, 48, 3), np.float32))  # 1536 texels: clustered as they are
     assert len(convolution.ClusterPyramid.build(exact).levels[0].power) < 6 * 16 * 16
+
+
+def _same_level(a, b) -> bool:
+    return (a.face == b.face and a.directions.tobytes() == b.directions.tobytes()
+            and a.power.tobytes() == b.power.tobytes() and a.starts.tobytes() == b.starts.tobytes())
+
+
+def test_a_lazy_pyramid_builds_a_level_as_the_eager_one_from_that_face_and_only_when_asked(big_pyramid):
+    """LazyPyramid: the first level asked for (and the coarser ones merged from it) is what
+    ClusterPyramid.build from that face gives, to the byte; a finer one asked later is the eager
+    pyramid's finest; nothing finer than asked is built."""
+    env = Environment("latlong", np.random.default_rng(3).uniform(0.1, 1.0, (256, 512, 3)).astype(np.float32))
+    lazy = convolution.LazyPyramid(env)
+    assert lazy.faces == big_pyramid.faces and lazy.finest_width == big_pyramid.finest_width and not lazy.built
+    middle = big_pyramid.faces[1]
+    from_middle = convolution.ClusterPyramid.build(env, middle)
+    assert _same_level(lazy.level(middle), from_middle.levels[0])
+    assert set(lazy.built) == set(from_middle.faces)  # the asked face and every coarser one
+    assert _same_level(lazy.level(8), from_middle.level(8))
+    assert _same_level(lazy.level(big_pyramid.faces[0]), big_pyramid.levels[0])
+    assert lazy.finest_built is lazy.built[big_pyramid.faces[0]]
+
+
+@pytest.mark.parametrize("alpha", [0.005, 0.05, 0.4])
+@pytest.mark.parametrize("budget", [0.0, 1e6, 3e7, 1e9, np.inf])
+def test_a_lazy_pyramid_plans_the_bands_the_eager_one_does(big_pyramid, alpha, budget):
+    """plan_bands on a LazyPyramid picks the same cluster faces and bands as on the whole pyramid
+    (a level it skips has at least its coarser neighbour's clusters, so it would cost too much)."""
+    env = Environment("latlong", np.random.default_rng(3).uniform(0.1, 1.0, (256, 512, 3)).astype(np.float32))
+    quality = convolution.ConvolutionQuality(pair_budget=budget)
+    lazy = convolution.LazyPyramid(env)
+    eager = convolution.plan_bands(alpha, big_pyramid, quality, 2 / 64)
+    planned = convolution.plan_bands(alpha, lazy, quality, 2 / 64)
+    assert [(b.clusters.face, b.inner, b.outer, b.face) for b in planned] == \
+        [(b.clusters.face, b.inner, b.outer, b.face) for b in eager]
+    assert all(len(b.clusters.power) == len(big_pyramid.level(b.clusters.face).power) for b in planned)
+    if np.isinf(budget):
+        assert max(lazy.built) == big_pyramid.faces[0]
+    if budget == 0.0:  # no level finer than the bands use is summed
+        assert max(lazy.built) == max(b.clusters.face for b in planned)
+        assert alpha < 0.01 or max(lazy.built) < big_pyramid.faces[0]
