@@ -10,10 +10,11 @@ thread's import rather than start a second one.
 
 from __future__ import annotations
 
+import sys
 import threading
 import warnings
 
-__all__ = ["colour", "start_import", "rec709_luminance_weights"]
+__all__ = ["colour", "start_import", "importing", "rec709_luminance_weights"]
 
 # colour-science warns at import that the features of its optional dependencies (Matplotlib,
 # SciPy, NetworkX, ...) are missing; pbrtool uses none of them, so the warning only confuses.
@@ -35,10 +36,24 @@ def _import_quietly() -> None:
         pass
 
 
+_THREAD: threading.Thread | None = None
+
+
 def start_import() -> None:
-    """Begin importing colour-science on a daemon thread (returns at once)."""
+    """Begin importing colour-science on a daemon thread (returns at once; nothing if it is
+    imported or importing already)."""
+    global _THREAD
+    if "colour" in sys.modules or importing():
+        return
     warnings.filterwarnings("ignore", message=_OPTIONAL_FEATURES)
-    threading.Thread(target=_import_quietly, name="import colour-science", daemon=True).start()
+    _THREAD = threading.Thread(target=_import_quietly, name="import colour-science", daemon=True)
+    _THREAD.start()
+
+
+def importing() -> bool:
+    """Whether start_import's thread is still importing (a process forked meanwhile would inherit
+    the import lock it holds, and hang at its first import)."""
+    return _THREAD is not None and _THREAD.is_alive()
 
 
 _LUMINANCE_WEIGHTS = None

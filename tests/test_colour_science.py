@@ -22,3 +22,21 @@ def test_import_on_a_thread_gives_the_module():
 
     start_import()
     assert colour().models.eotf_inverse_sRGB(0.0) == 0.0
+
+
+@pytest.mark.slow  # a real process
+def test_start_import_starts_one_thread_and_says_while_it_imports():
+    """A second start_import while the first imports starts no other thread; importing() is true
+    until the import is done, then colour() is the imported package (a fresh interpreter)."""
+    code = (
+        "import sys, threading\n"
+        "from pbrtool.colour_science import colour, importing, start_import\n"
+        "start_import(); start_import()\n"
+        "print(sum(t.name == 'import colour-science' for t in threading.enumerate()), importing())\n"
+        "module = colour()\n"
+        "import pbrtool.colour_science as c; c._THREAD.join(5)\n"
+        "print(importing(), module is sys.modules['colour'])\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["1", "True", "False", "True"]

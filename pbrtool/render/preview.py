@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from pbrtool.colour_science import colour
+from pbrtool.colour_science import colour, importing, start_import
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment
 from pbrtool.material.derived import ShadingInputs, shading_inputs
@@ -161,9 +161,11 @@ def _parallel_tiles(scene: _Scene, tasks: list[tuple], jobs: int):
     are those of the serial loop (the same seeds, the same pixels), in any completion order."""
     global _WORKER_SCENE
     _WORKER_SCENE = scene
-    colour()  # a thread still importing colour-science would leave the children its import lock
+    if importing():
+        colour()  # a thread still importing colour-science would leave the children its import lock
     try:
         with fork_pool(jobs) as pool:
+            start_import()  # this process has nothing else to do while the workers shade (they need none)
             yield from pool.imap_unordered(_worker_task, tasks)
     finally:
         _WORKER_SCENE = None
