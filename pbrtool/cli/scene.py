@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -75,9 +76,12 @@ def plan(scene, output_format, accuracy, allow_outside, quiet):
               help="Error target for every scene (overrides the scenes' own).")
 @click.option("--allow-outside", is_flag=True,
               help="Let output folders lie outside their scene's folder (never a root, home or a folder above it).")
+@click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
+              help="Processes for each step of a scene (DFG, prefilter) [default: every core; 1 a scene with "
+                   "--workers or --scheduler]; the same bytes whatever N.")
 @quiet_option
 @json_option
-def bake(scenes, force, workers, scheduler, timeout, accuracy, allow_outside, quiet, as_json):
+def bake(scenes, force, workers, scheduler, timeout, accuracy, allow_outside, jobs, quiet, as_json):
     """Bake what each scene needs (DFG, prefiltered levels, SH) and render its previews, into the
     scene's output folder with a manifest.json; unchanged inputs are not recomputed. Folders bake
     every *.json scene in them; with --workers or --scheduler the scenes bake in parallel through
@@ -99,8 +103,10 @@ def bake(scenes, force, workers, scheduler, timeout, accuracy, allow_outside, qu
             say(f"{path}: {len(manifest['outputs'])} outputs, manifest in its output folder", silent)
 
     start = time.perf_counter()
+    if jobs is None:
+        jobs = 1 if workers > 1 or scheduler is not None else os.cpu_count() or 1
     result = bake_scenes(scenes, force=force, accuracy=accuracy, workers=workers, scheduler=scheduler, timeout=timeout,
-                         allow_outside=allow_outside,
+                         allow_outside=allow_outside, jobs=jobs,
                          log=lambda message: say(message, silent), progress=progress_factory(silent),
                          on_done=done)
     if as_json:

@@ -39,7 +39,7 @@ from pbrtool.ibl.environment import CHUNK_TEXELS, Environment, resample_to_cube
 from pbrtool.workers import shared, sharing_pool
 
 __all__ = ["ConvolutionQuality", "ClusterPyramid", "LazyPyramid", "Band", "plan_bands", "lobe_quadrature", "band_mass",
-           "band_sum", "convolve", "kernel_weights"]
+           "band_sum", "convolve", "convolve_many", "kernel_weights"]
 
 MIN_TEXELS = 6 * 16 * 16  # smaller sources are resampled (area-correctly) to a 16-face cube first
 PAIRS_PER_CHUNK = 1 << 21  # texel pairs per matrix product (8 MB of float32 weights)
@@ -605,11 +605,37 @@ def convolve(directions: NDArray, alpha: float, pyramid: ClusterPyramid | LazyPy
     bands smoother than that are evaluated on coarser cubes and read bilinearly, the same way
     whether the directions are the output's texels or any others. The denominator is the same
     sum over solid angles, so a constant map stays constant to rounding and lobes narrower than
-    a texel stay normalized, as in the reference."""
+    a texel stay normalized, as in the reference. `bands`: plan_bands' plan, if made already."""
     bands = bands if bands is not None else plan_bands(alpha, pyramid, quality, spacing)
+    return convolve_many([(directions, alpha, spacing, bands)], quality, jobs)[0]
+
+
+def convolve_many(requests: list[tuple[NDArray, float, float, list[Band]]], quality: ConvolutionQuality,
+                  jobs: int = 1) -> list[NDArray]:
+    """convolve() for each (directions, alpha, spacing, planned bands), every band of every
+    request summed at once (in one pool of workers with jobs > 1: no core waits for a level's
+    last tile, and small levels are shared too); the same values as one call each."""
+    groups = [_band_setups(directions, alpha, spacing, bands, quality)
+              for directions, alpha, spacing, bands in requests]
+    sums = iter(_sum_bands([setup for group in groups for setup in group], jobs))
+    out = []
+    for directions, _, _, bands in requests:
+        total = np.zeros((len(directions), 4))
+        for band in bands:
+            part = next(sums)
+            if band.face:
+                total += envmap.cube_lookup(part.reshape(6, band.face, band.face, 4), directions)
+            else:
+                total += part
+        out.append(total[:, :3] / np.maximum(total[:, 3:], 1e-300))
+    return out
+
+
+def _band_setups(directions: NDArray, alpha: float, spacing: float, bands: list[Band],
+                 quality: ConvolutionQuality) -> list[_BandSetup]:
     setups = []
     output_points = None
-    for band in bands:  # every band's tiles are summed at once, in one pool of workers
+    for band in bands:
         if band.face:
             grid_points = envmap.unit_cube_directions(band.face)
             grid = _tile_grid(band, 2.0 / (band.face - 1), quality.tile_factor)
@@ -618,10 +644,4 @@ def convolve(directions: NDArray, alpha: float, pyramid: ClusterPyramid | LazyPy
             output_points = _points(directions) if output_points is None else output_points
             grid = _tile_grid(band, spacing, quality.tile_factor)
             setups.append(_BandSetup.of(output_points, directions, alpha, band, grid))
-    total = np.zeros((len(directions), 4))
-    for band, sums in zip(bands, _sum_bands(setups, jobs), strict=True):
-        if band.face:
-            total += envmap.cube_lookup(sums.reshape(6, band.face, band.face, 4), directions)
-        else:
-            total += sums
-    return total[:, :3] / np.maximum(total[:, 3:], 1e-300)
+    return setups

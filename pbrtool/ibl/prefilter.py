@@ -29,6 +29,7 @@ from pbrtool.ibl.convolution import (
     ConvolutionQuality,
     LazyPyramid,
     convolve,
+    convolve_many,
     lobe_quadrature,
     plan_bands,
     source_face,
@@ -191,20 +192,25 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
                 mirror_level = pending.get() if pending is not None else None
         else:
             plan()
+    requests = {}
+    for k in convolved:
+        w = max(face >> k, 1)
+        requests[k] = (_level_directions(layout, w, mirror), float(roughness[k] ** 2), level_spacing(layout, w))
+    values = convolve_many([(d, alpha, spacing, plans[k]) for k, ((_, d), alpha, spacing) in requests.items()],
+                           quality.convolution, jobs)
+    convolved_levels = {k: value.reshape(*requests[k][0][0], 3).astype(np.float32)
+                        for k, value in zip(requests, values, strict=True)}
     out: list[NDArray | None] = []
-    for k, r in enumerate(roughness):
+    for k in range(levels):
         if k not in wanted:
             out.append(None)
+        elif k == 0:
+            if mirror_level is None:
+                shape, d = _level_directions(layout, face, mirror)
+                mirror_level = _mirror_level(environment, layout, face, d, shape, mirror)
+            out.append(mirror_level)
         else:
-            w = max(face >> k, 1)
-            shape, d = _level_directions(layout, w, mirror)
-            if k == 0:
-                out.append(mirror_level if mirror_level is not None
-                           else _mirror_level(environment, layout, w, d, shape, mirror))
-            else:
-                value = convolve(d, float(r * r), pyramid, quality.convolution, level_spacing(layout, w), jobs,
-                                 plans[k])
-                out.append(value.reshape(*shape, 3).astype(np.float32))
+            out.append(convolved_levels[k])
         if progress is not None:
             progress(1)
     clusters = len(pyramid.finest_built.power) if pyramid is not None and pyramid.finest_built else 0

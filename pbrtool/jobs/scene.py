@@ -46,7 +46,7 @@ def plan_scene(path: Path, accuracy: float | None = None, allow_outside: bool = 
 
 
 def bake_scene(loaded: LoadedScene, *, force: bool = False, log: Callable[[str], None] = lambda message: None,
-               progress: Progress | None = None) -> dict:
+               progress: Progress | None = None, jobs: int = 1) -> dict:
     """Run the plan into the output folder; return the manifest (also written as manifest.json)."""
     out = loaded.output
     try:
@@ -55,11 +55,11 @@ def bake_scene(loaded: LoadedScene, *, force: bool = False, log: Callable[[str],
         raise OutputError(f"{out}: cannot make the output folder: {error.strerror or error}"
                           + (" (a file has that name)" if out.exists() and not out.is_dir() else "")) from None
     with output_errors(), folder_lock(out):
-        return _bake_locked(loaded, out, force=force, log=log, progress=progress)
+        return _bake_locked(loaded, out, force=force, log=log, progress=progress, jobs=jobs)
 
 
 def _bake_locked(loaded: LoadedScene, out: Path, *, force: bool, log: Callable[[str], None],
-                 progress: Progress | None) -> dict:
+                 progress: Progress | None, jobs: int = 1) -> dict:
     previous = {} if force else previous_outputs(out)
     plan = loaded.plan()
     keys = step_keys(loaded, plan)
@@ -67,7 +67,7 @@ def _bake_locked(loaded: LoadedScene, out: Path, *, force: bool, log: Callable[[
     if all(is_up_to_date(step, out, previous, keys) for step in plan.steps):
         log("up to date: nothing to do")
         return read_manifest(out)
-    state = BakeState(loaded, f"pbrtool bake {loaded.path.name}", progress=progress)
+    state = BakeState(loaded, f"pbrtool bake {loaded.path.name}", progress=progress, jobs=jobs)
     entries = []
     for step in plan.steps:
         target = out / step.output
@@ -91,9 +91,10 @@ def _bake_locked(loaded: LoadedScene, out: Path, *, force: bool, log: Callable[[
 
 def bake_one(path: str, force: bool = False, accuracy: float | None = None,
              log: Callable[[str], None] = lambda message: None, progress: Progress | None = None,
-             allow_outside: bool = False) -> dict:
-    """One scene's bake from its file (a task for Dask workers too): the manifest, or SceneError."""
-    return bake_scene(_load(Path(path), accuracy, allow_outside), force=force, log=log, progress=progress)
+             allow_outside: bool = False, jobs: int = 1) -> dict:
+    """One scene's bake from its file (a task for Dask workers too): the manifest, or SceneError.
+    `jobs`: processes for each step (the same bytes whatever the count)."""
+    return bake_scene(_load(Path(path), accuracy, allow_outside), force=force, log=log, progress=progress, jobs=jobs)
 
 
 def bake_task(path: str, force: bool = False, accuracy: float | None = None, allow_outside: bool = False) -> dict:
@@ -120,12 +121,14 @@ class BatchResult:
 
 def bake_scenes(paths: Sequence[Path], *, force: bool = False, accuracy: float | None = None, workers: int = 1,
                 scheduler: str | None = None, timeout: float = DEFAULT_TIMEOUT, allow_outside: bool = False,
+                jobs: int = 1,
                 log: Callable[[str], None] = lambda message: None,
                 progress: Progress | None = None,
                 on_done: Callable[[Path, dict | None, str | None], None] | None = None) -> BatchResult:
     """Bake every scene (folders: their *.json), serially or through Dask (`workers` > 1 local
     processes, or an existing cluster at `scheduler`). A failed scene is recorded and the others
-    go on; `on_done(path, manifest, error)` is called as each finishes."""
+    go on; `on_done(path, manifest, error)` is called as each finishes. `jobs`: processes for each
+    step of a serial bake (Dask's workers bake one scene a process)."""
     files = scene_files(paths)
     result = BatchResult()
 
@@ -140,7 +143,7 @@ def bake_scenes(paths: Sequence[Path], *, force: bool = False, accuracy: float |
     if workers == 1 and scheduler is None:
         for path in files:
             try:
-                done(path, bake_one(str(path), force, accuracy, log, progress, allow_outside), None)
+                done(path, bake_one(str(path), force, accuracy, log, progress, allow_outside, jobs), None)
             except PbrtoolError as problem:
                 done(path, None, str(problem))
     else:

@@ -45,6 +45,7 @@ class BakeState:
     command: str
     values: dict = field(default_factory=dict)  # dfg, ibl, sh
     progress: Progress | None = None
+    jobs: int = 1  # processes for each step (the same bytes whatever the count)
 
     def inputs(self, *, materials: bool) -> str:
         """pbrtool:inputs of a scene output: the scene file, the environment (and the materials)."""
@@ -92,7 +93,7 @@ def _measure_prefilter(env: Environment, result, computed: set[int], expected: f
 def _dfg(step: Step, target: Path, state: BakeState) -> dict:
     p = step.parameters
     result = bake_dfg(DfgSettings(size=p["size"], cloth=p["cloth"], samples=p["samples"], output=target,
-                                  command=state.command), progress=state.progress)
+                                  command=state.command, jobs=state.jobs), progress=state.progress)
     return {"max_abs": float(result.estimated_error.max()), "measured": True}
 
 
@@ -101,7 +102,7 @@ def _prefilter(step: Step, target: Path, state: BakeState) -> dict:
     half = state.loaded.scene.half
     computed = set(p["computed"])
     settings = PrefilterSettings(size=p["face"], levels=p["levels"], quality=p["quality"], computed=computed,
-                                 half=half, clamp=half, output=target, command=state.command)
+                                 half=half, clamp=half, output=target, command=state.command, jobs=state.jobs)
     result = prefilter_environment(state.environment, settings, state.loaded.scene.environment.path, sh=state.sh,
                                    progress=state.progress, inputs=state.inputs(materials=False))
     return _measure_prefilter(state.environment, result, computed, step.expected_error)

@@ -204,6 +204,25 @@ def test_parallel_bake_through_dask_matches_serial(tmp_path, monkeypatch):
             assert one == two, (name, file)
 
 
+def test_a_bake_on_one_or_two_processes_writes_the_same_bytes(tmp_path, monkeypatch):
+    """--jobs 1 and --jobs 2 (each step's pieces on forked workers, every band however few its
+    tiles): the same files, to the byte."""
+    from pbrtool.ibl import convolution
+
+    monkeypatch.setattr(convolution, "PARALLEL_MIN_TILES", 1)
+    for jobs in ("1", "2"):
+        base = tmp_path / jobs
+        base.mkdir()
+        (base / "a.json").write_text(json.dumps({
+            "environment": {"path": "sky"}, "quality": "draft", "camera": {"size": 16}, "output": "out",
+            "materials": [{"baseColor": [0.5, 0.5, 0.5], "roughness": 0.4}, {"shadingModel": "cloth",
+                                                                           "baseColor": [0.4, 0.2, 0.2]}]}))
+        result = CliRunner().invoke(main, ["bake", str(base / "a.json"), "--jobs", jobs, "-q"])
+        assert result.exit_code == 0, result.output
+    for file in ("dfg.exr", "environment_ibl.exr", "environment_sh.json", "preview.exr", "preview.png"):
+        assert (tmp_path / "1" / "out" / file).read_bytes() == (tmp_path / "2" / "out" / file).read_bytes(), file
+
+
 def test_accuracy_flag_changes_the_plan(scene):
     coarse = json.loads(CliRunner().invoke(main, ["plan", "--format", "json", "--accuracy", "5e-3", str(scene)]).output)
     fine = json.loads(CliRunner().invoke(main, ["plan", "--format", "json", "--accuracy", "1e-4", str(scene)]).output)
