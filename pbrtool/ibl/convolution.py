@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import CHUNK_TEXELS, Environment, resample_to_cube
+from pbrtool.ibl.quadrature import gauss_legendre
 from pbrtool.workers import shared, sharing_pool
 
 __all__ = ["ConvolutionQuality", "ClusterPyramid", "LazyPyramid", "Band", "plan_bands", "lobe_quadrature", "band_mass",
@@ -324,7 +325,7 @@ class Band:
 
 @functools.cache
 def _gauss_legendre(nodes: int) -> tuple[NDArray, NDArray]:
-    return np.polynomial.legendre.leggauss(nodes)
+    return gauss_legendre(nodes)
 
 
 def lobe_quadrature(alpha: float, nodes: int = 256) -> tuple[NDArray, NDArray]:

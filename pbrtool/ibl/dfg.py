@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pbrtool.ibl.quadrature import gauss_legendre
 from pbrtool.shading.brdf import ALPHA_MIN, d_charlie, v_neubelt, v_smith_ggx_correlated
 from pbrtool.shading.sampling import hammersley
 
@@ -70,7 +71,7 @@ def default_samples(method: str, cloth: bool) -> int:
         return GOAL_SAMPLES["quadrature+cloth" if cloth else "quadrature"]
     return GOAL_SAMPLES["mc"]
 NOV_MIN = 1e-7  # NoV = 0 is evaluated here: the integrals are continuous there
-_CHUNK_ELEMENTS = 1 << 21  # evaluation points held at once (bounds memory to ~ hundreds of MB)
+_CHUNK_ELEMENTS = 1 << 19  # evaluation points held at once: 4 MB arrays, which stay in the caches
 
 
 def nodes_for_samples(samples: int) -> tuple[int, int, int, int]:
@@ -155,7 +156,7 @@ def _phi_max(n_dot_v, sin_v, theta_h):
 
 
 def _gauss_legendre(count: int) -> tuple[NDArray, NDArray]:
-    x, w = np.polynomial.legendre.leggauss(count)
+    x, w = gauss_legendre(count)
     return 0.5 * (x + 1.0), 0.5 * w
 
 
