@@ -58,18 +58,18 @@ def spy_on_environment(monkeypatch) -> dict:
     from pbrtool.ibl.environment import Environment
 
     seen = {"lookups": [], "texels": 0}
-    lookup, texels = Environment.lookup, Environment.texels
+    lookup, row_chunks = Environment.lookup, Environment.row_chunks
 
     def spied_lookup(self, directions):
         seen["lookups"].append(np.array(directions))
         return lookup(self, directions)
 
-    def spied_texels(self, *args, **kwargs):
+    def spied_row_chunks(self, *args, **kwargs):  # every walk over the texels splits them first
         seen["texels"] += 1
-        return texels(self, *args, **kwargs)
+        return row_chunks(self, *args, **kwargs)
 
     monkeypatch.setattr(Environment, "lookup", spied_lookup)
-    monkeypatch.setattr(Environment, "texels", spied_texels)
+    monkeypatch.setattr(Environment, "row_chunks", spied_row_chunks)
     return seen
 
 

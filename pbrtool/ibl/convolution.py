@@ -130,18 +130,19 @@ def _finest_part(environment: Environment, face: int, rows: slice) -> tuple[NDAr
     `rows` of the environment fall in (every texel has a solid angle > 0, so these are the
     non-empty ones)."""
     directions, omega, radiance = environment.texels_in(rows)
-    radiance = radiance.astype(np.float64)
-    brightness = np.maximum(radiance.max(axis=1), 0.0) * omega + 1e-30 * omega
-    weighted = np.concatenate([radiance * omega[:, None], omega[:, None]], axis=1)
+    channels = radiance.T.astype(np.float64)  # [3, n]: contiguous channels, for bincount's weights
+    peak = np.maximum(np.maximum(channels[0], channels[1]), channels[2])
+    brightness = np.maximum(peak, 0.0) * omega + 1e-30 * omega
     cell = _cells(directions, face)
     grid_cells = 6 * face * face
     if grid_cells > DENSE_CELLS:
+        weighted = np.concatenate([(channels * omega).T, omega[:, None]], axis=1)
         return _merge(cell, directions * brightness[:, None], weighted)
-    solid = np.bincount(cell, weights=weighted[:, 3], minlength=grid_cells)
+    solid = np.bincount(cell, weights=omega, minlength=grid_cells)
     used = np.flatnonzero(solid > 0)
     moment = np.stack([np.bincount(cell, weights=directions[:, k] * brightness, minlength=grid_cells)[used]
                        for k in range(3)], axis=1)
-    power = np.stack([np.bincount(cell, weights=weighted[:, k], minlength=grid_cells)[used] for k in range(3)]
+    power = np.stack([np.bincount(cell, weights=channel * omega, minlength=grid_cells)[used] for channel in channels]
                      + [solid[used]], axis=1)
     return used, moment, power
 

@@ -18,9 +18,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.environment import CHUNK_TEXELS, Environment
 
-__all__ = ["face_directions", "texel_index", "area_average", "lookup", "MIRROR_X"]
+__all__ = ["face_directions", "texel_index", "area_average", "area_chunks", "area_part", "sums_texels", "lookup",
+           "MIRROR_X"]
 
 MIRROR_X = np.array([-1.0, 1.0, 1.0])
 
@@ -40,19 +41,30 @@ def face_directions(size: int, mirror: bool = True) -> NDArray:
     return d if mirror else d * MIRROR_X
 
 
+# per face (+X, -X, +Y, -Y, +Z, -Z): the components and signs of s and t (the table above)
+_S_AXIS, _S_SIGN = np.array([2, 2, 0, 0, 0, 0]), np.array([-1.0, 1.0, 1.0, 1.0, 1.0, -1.0])
+_T_AXIS, _T_SIGN = np.array([1, 1, 2, 2, 1, 1]), np.array([-1.0, -1.0, 1.0, -1.0, -1.0, -1.0])
+
+
 def _face_coordinates(directions: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-    """Face index and (s, t) in [-1, 1] of directions (OpenGL's major-axis selection)."""
+    """Face index and (s, t) in [-1, 1] of directions (OpenGL's major-axis selection; ties go to
+    x, then y)."""
     d = np.asarray(directions, np.float64)
-    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    shape = d.shape[:-1]
+    d = d.reshape(-1, 3)
+    x, y, z = d[:, 0], d[:, 1], d[:, 2]
     ax, ay, az = np.abs(x), np.abs(y), np.abs(z)
     use_x = (ax >= ay) & (ax >= az)
     use_y = ~use_x & (ay >= az)
-    major = np.where(use_x, ax, np.where(use_y, ay, az))
+    axis = np.where(use_x, 0, np.where(use_y, 1, 2))
+    rows = np.arange(len(d))
+    major_value = d[rows, axis]
+    face = 2 * axis + (major_value <= 0)  # +axis when positive (the even faces), -axis otherwise
+    major = np.abs(major_value)
     major = np.where(major > 0.0, major, 1.0)
-    face = np.where(use_x, np.where(x > 0, 0, 1), np.where(use_y, np.where(y > 0, 2, 3), np.where(z > 0, 4, 5)))
-    sc = np.select([face == 0, face == 1, face == 2, face == 3, face == 4], [-z, z, x, x, x], -x)
-    tc = np.select([face == 0, face == 1, face == 2, face == 3, face == 4], [-y, -y, z, -z, -y], -y)
-    return face, sc / major, tc / major
+    sc = _S_SIGN[face] * d[rows, _S_AXIS[face]] / major
+    tc = _T_SIGN[face] * d[rows, _T_AXIS[face]] / major
+    return face.reshape(shape), sc.reshape(shape), tc.reshape(shape)
 
 
 def texel_index(directions: NDArray, size: int, mirror: bool = True) -> NDArray:
@@ -64,21 +76,47 @@ def texel_index(directions: NDArray, size: int, mirror: bool = True) -> NDArray:
     return (face * size + j) * size + i
 
 
-def area_average(environment: Environment, size: int, mirror: bool = True, samples: int | None = None) -> NDArray:
+def sums_texels(environment: Environment, size: int) -> bool:
+    """Whether area_average sums the source's texels into the cells (the source is at least twice as
+    fine), rather than supersampling lookups."""
+    return 4.0 * np.pi / environment.texel_count * 4.0 <= 4.0 * np.pi / (6 * size * size)
+
+
+def area_chunks(environment: Environment, size: int) -> list[slice]:
+    """The texel rows area_average sums at a time: about a texel a cell, at least 2^18 texels (the
+    same chunks whoever sums them, so the same sums)."""
+    return environment.row_chunks(min(max(6 * size * size, 1 << 18), CHUNK_TEXELS))
+
+
+def area_part(environment: Environment, size: int, mirror: bool, rows: slice) -> tuple[NDArray, NDArray, NDArray]:
+    """(cells, solid angle, radiance x solid angle [n, C]) of the cells that texel rows `rows` fall in."""
+    directions, omega, radiance = environment.texels_in(rows)
+    cells = 6 * size * size
+    index = texel_index(directions, size, mirror)
+    weight = np.bincount(index, weights=omega, minlength=cells)
+    used = np.flatnonzero(weight > 0)
+    power = np.stack([np.bincount(index, weights=omega * radiance[:, c], minlength=cells)[used]
+                      for c in range(radiance.shape[1])], axis=1)
+    return used, weight[used], power
+
+
+def area_average(environment: Environment, size: int, mirror: bool = True, samples: int | None = None,
+                 parts=None) -> NDArray:
     """Faces [6, S, S, 3] (float32) whose texels are the environment's mean over their cells:
     source texels summed into cells, weighted by solid angle, where the source is at least twice
-    as fine; supersampled lookups elsewhere, samples^2 per texel (default: 2 x 2 to 4 x 4, about
-    1.5 lookups across each source texel, as resample_to_cube)."""
+    as fine (sums_texels; `parts`: area_part of each of area_chunks, in order, if computed
+    elsewhere); supersampled lookups elsewhere, samples^2 per texel (default: 2 x 2 to 4 x 4,
+    about 1.5 lookups across each source texel, as resample_to_cube)."""
     channels = environment.image.shape[-1]
     cells = 6 * size * size
-    if 4.0 * np.pi / environment.texel_count * 4.0 <= 4.0 * np.pi / cells:
+    if sums_texels(environment, size):
+        if parts is None:
+            parts = (area_part(environment, size, mirror, rows) for rows in area_chunks(environment, size))
         accumulator = np.zeros((cells, channels))
         weight = np.zeros(cells)
-        for directions, omega, radiance in environment.texels():
-            index = texel_index(directions, size, mirror)
-            weight += np.bincount(index, weights=omega, minlength=cells)
-            for c in range(channels):
-                accumulator[:, c] += np.bincount(index, weights=omega * radiance[:, c], minlength=cells)
+        for used, part_weight, part_power in parts:  # in row order: the same sums whoever made the parts
+            weight[used] += part_weight
+            accumulator[used] += part_power
         empty = weight <= 0.0
         out = accumulator / np.where(empty, 1.0, weight)[:, None]
         if empty.any():

@@ -35,7 +35,7 @@ from pbrtool.ibl.convolution import (
     source_face,
 )
 from pbrtool.ibl.environment import Environment, resample_to_cube
-from pbrtool.ibl.gpu_cube import area_average, face_directions
+from pbrtool.ibl.gpu_cube import area_average, area_chunks, area_part, face_directions, sums_texels
 from pbrtool.ibl.levels import levels_read, lod_for  # noqa: F401  (re-exported)
 from pbrtool.shading.brdf import d_ggx
 from pbrtool.workers import shared, sharing_pool
@@ -137,6 +137,12 @@ def _mirror_level(environment: Environment, layout: str, w: int, d: NDArray, sha
     return envmap.cube_lookup(resample_to_cube(environment, w), d).reshape(*shape, 3).astype(np.float32)
 
 
+def _area_task(arguments: tuple[int, bool, slice]):
+    """area_part of a chunk of texel rows, in a worker of a sharing_pool forked with the environment."""
+    size, mirror, rows = arguments
+    return area_part(shared(), size, mirror, rows)
+
+
 def _mirror_task(arguments: tuple[str, int, bool]) -> NDArray:
     """Level 0 of face `face`, in a worker of a sharing_pool forked with the environment."""
     layout, face, mirror = arguments
@@ -183,13 +189,20 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
 
         if jobs > 1:  # level 0 in one worker while the others and this process sum the clusters' texel chunks
             with sharing_pool(jobs, environment) as pool:
-                pending = pool.apply_async(_mirror_task, ((layout, face, mirror),)) if 0 in wanted else None
+                pending, parts = None, None
+                if 0 in wanted and layout == "gpu" and sums_texels(environment, face):  # level 0 in pieces too
+                    parts = pool.imap(_area_task, [(face, mirror, rows) for rows in area_chunks(environment, face)])
+                elif 0 in wanted:
+                    pending = pool.apply_async(_mirror_task, ((layout, face, mirror),))
                 pyramid.pool = pool
                 try:
                     plan()
                 finally:
                     pyramid.pool = None
-                mirror_level = pending.get() if pending is not None else None
+                if parts is not None:
+                    mirror_level = area_average(environment, face, mirror, parts=parts)
+                elif pending is not None:
+                    mirror_level = pending.get()
         else:
             plan()
     requests = {}

@@ -145,6 +145,10 @@ def _read_pixels(path: Path, memory_limit: int, ldr: bool = False) -> tuple[str,
 def _check_pixels(path: Path, image: np.ndarray, sanitize: bool, result: EnvironmentFile) -> None:
     """Compression-noise negatives clamped; NaN, infinity and deeper negatives an error, or with
     `sanitize` set to 0 and counted (see the module docstring)."""
+    # the common case in two passes without temporaries: finite float32 values cannot overflow a
+    # float64 sum, so the sum is finite exactly when every value is
+    if np.isfinite(np.sum(image, dtype=np.float64)) and (image.size == 0 or image.min() >= 0):
+        return
     bad = ~np.isfinite(image).all(axis=-1)
     negative = ~bad & (image < 0).any(axis=-1)
     if not (bad.any() or negative.any()):
