@@ -1,20 +1,22 @@
-"""pbrtool beside its peers, in one run: Filament's cmgen (Debian's libfilament-tools) and Mitsuba 3
-where they are installed, each job's commands alternating, the minimum wall time of `--repeat` runs,
-and the ratio pbrtool / peer (issue 17's table). Start-up targets have no peer: their target is
-printed instead.
+"""pbrtool beside its peers, in one run: Filament's cmgen (Debian's libfilament-tools) where it is
+installed, each job's commands alternating, the minimum of `--repeat` runs (wall time, CPU time
+and peak memory of the whole process tree), and issue 17's ratios: pbrtool / cmgen; pbrtool on
+one core / on every core (the 2-core speed-ups); start-up times against their targets; how the
+prefilter's cost grows with its output and its input. Mitsuba's reference-render comparison is
+benchmarks/reference_noise.py.
 
     python benchmarks/peers.py                # every job, 3 runs each
     python benchmarks/peers.py --repeat 5 --only sh,dfg
 
-Inputs: OpenEXR's captured KernerEnvLatLong (tests/data) resampled by OpenImageIO to 2048x1024
-and 512x256 in a temporary folder. Times are whole processes, as users run them, from a shell.
+Inputs: OpenEXR's captured KernerEnvLatLong (tests/data) resampled by OpenImageIO to 8192x4096,
+4096x2048, 2048x1024 and 512x256 in a temporary folder. Times are whole processes, as users run
+them, from a shell.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import resource
 import shutil
 import subprocess
 import sys
@@ -22,6 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import OpenImageIO as oiio
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,17 +43,18 @@ def resampled(folder: Path, width: int) -> Path:
     return target
 
 
-def timed(command: list[str], cwd: Path) -> tuple[float, float]:
-    """(wall, CPU) seconds of one run of `command` (CPU: user + system of the child)."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    start = time.perf_counter()
-    result = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
-    wall = time.perf_counter() - start
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if result.returncode != 0:
-        raise SystemExit(f"failed: {' '.join(command)}\n{result.stderr[-2000:]}")
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu
+def timed(command: list[str], cwd: Path) -> tuple[float, float, float]:
+    """(wall s, CPU s, peak MiB) of one run of `command`: CPU is user + system of the process and
+    the workers it waited for, the peak the largest resident size among them."""
+    with tempfile.TemporaryFile() as errors:
+        start = time.perf_counter()
+        process = subprocess.Popen(command, cwd=cwd, stdout=subprocess.DEVNULL, stderr=errors)
+        _, status, usage = os.wait4(process.pid, 0)
+        wall = time.perf_counter() - start
+        if status != 0:
+            errors.seek(0)
+            raise SystemExit(f"failed: {' '.join(command)}\n{errors.read().decode()[-2000:]}")
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
 
 
 def cmgen_version() -> str:
@@ -61,14 +65,17 @@ def cmgen_version() -> str:
     return result.stdout.strip() or "unknown version"
 
 
-def jobs(folder: Path, big: Path, small: Path) -> list[dict]:
-    """Each job: its pbrtool command, its peer's (or None), and a target ratio or time."""
+def jobs(folder: Path, maps: dict[int, Path]) -> list[dict]:
+    """Each job: its pbrtool command, its peer's (or None), and a goal (ratio, speed-up or time)."""
     p = [PBRTOOL]
+    big, small, huge = maps[2048], maps[512], maps[8192]
+    sphere = ["preview", str(ROOT / "materials" / "gold.json"), "--env", str(KERNER), "--mode", "reference",
+              "--spp", "64", "--size", "256", "--no-png", "--no-labels", "-q", "-o", "sphere.exr"]
     return [
         {"key": "dfg", "name": "DFG 128x128 multiscatter, end to end",
          "pbrtool": p + ["bake-dfg", "--size", "128", "-q", "-o", "dfg.exr"],
          "peer": [CMGEN, "-q", "--ibl-dfg=dfg_cmgen.exr", "--ibl-dfg-multiscatter", "--size=128"], "goal": 2.0},
-        {"key": "sh", "name": f"SH 3 bands of {big.stem.split('_')[1]}x1024 (prefilter --sh-only)",
+        {"key": "sh", "name": "SH 3 bands of 2048x1024 (prefilter --sh-only)",
          "pbrtool": p + ["prefilter", str(big), "--sh-only", "--sh", "sh.json", "-q"],
          "peer": [CMGEN, "-q", "--sh=3", "--sh-output=sh.txt", str(big)], "goal": 1.5},
         {"key": "prefilter", "name": "prefilter 2048x1024 -> 256 faces, 5 levels (KTX)",
@@ -77,47 +84,91 @@ def jobs(folder: Path, big: Path, small: Path) -> list[dict]:
         {"key": "prefilter-small", "name": "prefilter 512x256 -> 256 faces, 5 levels (KTX)",
          "pbrtool": p + ["prefilter", str(small), "--format", "ktx", "--size", "256", "-q", "-o", "ours_small"],
          "peer": [CMGEN, "-q", "-f", "ktx", "--size=256", "-x", "theirs_small", str(small)], "goal": 1.0},
+        {"key": "prefilter-8k", "name": "prefilter 8192x4096 -> 256 faces (CPU time)", "cpu": True,
+         "pbrtool": p + ["prefilter", str(huge), "--format", "ktx", "--size", "256", "-q", "-o", "ours_huge"],
+         "peer": [CMGEN, "-q", "-f", "ktx", "--size=256", "-x", "theirs_huge", str(huge)], "goal": 1.0},
+        {"key": "speedup-prefilter", "name": "prefilter 2048x1024 -> 256 faces, --jobs 1 / --jobs 2",
+         "pbrtool": p + ["prefilter", str(big), "--format", "ktx", "--size", "256", "-q", "-o", "ours_jobs"],
+         "speedup": 1.7},
+        {"key": "speedup-reference", "name": "reference sphere (gold, KernerEnv, 256 px, 64 spp), --jobs 1 / 2",
+         "pbrtool": p + sphere, "speedup": 1.7},
         {"key": "help", "name": "pbrtool --help", "pbrtool": p + ["--help"], "peer": None, "target": 0.15},
         {"key": "lint", "name": "pbrtool lint one.json", "pbrtool": p + ["lint", str(ROOT / "materials" / "gold.json")],
          "peer": None, "target": 0.2},
     ]
 
 
+def _best(runs: list[tuple[float, float, float]]) -> tuple[float, float, float]:
+    return min(r[0] for r in runs), min(r[1] for r in runs), min(r[2] for r in runs)
+
+
+def _row(job: dict, folder: Path, repeat: int) -> str:
+    if "speedup" in job:
+        runs = {1: [], 2: []}
+        for _ in range(repeat):  # alternating
+            for count in runs:
+                runs[count].append(timed(job["pbrtool"] + ["--jobs", str(count)], folder))
+        (one, one_cpu, _), (two, two_cpu, _) = _best(runs[1]), _best(runs[2])
+        speedup = one / two
+        return (f"| {job['name']} | - | {one:.2f} s / {two:.2f} s ({one_cpu:.2f} / {two_cpu:.2f} s CPU) | "
+                f"{speedup:.2f}x | >= {job['speedup']}x: {'met' if speedup >= job['speedup'] else 'not met'} |")
+    runs = {"pbrtool": [], "peer": []}
+    for _ in range(repeat):  # alternating, so that both see the same machine
+        if job["peer"] is not None and CMGEN is not None:
+            runs["peer"].append(timed(job["peer"], folder))
+        runs["pbrtool"].append(timed(job["pbrtool"], folder))
+    ours, ours_cpu, ours_peak = _best(runs["pbrtool"])
+    if runs["peer"]:
+        theirs, theirs_cpu, theirs_peak = _best(runs["peer"])
+        ratio = ours_cpu / theirs_cpu if job.get("cpu") else ours / theirs
+        verdict = "met" if ratio <= job["goal"] else "not met"
+        return (f"| {job['name']} | cmgen {theirs:.2f} s ({theirs_cpu:.2f} s CPU, {theirs_peak:.0f} MiB) | "
+                f"{ours:.2f} s ({ours_cpu:.2f} s CPU, {ours_peak:.0f} MiB) | {ratio:.2f}x | "
+                f"<= {job['goal']}x: {verdict} |")
+    if job["peer"] is not None:
+        return f"| {job['name']} | cmgen absent: skipped | {ours:.2f} s | - | - |"
+    return (f"| {job['name']} | - | {ours:.2f} s | - | <= {job['target']} s: "
+            f"{'met' if ours <= job['target'] else 'not met'} |")
+
+
+def _scaling(folder: Path, maps: dict[int, Path], repeat: int) -> list[str]:
+    """CPU time's growth exponents: in output texels (faces 128, 256, 512 from 2048x1024) and in
+    input pixels (2048, 4096, 8192 wide into 256 faces); 1 is linear."""
+    def cpu(source: Path, size: int) -> float:
+        command = [PBRTOOL, "prefilter", str(source), "--format", "ktx", "--size", str(size), "-q", "-o", "scaling"]
+        return min(timed(command, folder)[1] for _ in range(repeat))
+
+    lines = []
+    for label, points in (("output faces 128 -> 256 -> 512 (from 2048x1024)",
+                           [(6 * f * f, cpu(maps[2048], f)) for f in (128, 256, 512)]),
+                          ("input 2048 -> 4096 -> 8192 wide (256 faces)",
+                           [(w * w // 2, cpu(maps[w], 256)) for w in (2048, 4096, 8192)])):
+        (x0, y0), (x1, y1), (x2, y2) = points
+        first, second = np.log(y1 / y0) / np.log(x1 / x0), np.log(y2 / y1) / np.log(x2 / x1)
+        times = " / ".join(f"{y:.2f}" for _, y in points)
+        lines.append(f"| {label} | {times} s CPU | exponents {first:.2f}, {second:.2f} | <= 1 |")
+    return lines
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--only", default="", help="comma-separated job keys (dfg, sh, prefilter, ...)")
+    parser.add_argument("--only", default="", help="comma-separated job keys (dfg, sh, prefilter, scaling, ...)")
     args = parser.parse_args()
     wanted = {k for k in args.only.split(",") if k}
     with tempfile.TemporaryDirectory(prefix="pbrtool-peers-") as name:
         folder = Path(name)
-        big, small = resampled(folder, 2048), resampled(folder, 512)
-        print(f"{os.cpu_count()} cores; cmgen {cmgen_version()}; Mitsuba 3: not measured here "
-              f"(its reference-render comparison is benchmarks/reference_noise.py); minimum of {args.repeat} runs\n")
+        maps = {width: resampled(folder, width) for width in (512, 2048, 4096, 8192)}
+        print(f"{os.cpu_count()} cores; cmgen {cmgen_version()}; minimum of {args.repeat} runs\n")
         print("| job | peer | pbrtool | ratio | goal |")
         print("|---|---|---|---|---|")
-        for job in jobs(folder, big, small):
-            if wanted and job["key"] not in wanted:
-                continue
-            runs = {"pbrtool": [], "peer": []}
-            for _ in range(args.repeat):  # alternating, so that both see the same machine
-                if job["peer"] is not None and CMGEN is not None:
-                    runs["peer"].append(timed(job["peer"], folder))
-                runs["pbrtool"].append(timed(job["pbrtool"], folder))
-            ours = min(w for w, _ in runs["pbrtool"])
-            ours_cpu = min(c for _, c in runs["pbrtool"])
-            if runs["peer"]:
-                theirs = min(w for w, _ in runs["peer"])
-                theirs_cpu = min(c for _, c in runs["peer"])
-                ratio = ours / theirs
-                verdict = "met" if ratio <= job["goal"] else "not met"
-                print(f"| {job['name']} | cmgen {theirs:.2f} s ({theirs_cpu:.2f} s CPU) | {ours:.2f} s "
-                      f"({ours_cpu:.2f} s CPU) | {ratio:.2f}x | <= {job['goal']}x: {verdict} |")
-            elif job["peer"] is not None:
-                print(f"| {job['name']} | cmgen absent: skipped | {ours:.2f} s | - | - |")
-            else:
-                print(f"| {job['name']} | - | {ours:.2f} s | - | <= {job['target']} s: "
-                      f"{'met' if ours <= job['target'] else 'not met'} |")
+        for job in jobs(folder, maps):
+            if not wanted or job["key"] in wanted:
+                print(_row(job, folder, args.repeat), flush=True)
+        if not wanted or "scaling" in wanted:
+            print("\n| prefilter cost | CPU | growth | goal |\n|---|---|---|---|")
+            for line in _scaling(folder, maps, args.repeat):
+                print(line, flush=True)
     return 0
 
 

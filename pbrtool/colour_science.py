@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 import threading
+import types
 import warnings
 
 __all__ = ["colour", "start_import", "importing", "rec709_luminance_weights"]
@@ -21,11 +22,29 @@ __all__ = ["colour", "start_import", "importing", "rec709_luminance_weights"]
 _OPTIONAL_FEATURES = r'"\w+" related API features are not available'
 
 
+# colour-science imports SciPy and Matplotlib when they are installed (SciPy comes with pbrtool's
+# test extra), for interpolators and plots that pbrtool never calls: 1.75 s of a preview's start
+# instead of 0.64 s. They are hidden from its import (only if not imported already); the
+# conversions pbrtool makes give the same bits either way (tests/test_colour_science.py).
+_NOT_FOR_PBRTOOL = ("scipy", "matplotlib")
+
+
 def colour():
     """The colour-science package."""
-    warnings.filterwarnings("ignore", message=_OPTIONAL_FEATURES)
-    import colour as module
+    if "colour" in sys.modules:
+        import colour as module
 
+        return module
+    warnings.filterwarnings("ignore", message=_OPTIONAL_FEATURES)
+    hidden = [name for name in _NOT_FOR_PBRTOOL if name not in sys.modules]
+    for name in hidden:
+        sys.modules[name] = None  # an import of it raises ImportError, as if it were absent
+    try:
+        import colour as module
+    finally:  # the placeholders go, and the stand-ins colour-science puts in their place
+        for key in [key for key in sys.modules if key.split(".")[0] in hidden]:
+            if not isinstance(sys.modules[key], types.ModuleType):
+                del sys.modules[key]
     return module
 
 

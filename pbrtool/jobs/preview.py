@@ -257,10 +257,9 @@ def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int
                   progress: Progress | None, textured: dict | None = None,
                   ) -> tuple[dict[str, PreviewImage], int, np.ndarray, Sun | None]:
     # colour-science (material colors, PNG) imports on a thread meanwhile: this first part
-    # (files, prefiltering, DFG rows) converts no color. A reference render on workers starts it
-    # once they are forked instead (render_preview), so that none of them waits for it.
-    if options.jobs <= 1 or (options.mode != "reference" and not options.compare):
-        start_import()
+    # (files, prefiltering, DFG rows) converts no color. (Material colors are converted before
+    # rendering, so a reference render on workers could not fork them before it anyway.)
+    start_import()
     textured = textured or {}
     # the prefiltered levels every roughness of the textures reads, too
     planned = spheres + [material.with_changes(roughness=r) for material, textures in textured.values()

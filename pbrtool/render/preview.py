@@ -165,7 +165,7 @@ def _parallel_tiles(scene: _Scene, tasks: list[tuple], jobs: int):
         colour()  # a thread still importing colour-science would leave the children its import lock
     try:
         with fork_pool(jobs) as pool:
-            start_import()  # this process has nothing else to do while the workers shade (they need none)
+            start_import()  # if it is not imported yet, this process has nothing else to do meanwhile
             yield from pool.imap_unordered(_worker_task, tasks)
     finally:
         _WORKER_SCENE = None
