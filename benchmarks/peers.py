@@ -25,7 +25,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import OpenImageIO as oiio
 
 ROOT = Path(__file__).resolve().parents[1]
 KERNER = ROOT / "tests" / "data" / "openexr-images" / "KernerEnvLatLong.exr"
@@ -33,13 +32,23 @@ PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
 CMGEN = shutil.which("cmgen")
 
 
+RESAMPLE = """
+import sys
+import OpenImageIO as oiio
+source = oiio.ImageBuf(sys.argv[1])
+width = int(sys.argv[3])
+out = oiio.ImageBufAlgo.resize(source, roi=oiio.ROI(0, width, 0, width // 2, 0, 1, 0, 3))
+out.set_write_format(oiio.FLOAT)
+sys.exit(0 if out.write(sys.argv[2]) else oiio.geterror())
+"""
+
+
 def resampled(folder: Path, width: int) -> Path:
+    """KernerEnvLatLong resized by OpenImageIO, in a process of its own: this one stays small, so
+    that the peak memory of the processes it starts is theirs (a forked child starts with its
+    parent's resident size)."""
     target = folder / f"kerner_{width}.exr"
-    source = oiio.ImageBuf(str(KERNER))
-    out = oiio.ImageBufAlgo.resize(source, roi=oiio.ROI(0, width, 0, width // 2, 0, 1, 0, 3))
-    out.set_write_format(oiio.FLOAT)
-    if not out.write(str(target)):
-        raise SystemExit(f"cannot write {target}: {oiio.geterror()}")
+    subprocess.run([sys.executable, "-c", RESAMPLE, str(KERNER), str(target), str(width)], check=True)
     return target
 
 

@@ -137,6 +137,11 @@ def _mirror_level(environment: Environment, layout: str, w: int, d: NDArray, sha
     return envmap.cube_lookup(resample_to_cube(environment, w), d).reshape(*shape, 3).astype(np.float32)
 
 
+# maps with more texels have them summed in pieces by the workers; below it, moving the pieces'
+# sums between processes costs what sharing the work gains (measured on 2048 x 1024: no faster)
+PARALLEL_TEXELS = 1 << 22
+
+
 def _area_task(arguments: tuple[int, bool, slice]):
     """area_part of a chunk of texel rows, in a worker of a sharing_pool forked with the environment."""
     size, mirror, rows = arguments
@@ -190,11 +195,12 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
         if jobs > 1:  # level 0 in one worker while the others and this process sum the clusters' texel chunks
             with sharing_pool(jobs, environment) as pool:
                 pending, parts = None, None
-                if 0 in wanted and layout == "gpu" and sums_texels(environment, face):  # level 0 in pieces too
+                many = environment.texel_count > PARALLEL_TEXELS
+                if 0 in wanted and many and layout == "gpu" and sums_texels(environment, face):  # in pieces too
                     parts = pool.imap(_area_task, [(face, mirror, rows) for rows in area_chunks(environment, face)])
                 elif 0 in wanted:
                     pending = pool.apply_async(_mirror_task, ((layout, face, mirror),))
-                pyramid.pool = pool
+                pyramid.pool = pool if many else None  # fewer texels: this process sums them meanwhile
                 try:
                     plan()
                 finally:

@@ -253,9 +253,10 @@ def test_one_or_two_workers_prefilter_the_same_bytes(monkeypatch, chunk_rows):
     finest clusters' texel chunks summed by them and level 0 computed by one of them, or everything
     in this process: the same levels to the byte, on a captured map (KernerEnvLatLong)."""
     environment, _ = read_source(DATA / "KernerEnvLatLong.exr")
-    if chunk_rows:
+    if chunk_rows:  # and the texels summed in pieces by the workers, as for a large map
         texels_in_chunks(monkeypatch, environment.image.shape[1] * chunk_rows)
         assert len(environment.row_chunks()) > 2
+        monkeypatch.setattr(prefilter, "PARALLEL_TEXELS", 0)
     monkeypatch.setattr(convolution, "PARALLEL_MIN_TILES", 1)
     one = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=1)
     two = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=2)
