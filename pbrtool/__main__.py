@@ -1,3 +1,3 @@
-from pbrtool.cli.main import main
+from pbrtool.cli.main import run
 
-main()
+run()

@@ -4,6 +4,7 @@ NumPy, OpenImageIO or colour-science. pbrtool's own errors become exit codes her
 
 from __future__ import annotations
 
+import atexit
 import errno
 import importlib
 import os
@@ -145,3 +146,26 @@ def main() -> None:
       pbrtool show materials/gold.json
       pbrtool bake-dfg -o dfg.exr
     """
+
+
+def run() -> None:
+    """The `pbrtool` console script: main(), then the exit without Python's teardown of every
+    loaded module, which took 20-50 ms of each command (a third of `pbrtool lint one.json`).
+    Every output is written and closed by then; the standard streams are flushed and the exit
+    handlers (multiprocessing's, tempfile's) run as at a normal exit."""
+    code = 0
+    try:
+        main()
+    except SystemExit as done:  # click's standalone mode always ends here
+        if isinstance(done.code, int):
+            code = done.code
+        elif done.code is not None:
+            print(done.code, file=sys.stderr)
+            code = 1
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (BrokenPipeError, OSError, ValueError):  # a reader that left, a closed stream
+            code = code or 1
+    atexit._run_exitfuncs()
+    os._exit(code)

@@ -19,7 +19,6 @@ from pbrtool.ibl.dfg import (
     reference_at,
     to_layout,
 )
-from pbrtool.io.dfg_files import write_dfg_cmgen, write_dfg_exr, write_dfg_glsl, write_dfg_header, write_dfg_png
 from pbrtool.io.files import output_errors
 from pbrtool.jobs.progress import Progress, stage
 from pbrtool.workers import fork_pool
@@ -98,20 +97,28 @@ def _attributes(settings: DfgSettings, error: np.ndarray) -> dict:
 
 def _write(settings: DfgSettings, image: np.ndarray, attributes: dict) -> list[Path]:
     written = []
+    files = _writers()
     if settings.output is not None:
         if settings.output_format == "header":
-            write_dfg_header(settings.output, image, attributes, half=settings.half)
+            files.write_dfg_header(settings.output, image, attributes, half=settings.half)
         elif settings.output_format == "glsl":
-            write_dfg_glsl(settings.output, image, attributes)
+            files.write_dfg_glsl(settings.output, image, attributes)
         elif settings.output_format == "cmgen":
-            write_dfg_cmgen(settings.output, image, attributes["pbrtool:command"])
+            files.write_dfg_cmgen(settings.output, image, attributes["pbrtool:command"])
         else:
-            write_dfg_exr(settings.output, image, attributes, half=settings.half)
+            files.write_dfg_exr(settings.output, image, attributes, half=settings.half)
         written.append(settings.output)
     if settings.png is not None:
-        write_dfg_png(settings.png, image)
+        files.write_dfg_png(settings.png, image)
         written.append(settings.png)
     return written
+
+
+def _writers():
+    """pbrtool.io.dfg_files: imported (with OpenImageIO) while the workers compute, or to write."""
+    from pbrtool.io import dfg_files  # lazy: the 50 ms it takes overlap the bake
+
+    return dfg_files
 
 
 BAKE_ROWS = 8  # table rows a task
@@ -143,6 +150,7 @@ def _compute(settings: DfgSettings, quality: DfgQuality, advance) -> tuple[np.nd
     if settings.jobs > 1:
         pool = fork_pool(min(settings.jobs, len(tasks)))
         results = pool.imap_unordered(_task, tasks)  # the heavier reference pieces first
+        _writers()  # while they compute
     else:
         pool, results = None, map(_task, tasks)
     try:

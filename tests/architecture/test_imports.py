@@ -47,6 +47,8 @@ LAZY_PLACES = {
     ("pbrtool.workers", "ctypes"),  # mallopt, for the computing commands only
     # tqdm (and the package metadata it reads) only where a progress bar may show: a terminal, no --quiet
     ("pbrtool.cli.progress", "tqdm"),
+    # bake-dfg imports its writers (OpenImageIO) while its workers compute
+    ("pbrtool.jobs.dfg", "pbrtool.io.dfg_files"),
 }
 
 
