@@ -116,7 +116,7 @@ def _write(settings: DfgSettings, image: np.ndarray, attributes: dict) -> list[P
 
 def _writers():
     """pbrtool.io.dfg_files: imported (with OpenImageIO) while the workers compute, or to write."""
-    from pbrtool.io import dfg_files  # lazy: the 50 ms it takes overlap the bake
+    import pbrtool.io.dfg_files as dfg_files  # lazy: the 50 ms it takes overlap the bake
 
     return dfg_files
 
