@@ -2,8 +2,8 @@
 installed, each job's commands alternating, the minimum of `--repeat` runs (wall time, CPU time
 and peak memory of the whole process tree), and issue 17's ratios: pbrtool / cmgen; pbrtool on
 one core / on every core (the 2-core speed-ups); start-up times against their targets; how the
-prefilter's cost grows with its output and its input. Mitsuba's reference-render comparison is
-benchmarks/reference_noise.py.
+prefilter's cost grows with its output and its input. Mitsuba's reference-render comparison at
+equal noise is benchmarks/mitsuba_noise.py.
 
     python benchmarks/peers.py                # every job, 3 runs each
     python benchmarks/peers.py --repeat 5 --only sh,dfg

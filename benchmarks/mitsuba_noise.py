@@ -1,0 +1,168 @@
+"""pbrtool's reference mode beside Mitsuba 3 at equal noise, end to end (issue 17's table).
+
+Scene, the same in both: a 128 x 128 orthographic view of a unit sphere (the frame spans
+[-1.05, 1.05]), a GGX conductor of alpha 0.0625 (pbrtool: metallic 1, roughness 0.25, base colour
+(1, 0.69, 0.28) linear; Mitsuba: `roughconductor`, its Fresnel 1 times that reflectance), under
+OpenEXR's captured KernerEnvLatLong (tests/data), directly lit by it (Mitsuba's `direct`
+integrator: one bounce, as pbrtool's reference).
+
+Noise, measured the same way for both: two renders with different seeds, the RMS of their
+difference / sqrt 2 over the sphere's inner disk (radius 0.95), divided by the mean there.
+Time: the whole process as users run it (pbrtool's command line; a Python process that imports
+Mitsuba, loads the scene and renders), the minimum of the two seeds' runs. For each noise target
+the table takes, for each renderer, the fewest samples per pixel (powers of 2) at or below it.
+
+    python benchmarks/mitsuba_noise.py --mitsuba-python /path/to/venv/bin/python
+
+Mitsuba runs in the interpreter given (it has `mitsuba` installed; its `llvm_ad_rgb` variant
+when it runs, else `scalar_rgb`, which is slower and said so). On this machine Mitsuba 3.9 /
+Dr.Jit 1.5 need LLVM 17 or newer (Debian 12's LLVM 15 cannot select `fminimum`); Mitsuba 3.5.2 /
+Dr.Jit 0.4.6 run on LLVM 15 (DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/libLLVM-15.so.1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pbrtool.io.images import read_image
+
+ROOT = Path(__file__).resolve().parents[1]
+KERNER = ROOT / "tests" / "data" / "openexr-images" / "KernerEnvLatLong.exr"
+ENVIRONMENT = str(KERNER)
+PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
+SIZE = 128
+TARGETS = (0.05, 0.025, 0.0165)
+MATERIAL = {"baseColor": {"linear": [1.0, 0.69, 0.28]}, "metallic": 1, "roughness": 0.25}
+
+MITSUBA = '''
+import sys, numpy as np, mitsuba as mi
+variant, spp, seed, env, out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], sys.argv[5]
+mi.set_variant(variant)
+T = mi.ScalarTransform4f
+view = T.look_at(origin=[0, 0, 5], target=[0, 0, 0], up=[0, 1, 0]) if hasattr(T, "look_at") else \\
+    T().look_at(origin=[0, 0, 5], target=[0, 0, 0], up=[0, 1, 0])
+scale = T.scale([1.05, 1.05, 1]) if hasattr(T, "scale") else T().scale([1.05, 1.05, 1])
+scene = mi.load_dict({"type": "scene", "integrator": {"type": "direct"},
+    "sensor": {"type": "orthographic", "to_world": view @ scale,
+               "film": {"type": "hdrfilm", "width": SIZE, "height": SIZE, "rfilter": {"type": "box"}},
+               "sampler": {"type": "independent", "sample_count": spp}},
+    "sphere": {"type": "sphere", "bsdf": {"type": "roughconductor", "distribution": "ggx", "alpha": 0.0625,
+               "specular_reflectance": {"type": "rgb", "value": [1.0, 0.69, 0.28]}}},
+    "env": {"type": "envmap", "filename": env}})
+np.save(out, np.array(mi.render(scene, spp=spp, seed=seed))[..., :3])
+'''.replace("SIZE", str(SIZE))
+
+
+def disk() -> np.ndarray:
+    y, x = np.mgrid[0:SIZE, 0:SIZE]
+    xx = -1.05 + 2.1 * (x + 0.5) / SIZE
+    yy = 1.05 - 2.1 * (y + 0.5) / SIZE
+    return xx**2 + yy**2 < 0.95**2
+
+
+def relative_noise(a: np.ndarray, b: np.ndarray) -> float:
+    mask = disk()
+    return float(np.sqrt(np.mean((a - b)[mask] ** 2) / 2) / np.mean((a + b)[mask] / 2))
+
+
+def run(command: list[str], env: dict | None = None) -> float:
+    start = time.perf_counter()
+    done = subprocess.run(command, capture_output=True, text=True, errors="replace", env=env)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(command[:3])} ...: {done.stderr[-1500:]}")
+    return time.perf_counter() - start
+
+
+def pbrtool(folder: Path, spp: int) -> tuple[float, float]:
+    material = folder / "conductor.json"
+    material.write_text(json.dumps(MATERIAL))
+    images, seconds = [], []
+    for seed in (1, 2):
+        out = folder / f"pbrtool_{spp}_{seed}.exr"
+        seconds.append(run([PBRTOOL, "preview", str(material), "--env", ENVIRONMENT, "--mode", "reference",
+                            "--spp", str(spp), "--size", str(SIZE), "--seed", str(seed), "--no-png", "--no-labels",
+                            "-q", "-o", str(out)]))
+        images.append(read_image(out)[0][..., :3].astype(np.float64))
+    return min(seconds), relative_noise(*images)
+
+
+def mitsuba(python: str, variant: str, folder: Path, spp: int) -> tuple[float, float]:
+    images, seconds = [], []
+    for seed in (1, 2):
+        out = folder / f"mitsuba_{spp}_{seed}.npy"
+        seconds.append(run([python, "-c", MITSUBA, variant, str(spp), str(seed), ENVIRONMENT, str(out)],
+                           env=dict(os.environ)))
+        images.append(np.load(out).astype(np.float64))
+    return min(seconds), relative_noise(*images)
+
+
+def working_variant(python: str, folder: Path) -> str | None:
+    for variant in ("llvm_ad_rgb", "scalar_rgb"):
+        try:
+            mitsuba(python, variant, folder, 1)
+            return variant
+        except RuntimeError:
+            continue
+    return None
+
+
+def sweep(measure, limit: int) -> list[tuple[int, float, float]]:
+    """(spp, seconds, noise) at 4, 8, ... up to `limit` or until the smallest target is met."""
+    found, spp = [], 4
+    while spp <= limit:
+        seconds, noise = measure(spp)
+        found.append((spp, seconds, noise))
+        print(f"  {spp:5d} spp: {seconds:6.2f} s, relative noise {100 * noise:.2f} %", flush=True)
+        if noise <= min(TARGETS):
+            break
+        spp *= 2
+    return found
+
+
+def at_target(points: list[tuple[int, float, float]], target: float) -> tuple[int, float, float] | None:
+    return next((p for p in points if p[2] <= target), None)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--mitsuba-python", default=None, help="an interpreter with Mitsuba 3 installed")
+    parser.add_argument("--limit", type=int, default=4096, help="most samples per pixel tried")
+    parser.add_argument("--env", default=str(KERNER), help="the environment (an EXR); default KernerEnvLatLong")
+    args = parser.parse_args()
+    global ENVIRONMENT
+    ENVIRONMENT = args.env
+    with tempfile.TemporaryDirectory(prefix="pbrtool-mitsuba-") as name:
+        folder = Path(name)
+        print(f"{os.cpu_count()} cores; pbrtool's reference mode:")
+        ours = sweep(lambda spp: pbrtool(folder, spp), args.limit)
+        theirs, variant = [], None
+        if args.mitsuba_python:
+            variant = working_variant(args.mitsuba_python, folder)
+            if variant is None:
+                print("Mitsuba could not be run")
+            else:
+                print(f"Mitsuba ({variant}):")
+                theirs = sweep(lambda spp: mitsuba(args.mitsuba_python, variant, folder, spp), args.limit)
+        print(f"\n| relative noise | Mitsuba ({variant or 'not run'}) | pbrtool | ratio | goal |")
+        print("|---|---|---|---|---|")
+        for target in TARGETS:
+            mine, peer = at_target(ours, target), at_target(theirs, target)
+            mine_text = f"{mine[1]:.2f} s ({mine[0]} spp, {100 * mine[2]:.2f} %)" if mine else "not reached"
+            peer_text = f"{peer[1]:.2f} s ({peer[0]} spp, {100 * peer[2]:.2f} %)" if peer else "-"
+            ratio = f"{mine[1] / peer[1]:.2f}x" if mine and peer else "-"
+            verdict = ("met" if mine[1] <= peer[1] else "not met") if mine and peer else "-"
+            print(f"| {100 * target:.2f} % | {peer_text} | {mine_text} | {ratio} | <= 1x: {verdict} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
