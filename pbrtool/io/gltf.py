@@ -20,7 +20,6 @@ from pathlib import Path
 from urllib.parse import unquote
 
 import numpy as np
-import pygltflib
 
 from pbrtool.errors import InputError
 from pbrtool.io.files import atomic_path, read_input
@@ -43,6 +42,13 @@ class GltfError(InputError):
         where = f"{path}:{line}:{column}" if (line, column) != (1, 1) else f"{path}"
         super().__init__(f"{where}: {reason}")
         self.reason, self.line, self.column = reason, line, column
+
+
+def _pygltflib():
+    """pygltflib (with dataclasses-json and marshmallow, 90 ms): only for .glb containers and writing."""
+    import pygltflib  # lazy: a preview of .json materials reads no glTF
+
+    return pygltflib
 
 
 def is_gltf_path(path: str | Path) -> bool:
@@ -185,7 +191,7 @@ def read_gltf(path: str | Path) -> GltfAsset:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # unknown chunk types: pbrtool needs only JSON and BIN
-                binary = pygltflib.GLTF2.load_from_bytes(data).binary_blob()
+                binary = _pygltflib().GLTF2.load_from_bytes(data).binary_blob()
         except Exception as error:  # noqa: BLE001 - pygltflib raises anything for damaged input
             raise GltfError(path, f"damaged GLB: {error}") from None
     else:
@@ -240,6 +246,7 @@ def write_sphere_gltf(target: Path, material: dict, images: list[tuple[Path, str
     """Write a glTF (.gltf with the mesh in a data URI, or .glb) holding one sphere with
     `material` (a glTF material object), `images` ((file, uri) per texture: a .gltf links the uri,
     a .glb embeds the file's bytes) and `extensions` (extensionsUsed), atomically."""
+    pygltflib = _pygltflib()
     positions, normals, tangents, uvs, indices = sphere_mesh()
     blobs = [positions.tobytes(), normals.tobytes(), tangents.tobytes(), uvs.tobytes(), indices.tobytes()]
     binary = target.suffix.lower() == ".glb"

@@ -49,6 +49,8 @@ LAZY_PLACES = {
     ("pbrtool.cli.progress", "tqdm"),
     # bake-dfg imports its writers (OpenImageIO) while its workers compute
     ("pbrtool.jobs.dfg", "pbrtool.io.dfg_files"),
+    # pygltflib (90 ms) for .glb containers and writing glTF only: previews of .json materials need none
+    ("pbrtool.io.gltf", "pygltflib"),
 }
 
 
