@@ -78,13 +78,24 @@ def _cells(directions: NDArray, grid: int) -> NDArray:
     return (face * grid + row) * grid + column
 
 
+@functools.cache
 def _cell_centers(grid: int) -> NDArray:
+    """Unit directions through the centers of a cube grid's cells [6 grid^2, 3] (read-only: cached)."""
     c = (np.arange(grid) + 0.5) / grid * 2.0 - 1.0
     a, b = np.meshgrid(c, c)
     one = np.ones_like(a)
     faces = [(one, a, b), (-one, a, b), (a, one, b), (a, -one, b), (a, b, one), (a, b, -one)]
     d = np.stack([np.stack(f, axis=-1) for f in faces]).reshape(-1, 3)
-    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    d.flags.writeable = False
+    return d
+
+
+@functools.cache
+def _cell_centers32(grid: int) -> NDArray:
+    d = _cell_centers(grid).astype(np.float32)
+    d.flags.writeable = False
+    return d
 
 
 def _cell_radius(grid: int) -> float:
@@ -499,8 +510,8 @@ def _near_buckets(tile_grid: int, bucket_grid: int, reach: float, tiles: NDArray
     """For each of the given tiles, the buckets whose centers are within `reach` (radians) of its
     center: one matrix-vector product a tile, so that a tile's buckets are the same whichever
     tiles it is computed with (a matrix product's rounding may depend on the batch's shape)."""
-    centers = _cell_centers(tile_grid)[tiles].astype(np.float32)
-    buckets = _cell_centers(bucket_grid).astype(np.float32)
+    centers = _cell_centers32(tile_grid)[tiles]
+    buckets = _cell_centers32(bucket_grid)
     threshold = np.float32(np.cos(min(reach, np.pi)))
     return [np.flatnonzero(buckets @ center >= threshold) for center in centers]
 
