@@ -551,21 +551,25 @@ def _points(directions: NDArray) -> NDArray:
     return np.concatenate([directions, np.ones((len(directions), 1))], axis=1).astype(np.float32)
 
 
-def _tiles_sum(setup: _BandSetup, tiles: NDArray) -> list[tuple[NDArray, NDArray]]:
-    """(rows, sums) of each of the band's `tiles` that has clusters within reach."""
-    out = []
+def _tiles_sum(setup: _BandSetup, tiles: NDArray) -> tuple[NDArray, NDArray]:
+    """(rows, sums) of the band's `tiles` that have clusters within reach, all in two arrays (one
+    pair a task to send back, not one a tile)."""
+    rows_parts, sums_parts = [], []
     clusters = setup.clusters
     for tile, buckets in zip(tiles, _near_buckets(setup.tile_grid, clusters.bucket_grid, setup.reach, tiles)):
         rows = setup.order[setup.tile_starts[tile]:setup.tile_starts[tile + 1]]
         index = _gather(clusters, buckets)
         if index.size:
-            out.append((rows, _tile_sum(setup.points, rows, index, setup.table, setup.scaled, clusters.power)))
-    return out
+            rows_parts.append(rows)
+            sums_parts.append(_tile_sum(setup.points, rows, index, setup.table, setup.scaled, clusters.power))
+    if not rows_parts:
+        return np.empty(0, np.int64), np.empty((0, 4))
+    return np.concatenate(rows_parts), np.concatenate(sums_parts)
 
 
-def _band_task(arguments: tuple[int, NDArray]) -> tuple[int, list[tuple[NDArray, NDArray]]]:
+def _band_task(arguments: tuple[int, NDArray]) -> tuple[int, NDArray, NDArray]:
     band, tiles = arguments
-    return band, _tiles_sum(shared()[band], tiles)
+    return (band, *_tiles_sum(shared()[band], tiles))
 
 
 def _sum_bands(setups: list[_BandSetup], jobs: int) -> list[NDArray]:
@@ -577,13 +581,12 @@ def _sum_bands(setups: list[_BandSetup], jobs: int) -> list[NDArray]:
         tasks = [(band, piece) for band in np.argsort([-len(s.order) * len(s.clusters.power) for s in setups])
                  for piece in np.array_split(setups[band].todo, PIECES_PER_JOB * jobs) if piece.size]
         with sharing_pool(jobs, setups) as pool:
-            for band, part in pool.imap_unordered(_band_task, tasks):
-                for rows, sums in part:
-                    out[band][rows] = sums
+            for band, rows, sums in pool.imap_unordered(_band_task, tasks):
+                out[band][rows] = sums
     else:
         for band, setup in enumerate(setups):
-            for rows, sums in _tiles_sum(setup, setup.todo):
-                out[band][rows] = sums
+            rows, sums = _tiles_sum(setup, setup.todo)
+            out[band][rows] = sums
     return out
 
 
