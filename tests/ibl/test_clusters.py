@@ -337,3 +337,31 @@ def test_a_lazy_pyramid_plans_the_bands_the_eager_one_does(big_pyramid, alpha, b
     if budget == 0.0:  # no level finer than the bands use is summed
         assert max(lazy.built) == max(b.clusters.face for b in planned)
         assert alpha < 0.01 or max(lazy.built) < big_pyramid.faces[0]
+
+
+def test_a_finer_level_built_later_is_binned_alone(monkeypatch, big_pyramid):
+    """Asking a LazyPyramid for a finer level than it holds bins that level alone: the coarser
+    ones it has are not merged again."""
+    env = Environment("latlong", np.random.default_rng(3).uniform(0.1, 1.0, (256, 512, 3)).astype(np.float32))
+    made = []
+    level = convolution._level
+    monkeypatch.setattr(convolution, "_level", lambda face, *rest: made.append(face) or level(face, *rest))
+    lazy = convolution.LazyPyramid(env)
+    lazy.level(big_pyramid.faces[1])
+    assert made == big_pyramid.faces[1:]
+    lazy.level(big_pyramid.faces[0])
+    assert made == big_pyramid.faces[1:] + big_pyramid.faces[:1]
+
+
+def test_a_finer_level_is_not_built_when_its_coarser_neighbour_already_costs_too_much(big_pyramid):
+    """The first band's level L at budget 0; at a budget under L's own pair count the plan keeps L
+    and never builds the level finer than L (it has at least L's clusters, so it would cost more)."""
+    env = Environment("latlong", np.random.default_rng(3).uniform(0.1, 1.0, (256, 512, 3)).astype(np.float32))
+    spacing, alpha = 2 / 64, 0.05
+    first = convolution.plan_bands(alpha, big_pyramid, convolution.ConvolutionQuality(pair_budget=0.0), spacing)[0]
+    finer = big_pyramid.faces[big_pyramid.faces.index(first.clusters.face) - 1]
+    budget = 0.75 * _pairs(first, first.clusters, spacing)
+    lazy = convolution.LazyPyramid(env)
+    planned = convolution.plan_bands(alpha, lazy, convolution.ConvolutionQuality(pair_budget=budget), spacing)
+    assert planned[0].clusters.face == first.clusters.face and first.clusters.face != big_pyramid.faces[0]
+    assert finer not in lazy.built
