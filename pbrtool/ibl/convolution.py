@@ -29,13 +29,14 @@ matrix product. The denominator, int K dl, is summed the same way over the clust
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
-from pbrtool.ibl.environment import CHUNK_TEXELS, Environment, resample_to_cube
+from pbrtool.ibl.environment import Environment, resample_to_cube
 from pbrtool.ibl.quadrature import gauss_legendre
 from pbrtool.workers import shared, sharing_pool
 
@@ -169,9 +170,7 @@ def _finest_clusters(environment: Environment, face: int, pool=None) -> tuple[ND
     environment, if given), then the chunks' sums added in row order, so that the result is the
     same to the byte whoever sums which chunk."""
     grid_cells = 6 * face * face
-    # chunks of about one texel a cell (at least 2^18 texels): a few for workers to share; the same
-    # chunks whatever the worker count, so the same sums
-    chunks = environment.row_chunks(min(max(grid_cells, 1 << 18), CHUNK_TEXELS))
+    chunks = environment.cell_chunks(grid_cells)
     if pool is None:
         parts = (_finest_part(environment, face, rows) for rows in chunks)
     else:
@@ -211,25 +210,13 @@ class ClusterPyramid:
     levels: list[ClusterLevel]
 
     @classmethod
-    def build(cls, environment: Environment, finest: int | None = None, bucket_ratio: float = 4.0,
-              pool=None) -> ClusterPyramid:
+    def build(cls, environment: Environment, finest: int | None = None, bucket_ratio: float = 4.0) -> ClusterPyramid:
         """Clusters of the environment's texels on cube grids of face `finest` (default: the power of
-        two whose cells are no larger than the source's texels) down to 4. `pool`: workers of a
-        sharing_pool forked with this environment, which then sum the finest grid's chunks."""
-        if environment.texel_count < MIN_TEXELS:  # a texel is a point only when it is small
-            environment = Environment("cube", resample_to_cube(environment, 16))
-            pool = None  # the workers hold the original, not this resampled cube
-        finest = finest or source_face(environment)
-        cells, moment, power = _finest_clusters(environment, finest, pool)
-        levels = []
-        face = finest
-        while True:
-            levels.append(_level(face, moment, power, bucket_ratio))
-            if face <= 4:
-                break
-            cells, moment, power = _merge(_parent_cells(cells, face), moment, power)
-            face //= 2
-        return cls(levels)
+        two whose cells are no larger than the source's texels) down to 4: the finest binned from
+        the texels, each coarser one merged from the one finer."""
+        lazy = LazyPyramid(environment, finest, bucket_ratio)
+        lazy.level(lazy.faces[0])
+        return cls([lazy.built[face] for face in lazy.faces])
 
     @property
     def faces(self) -> list[int]:
@@ -263,7 +250,7 @@ class LazyPyramid:
     asked for later is binned from the texels too. The same requests give the same levels."""
 
     def __init__(self, environment: Environment, finest: int | None = None, bucket_ratio: float = 4.0):
-        if environment.texel_count < MIN_TEXELS:  # as ClusterPyramid.build
+        if environment.texel_count < MIN_TEXELS:  # a texel is a point only when it is small
             environment = Environment("cube", resample_to_cube(environment, 16))
             self.resampled = True
         else:
@@ -272,7 +259,7 @@ class LazyPyramid:
         self.bucket_ratio = bucket_ratio
         face = finest or source_face(environment)
         self.faces = [face]
-        while face > 4:  # the faces ClusterPyramid.build has
+        while face > 4:
             face //= 2
             self.faces.append(face)
         self.built: dict[int, ClusterLevel] = {}
@@ -335,17 +322,12 @@ class Band:
     face: int = 0  # the edge-sampled cube it is evaluated on (0: the output's directions)
 
 
-@functools.cache
-def _gauss_legendre(nodes: int) -> tuple[NDArray, NDArray]:
-    return gauss_legendre(nodes)
-
-
 def lobe_quadrature(alpha: float, nodes: int = 256) -> tuple[NDArray, NDArray]:
     """Gauss-Legendre nodes of the lobe over l in GGX's importance variable z (tan theta_h =
     alpha tan z, the NDF's mass sin 2z dz dphi): (d . l = cos 2 theta_h, weights), the weights
     summing to int K dl = 4 int_0^{z_max} cos(2 theta_h) sin(2z) dz (z_max: theta_h = pi/4)."""
     z_max = np.arctan2(1.0, alpha)
-    x, w = _gauss_legendre(nodes)
+    x, w = gauss_legendre(nodes)
     z = 0.5 * z_max * (x + 1.0)
     cosine = np.cos(2.0 * np.arctan2(alpha * np.sin(z), np.cos(z)))
     return cosine, 2.0 * z_max * w * cosine * np.sin(2.0 * z)
@@ -572,21 +554,32 @@ def _band_task(arguments: tuple[int, NDArray]) -> tuple[int, NDArray, NDArray]:
     return (band, *_tiles_sum(shared()[band], tiles))
 
 
-def _sum_bands(setups: list[_BandSetup], jobs: int) -> list[NDArray]:
-    """Each band's sums [n, 4]. With jobs > 1 the bands' tiles are summed in one pool of that many
-    forked processes, largest bands first; a tile's sums are the same whoever computes them, so
-    the result is the same to the byte."""
+def _sum_bands(setups: list[_BandSetup], jobs: int, done: Callable[[int], None] | None = None) -> list[NDArray]:
+    """Each band's sums [n, 4], band after band (`done(band)` as each is complete). With jobs > 1
+    the bands' tiles are summed in one pool of that many forked processes; a tile's sums are the
+    same whoever computes them, so the result is the same to the byte."""
+    done = done or (lambda band: None)
     out = [np.zeros((len(setup.order), 4)) for setup in setups]
     if jobs > 1 and sum(len(setup.todo) for setup in setups) >= PARALLEL_MIN_TILES:
-        tasks = [(band, piece) for band in np.argsort([-len(s.order) * len(s.clusters.power) for s in setups])
-                 for piece in np.array_split(setups[band].todo, PIECES_PER_JOB * jobs) if piece.size]
+        tasks = [(band, piece) for band, setup in enumerate(setups)
+                 for piece in np.array_split(setup.todo, PIECES_PER_JOB * jobs) if piece.size]
+        left = [0] * len(setups)
+        for band, _ in tasks:
+            left[band] += 1
+        for band, count in enumerate(left):
+            if count == 0:
+                done(band)
         with sharing_pool(jobs, setups) as pool:
             for band, rows, sums in pool.imap_unordered(_band_task, tasks):
                 out[band][rows] = sums
+                left[band] -= 1
+                if left[band] == 0:
+                    done(band)
     else:
         for band, setup in enumerate(setups):
             rows, sums = _tiles_sum(setup, setup.todo)
             out[band][rows] = sums
+            done(band)
     return out
 
 
@@ -627,13 +620,22 @@ def convolve(directions: NDArray, alpha: float, pyramid: ClusterPyramid | LazyPy
 
 
 def convolve_many(requests: list[tuple[NDArray, float, float, list[Band]]], quality: ConvolutionQuality,
-                  jobs: int = 1) -> list[NDArray]:
+                  jobs: int = 1, done: Callable[[int], None] | None = None) -> list[NDArray]:
     """convolve() for each (directions, alpha, spacing, planned bands), every band of every
     request summed at once (in one pool of workers with jobs > 1: no core waits for a level's
-    last tile, and small levels are shared too); the same values as one call each."""
+    last tile, and small levels are shared too); the same values as one call each.
+    `done(i)` is called as request i's sums are all in (requests are summed in order)."""
     groups = [_band_setups(directions, alpha, spacing, bands, quality)
               for directions, alpha, spacing, bands in requests]
-    sums = iter(_sum_bands([setup for group in groups for setup in group], jobs))
+    owner = [i for i, group in enumerate(groups) for _ in group]
+    left = [len(group) for group in groups]
+
+    def band_done(band: int) -> None:
+        left[owner[band]] -= 1
+        if left[owner[band]] == 0 and done is not None:
+            done(owner[band])
+
+    sums = iter(_sum_bands([setup for group in groups for setup in group], jobs, band_done))
     out = []
     for directions, _, _, bands in requests:
         total = np.zeros((len(directions), 4))

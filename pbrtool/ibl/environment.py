@@ -84,6 +84,11 @@ class Environment:
         step = max(1, chunk // columns)
         return [slice(start, min(start + step, rows)) for start in range(0, rows, step)]
 
+    def cell_chunks(self, cells: int) -> list[slice]:
+        """row_chunks for summing texels into `cells` grid cells: about a texel a cell (2^18 to
+        CHUNK_TEXELS texels), a few for workers to share; the same chunks whoever sums them."""
+        return self.row_chunks(min(max(cells, 1 << 18), CHUNK_TEXELS))
+
     def texels_in(self, rows: slice) -> tuple[NDArray, NDArray, NDArray]:
         """(directions [n, 3], solid angles [n], radiance [n, 3]) of the texels of row_image() rows."""
         image = self.row_image()

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from pbrtool.ibl.environment import CHUNK_TEXELS, Environment
+from pbrtool.ibl.environment import Environment
 
 __all__ = ["face_directions", "texel_index", "area_average", "area_chunks", "area_part", "sums_texels", "lookup",
            "MIRROR_X"]
@@ -83,9 +83,8 @@ def sums_texels(environment: Environment, size: int) -> bool:
 
 
 def area_chunks(environment: Environment, size: int) -> list[slice]:
-    """The texel rows area_average sums at a time: about a texel a cell, at least 2^18 texels (the
-    same chunks whoever sums them, so the same sums)."""
-    return environment.row_chunks(min(max(6 * size * size, 1 << 18), CHUNK_TEXELS))
+    """The texel rows area_average sums at a time (Environment.cell_chunks)."""
+    return environment.cell_chunks(6 * size * size)
 
 
 def area_part(environment: Environment, size: int, mirror: bool, rows: slice) -> tuple[NDArray, NDArray, NDArray]:

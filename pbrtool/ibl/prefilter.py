@@ -148,12 +148,14 @@ def _area_task(arguments: tuple[int, bool, slice]):
     return area_part(shared(), size, mirror, rows)
 
 
+def _level_zero(environment: Environment, layout: str, face: int, mirror: bool) -> NDArray:
+    shape, d = _level_directions(layout, face, mirror)
+    return _mirror_level(environment, layout, face, d, shape, mirror)
+
+
 def _mirror_task(arguments: tuple[str, int, bool]) -> NDArray:
-    """Level 0 of face `face`, in a worker of a sharing_pool forked with the environment."""
-    layout, face, mirror = arguments
-    w = max(face, 1)
-    shape, d = _level_directions(layout, w, mirror)
-    return _mirror_level(shared(), layout, w, d, shape, mirror)
+    """Level 0, in a worker of a sharing_pool forked with the environment."""
+    return _level_zero(shared(), *arguments)
 
 
 def finest_face(environment: Environment, alpha: float, quality: PrefilterQuality) -> int:
@@ -179,8 +181,11 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
     roughness = level_roughness(levels)
     wanted = [k for k in range(levels) if needed is None or k in needed]
     convolved = [k for k in wanted if k > 0]
+    report = progress or (lambda count: None)
+    for _ in range(levels - len(wanted)):  # one call a level, the levels not asked for first
+        report(1)
+    out: list[NDArray | None] = [None] * levels
     pyramid = None
-    mirror_level = None
     plans: dict[int, list] = {}
     if convolved:
         sharpest = min(float(roughness[k] ** 2) for k in convolved)
@@ -188,9 +193,8 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
 
         def plan() -> None:  # planning builds the cluster levels the bands use, and only those
             for k in convolved:
-                w = max(face >> k, 1)
                 plans[k] = plan_bands(float(roughness[k] ** 2), pyramid, quality.convolution,
-                                      level_spacing(layout, w))
+                                      level_spacing(layout, max(face >> k, 1)))
 
         if jobs > 1:  # level 0 in one worker while the others and this process sum the clusters' texel chunks
             with sharing_pool(jobs, environment) as pool:
@@ -206,31 +210,23 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
                 finally:
                     pyramid.pool = None
                 if parts is not None:
-                    mirror_level = area_average(environment, face, mirror, parts=parts)
+                    out[0] = area_average(environment, face, mirror, parts=parts)
                 elif pending is not None:
-                    mirror_level = pending.get()
+                    out[0] = pending.get()
         else:
             plan()
-    requests = {}
+    if 0 in wanted:
+        if out[0] is None:
+            out[0] = _level_zero(environment, layout, face, mirror)
+        report(1)
+    shapes, requests = [], []
     for k in convolved:
         w = max(face >> k, 1)
-        requests[k] = (_level_directions(layout, w, mirror), float(roughness[k] ** 2), level_spacing(layout, w))
-    values = convolve_many([(d, alpha, spacing, plans[k]) for k, ((_, d), alpha, spacing) in requests.items()],
-                           quality.convolution, jobs)
-    convolved_levels = {k: value.reshape(*requests[k][0][0], 3).astype(np.float32)
-                        for k, value in zip(requests, values, strict=True)}
-    out: list[NDArray | None] = []
-    for k in range(levels):
-        if k not in wanted:
-            out.append(None)
-        elif k == 0:
-            if mirror_level is None:
-                shape, d = _level_directions(layout, face, mirror)
-                mirror_level = _mirror_level(environment, layout, face, d, shape, mirror)
-            out.append(mirror_level)
-        else:
-            out.append(convolved_levels[k])
-        if progress is not None:
-            progress(1)
-    clusters = len(pyramid.finest_built.power) if pyramid is not None and pyramid.finest_built else 0
+        shape, d = _level_directions(layout, w, mirror)
+        shapes.append(shape)
+        requests.append((d, float(roughness[k] ** 2), level_spacing(layout, w), plans[k]))
+    values = convolve_many(requests, quality.convolution, jobs, done=lambda index: report(1))
+    for k, shape, value in zip(convolved, shapes, values, strict=True):
+        out[k] = value.reshape(*shape, 3).astype(np.float32)
+    clusters = len(pyramid.finest_built.power) if pyramid is not None else 0
     return Prefiltered(roughness, out, clusters)

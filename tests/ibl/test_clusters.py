@@ -303,19 +303,22 @@ def _same_level(a, b) -> bool:
             and a.power.tobytes() == b.power.tobytes() and a.starts.tobytes() == b.starts.tobytes())
 
 
-def test_a_lazy_pyramid_builds_a_level_as_the_eager_one_from_that_face_and_only_when_asked(big_pyramid):
-    """LazyPyramid: the first level asked for (and the coarser ones merged from it) is what
-    ClusterPyramid.build from that face gives, to the byte; a finer one asked later is the eager
-    pyramid's finest; nothing finer than asked is built."""
+def test_a_lazy_pyramid_bins_the_level_asked_for_and_merges_only_the_coarser_ones(big_pyramid):
+    """LazyPyramid: a level asked for first is binned from the texels and holds the same clusters
+    as the pyramid's level merged down from the finest (to rounding: the sums' order differs);
+    the coarser levels are built with it, nothing finer until asked."""
     env = Environment("latlong", np.random.default_rng(3).uniform(0.1, 1.0, (256, 512, 3)).astype(np.float32))
     lazy = convolution.LazyPyramid(env)
     assert lazy.faces == big_pyramid.faces and lazy.finest_width == big_pyramid.finest_width and not lazy.built
+    assert lazy.finest_built is None
     middle = big_pyramid.faces[1]
-    from_middle = convolution.ClusterPyramid.build(env, middle)
-    assert _same_level(lazy.level(middle), from_middle.levels[0])
-    assert set(lazy.built) == set(from_middle.faces)  # the asked face and every coarser one
-    assert _same_level(lazy.level(8), from_middle.level(8))
-    assert _same_level(lazy.level(big_pyramid.faces[0]), big_pyramid.levels[0])
+    for face in (middle, 8):
+        binned, merged = lazy.level(face), big_pyramid.level(face)
+        assert binned.face == face and np.array_equal(binned.starts, merged.starts)
+        assert np.allclose(binned.power, merged.power, rtol=1e-5, atol=0)
+        assert np.allclose(binned.directions, merged.directions, rtol=0, atol=1e-6)
+        assert set(lazy.built) == set(big_pyramid.faces[1:])  # the asked face and every coarser one
+    assert lazy.level(big_pyramid.faces[0]).face == big_pyramid.faces[0]
     assert lazy.finest_built is lazy.built[big_pyramid.faces[0]]
 
 

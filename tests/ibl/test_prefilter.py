@@ -258,9 +258,11 @@ def test_one_or_two_workers_prefilter_the_same_bytes(monkeypatch, chunk_rows):
         assert len(environment.row_chunks()) > 2
         monkeypatch.setattr(prefilter, "PARALLEL_TEXELS", 0)
     monkeypatch.setattr(convolution, "PARALLEL_MIN_TILES", 1)
-    one = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=1)
-    two = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=2)
+    calls = {1: [], 2: []}
+    one = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=1, progress=calls[1].append)
+    two = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=2, progress=calls[2].append)
     assert all(a.tobytes() == b.tobytes() for a, b in zip(one.levels, two.levels, strict=True))
+    assert calls[1] == calls[2] == [1] * 5  # one report a level, either way
 
 
 @pytest.mark.parametrize("roughness, levels, lod", [(0.0, 5, 0.0), (1.0, 5, 4.0), (0.5, 5, 3.0), (0.3, 9, 4.08),
