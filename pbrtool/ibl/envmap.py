@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from pbrtool.shading import vectors
+
 __all__ = [
     "latlong_directions",
     "latlong_solid_angles",
@@ -132,7 +134,7 @@ def cube_directions(size: int) -> NDArray:
 def unit_cube_directions(size: int) -> NDArray:
     """Unit directions [6 S S, 3] of cube texels (cube_directions, normalized and flattened)."""
     d = cube_directions(size).reshape(-1, 3)
-    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+    return d / vectors.norm(d, keepdims=True)
 
 
 def _solid_angle_corner(x: NDArray, y: NDArray) -> NDArray:

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from pbrtool.shading import vectors
+
 __all__ = ["SphereHits", "primary_rays", "intersect_unit_sphere", "HALF_EXTENT"]
 
 HALF_EXTENT = 1.05
@@ -38,7 +40,7 @@ def primary_rays(width: int, height: int, fov_deg: float | None = None,
     eye = np.array([0.0, 0.0, distance])
     target = np.stack([x * plane, y * plane, np.zeros_like(x)], axis=-1)
     directions = target - eye
-    directions /= np.linalg.norm(directions, axis=-1, keepdims=True)
+    directions /= vectors.norm(directions, keepdims=True)
     return np.broadcast_to(eye, directions.shape).copy(), directions
 
 
@@ -52,13 +54,13 @@ class SphereHits:
 
 def intersect_unit_sphere(origins: NDArray, directions: NDArray) -> SphereHits:
     """Analytic ray / unit sphere intersection (nearest positive root)."""
-    b = np.sum(origins * directions, axis=-1)
-    c = np.sum(origins * origins, axis=-1) - 1.0
+    b = vectors.dot(origins, directions)
+    c = vectors.dot(origins, origins) - 1.0
     disc = b * b - c
     mask = disc >= 0.0
     t = -b - np.sqrt(np.where(mask, disc, 0.0))
     mask &= t > 0.0
     points = origins[mask] + t[mask][:, None] * directions[mask]
-    normal = points / np.linalg.norm(points, axis=-1, keepdims=True)
+    normal = points / vectors.norm(points, keepdims=True)
     view = -directions[mask]
     return SphereHits(mask, normal, view, directions)

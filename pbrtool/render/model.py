@@ -23,7 +23,7 @@ from pbrtool.ibl import envmap
 from pbrtool.ibl.dfg import DfgQuality, bake_rows
 from pbrtool.ibl.dfg import evaluate as dfg_terms
 from pbrtool.material.derived import CLEAR_COAT_F0, ShadingInputs
-from pbrtool.shading import brdf
+from pbrtool.shading import brdf, vectors
 
 __all__ = ["SurfaceModel", "DfgTable", "tangent_frame"]
 
@@ -61,11 +61,11 @@ class DfgTable:
 def tangent_frame(normal: NDArray) -> tuple[NDArray, NDArray]:
     """Tangent along increasing longitude about +Y (brush strokes circle the sphere), bitangent n x t."""
     up = np.array([0.0, 1.0, 0.0])
-    t = np.cross(up, normal)
-    length = np.linalg.norm(t, axis=-1, keepdims=True)
+    t = vectors.cross(up, normal)
+    length = vectors.norm(t, keepdims=True)
     fallback = np.broadcast_to(np.array([1.0, 0.0, 0.0]), t.shape)
     t = np.where(length > 1e-8, t / np.maximum(length, 1e-300), fallback)
-    b = np.cross(normal, t)
+    b = vectors.cross(normal, t)
     return t, b
 
 
@@ -155,16 +155,17 @@ class SurfaceModel:
         """f(v, l) <n.l> [n, 3] for unit vectors [n, 3] (zero below the horizon); `albedo` = (E, EC)
         per row when precomputed, else from the DFG table."""
         s = self.inputs
-        n_dot_v = np.clip(np.sum(n * v, axis=-1), 1e-5, 1.0)
-        n_dot_l = np.clip(np.sum(n * l, axis=-1), 0.0, 1.0)
+        n_dot_v = np.clip(vectors.dot(n, v), 1e-5, 1.0)
+        n_dot_l = np.clip(vectors.dot(n, l), 0.0, 1.0)
         h = v + l
-        h /= np.maximum(np.linalg.norm(h, axis=-1, keepdims=True), 1e-300)
-        n_dot_h = np.clip(np.sum(n * h, axis=-1), 0.0, 1.0)
-        l_dot_h = np.clip(np.sum(l * h, axis=-1), 0.0, 1.0)
+        h /= np.maximum(vectors.norm(h, keepdims=True), 1e-300)
+        n_dot_h = np.clip(vectors.dot(n, h), 0.0, 1.0)
+        l_dot_h = np.clip(vectors.dot(l, h), 0.0, 1.0)
         out = np.zeros(n.shape[:-1] + (3,))
         if s.shading_model == "unlit":
             return out
-        cross = np.maximum(np.sum(np.cross(n, h) ** 2, axis=-1), 0.0)
+        cross_nh = vectors.cross(n, h)
+        cross = np.maximum(vectors.dot(cross_nh, cross_nh), 0.0)  # sin^2 of the n-h angle
         if s.shading_model == "cloth":
             d = brdf.d_charlie(n_dot_h, s.alpha, cross)
             vis = brdf.v_neubelt(n_dot_v, n_dot_l)
@@ -176,9 +177,9 @@ class SurfaceModel:
             if self.anisotropic:
                 t, b = tangent_frame(n)
                 at, ab = brdf.anisotropic_alphas(s.alpha, s.anisotropy)
-                d = brdf.d_ggx_anisotropic(n_dot_h, np.sum(t * h, -1), np.sum(b * h, -1), at, ab)
+                d = brdf.d_ggx_anisotropic(n_dot_h, vectors.dot(t, h), vectors.dot(b, h), at, ab)
                 vis = brdf.v_smith_ggx_correlated_anisotropic(
-                    at, ab, np.sum(t * v, -1), np.sum(b * v, -1), np.sum(t * l, -1), np.sum(b * l, -1),
+                    at, ab, vectors.dot(t, v), vectors.dot(b, v), vectors.dot(t, l), vectors.dot(b, l),
                     n_dot_v, n_dot_l)
             else:
                 d = brdf.d_ggx(n_dot_h, s.alpha, cross)

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
 from pbrtool.render.model import SurfaceModel, tangent_frame
-from pbrtool.shading import brdf, sampling
+from pbrtool.shading import brdf, sampling, vectors
 
 __all__ = ["EnvironmentSampler", "ReferenceResult", "render_reference"]
 
@@ -47,6 +47,7 @@ class EnvironmentSampler:
         self.cdf = np.cumsum(weight.ravel())
         self.total = self.cdf[-1]
         self.probability = (weight / self.total)
+        self.density = self.probability / self.omega  # the pdf per steradian in each texel's cell
 
     def texel_of(self, directions: NDArray) -> tuple[NDArray, NDArray]:
         x, y = envmap.latlong_position(directions, self.width, self.height)
@@ -54,13 +55,10 @@ class EnvironmentSampler:
             np.int64
         )
 
-    def radiance(self, directions: NDArray) -> NDArray:
+    def lookup(self, directions: NDArray) -> tuple[NDArray, NDArray]:
+        """The radiance [..., 3] in directions and their solid-angle pdf under sample() [...]."""
         row, column = self.texel_of(directions)
-        return self.image[row, column]
-
-    def pdf(self, directions: NDArray) -> NDArray:
-        row, column = self.texel_of(directions)
-        return self.probability[row, column] / self.omega[row, column]
+        return self.image[row, column], self.density[row, column]
 
     def sample(self, u_texel: NDArray, u: NDArray) -> NDArray:
         """Directions: a texel by inverse CDF, then uniform in solid angle over its cell."""
@@ -84,7 +82,7 @@ def _to_world(local: NDArray, t: NDArray, b: NDArray, n: NDArray) -> NDArray:
 
 
 def _to_local(world: NDArray, t: NDArray, b: NDArray, n: NDArray) -> NDArray:
-    return np.stack([np.sum(world * t, -1), np.sum(world * b, -1), np.sum(world * n, -1)], axis=-1)
+    return np.stack([vectors.dot(world, t), vectors.dot(world, b), vectors.dot(world, n)], axis=-1)
 
 
 class _BrdfSampler:
@@ -149,8 +147,8 @@ class _BrdfSampler:
                 continue
             ax, ay = self._alphas(lobe)
             h = v_local + l_local
-            h /= np.maximum(np.linalg.norm(h, axis=-1, keepdims=True), 1e-300)
-            v_dot_h = np.maximum(np.sum(v_local * h, -1), 1e-300)
+            h /= np.maximum(vectors.norm(h, keepdims=True), 1e-300)
+            v_dot_h = np.maximum(vectors.dot(v_local, h), 1e-300)
             total += weight * sampling.pdf_ggx_vndf(h, v_local, ax, ay) / (4.0 * v_dot_h)
         return np.where(l_local[..., 2] > 0.0, total, 0.0)
 
@@ -200,7 +198,7 @@ def render_reference(
         t, b = tangent_frame(nn)
         shift = shifts[part]
         pixels = model.take(part)  # per-pixel colors of textured materials, else the model itself
-        e_px, ec_px = pixels.exact_albedo_terms(np.clip(np.sum(nn * vv, -1), 1e-5, 1.0))
+        e_px, ec_px = pixels.exact_albedo_terms(np.clip(vectors.dot(nn, vv), 1e-5, 1.0))
         total = np.zeros((len(nn), 3))
         variance = np.zeros((len(nn), 3))
         for strategy, samples in enumerate(counts):
@@ -221,8 +219,9 @@ def render_reference(
             f = each.evaluate(np.repeat(nn, samples, axis=0), np.repeat(vv, samples, axis=0), flat_l, albedo)
             f = f.reshape(-1, samples, 3)
             p_brdf = counts[0] * sampler.pdf(_to_local(l, t[:, None], b[:, None], nn[:, None]), v_local)
-            p_env = counts[1] * environment.pdf(flat_l).reshape(-1, samples)
-            radiance = environment.radiance(flat_l).reshape(-1, samples, 3)
+            radiance, density = environment.lookup(flat_l)
+            p_env = counts[1] * density.reshape(-1, samples)
+            radiance = radiance.reshape(-1, samples, 3)
             # power heuristic (beta = 2) with sample counts: w_s f L / p_s, p_s scaled by its count
             own = p_brdf if strategy == 0 else p_env
             weight = own / np.maximum(p_brdf * p_brdf + p_env * p_env, 1e-300)  # = w_s / (n_s p_s)

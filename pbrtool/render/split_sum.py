@@ -21,7 +21,7 @@ from pbrtool.ibl import envmap
 from pbrtool.ibl.prefilter import lod_for
 from pbrtool.material.derived import CLEAR_COAT_F0
 from pbrtool.render.model import SurfaceModel, tangent_frame
-from pbrtool.shading import brdf, sh
+from pbrtool.shading import brdf, sh, vectors
 
 __all__ = ["IblLighting", "shade_split_sum", "bent_reflection"]
 
@@ -49,7 +49,7 @@ class IblLighting:
 
 
 def _reflect(v: NDArray, n: NDArray) -> NDArray:
-    return 2.0 * np.sum(v * n, axis=-1, keepdims=True) * n - v
+    return 2.0 * vectors.dot(v, n, keepdims=True) * n - v
 
 
 def bent_reflection(model: SurfaceModel, n: NDArray, v: NDArray) -> NDArray:
@@ -57,11 +57,11 @@ def bent_reflection(model: SurfaceModel, n: NDArray, v: NDArray) -> NDArray:
     s = model.inputs
     t, b = tangent_frame(n)
     direction = b if s.anisotropy >= 0.0 else t
-    anisotropic_tangent = np.cross(direction, v)
-    anisotropic_normal = np.cross(anisotropic_tangent, direction)
+    anisotropic_tangent = vectors.cross(direction, v)
+    anisotropic_normal = vectors.cross(anisotropic_tangent, direction)
     bend = abs(s.anisotropy) * np.clip(5.0 * s.perceptual_roughness, 0.0, 1.0)
     bent = n + bend * (anisotropic_normal - n)
-    bent /= np.maximum(np.linalg.norm(bent, axis=-1, keepdims=True), 1e-300)
+    bent /= np.maximum(vectors.norm(bent, keepdims=True), 1e-300)
     return _reflect(v, bent)
 
 
@@ -71,7 +71,7 @@ def shade_split_sum(model: SurfaceModel, n: NDArray, v: NDArray, ibl: IblLightin
     out = np.zeros(n.shape[:-1] + (3,)) + np.asarray(s.emissive)
     if s.shading_model == "unlit":
         return out + model.emitted_color
-    n_dot_v = np.clip(np.sum(n * v, axis=-1), 1e-5, 1.0)
+    n_dot_v = np.clip(vectors.dot(n, v), 1e-5, 1.0)
     r = bent_reflection(model, n, v) if model.anisotropic else _reflect(v, n)
     if s.shading_model == "cloth":
         out += model.cloth_albedo(n_dot_v) * ibl.prefiltered(r, s.perceptual_roughness)

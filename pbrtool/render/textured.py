@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from pbrtool.material.color import srgb_to_linear
 from pbrtool.material.derived import ROUGHNESS_CLAMP, shading_inputs
 from pbrtool.material.schema import Material
+from pbrtool.shading import vectors
 
 __all__ = ["SphereTextures", "sphere_uv", "sample", "linear_texels", "perturbed_normals", "texel_groups",
            "ROUGHNESS_STEPS", "TexelGroup"]
@@ -98,11 +99,11 @@ def perturbed_normals(n: NDArray, uv: NDArray, textures: SphereTextures) -> NDAr
         return n
     p = uv[:, 0] * 2.0 * np.pi
     tangent = np.stack([np.cos(p), np.zeros_like(p), -np.sin(p)], axis=-1)
-    bitangent = np.cross(n, tangent)
+    bitangent = vectors.cross(n, tangent)
     local = 2.0 * sample(textures.normal, uv)[:, :3] - 1.0
     local[:, :2] *= textures.normal_scale
     bent = tangent * local[:, :1] + bitangent * local[:, 1:2] + n * local[:, 2:3]
-    length = np.linalg.norm(bent, axis=-1, keepdims=True)
+    length = vectors.norm(bent, keepdims=True)
     return np.where(length > 1e-12, bent / np.maximum(length, 1e-300), n)
 
 

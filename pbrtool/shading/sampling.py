@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pbrtool.shading import vectors
 from pbrtool.shading.brdf import ALPHA_MIN, d_ggx, d_ggx_anisotropic
 
 __all__ = [
@@ -48,7 +49,7 @@ def reflect(v: ArrayLike, h: ArrayLike) -> NDArray:
     """Mirror v about h: l = 2 (v.h) h - v (Filament.md 'Image based lights')."""
     v = np.asarray(v, dtype=np.float64)
     h = np.asarray(h, dtype=np.float64)
-    return 2.0 * np.sum(v * h, axis=-1, keepdims=True) * h - v
+    return 2.0 * vectors.dot(v, h, keepdims=True) * h - v
 
 
 def _spherical(cos_theta: NDArray, phi: NDArray) -> NDArray:
@@ -103,7 +104,7 @@ def sample_ggx_vndf(u: ArrayLike, v: ArrayLike, alpha_x: ArrayLike, alpha_y: Arr
     ax = np.maximum(np.asarray(alpha_x, dtype=np.float64), ALPHA_MIN)
     ay = ax if alpha_y is None else np.maximum(np.asarray(alpha_y, dtype=np.float64), ALPHA_MIN)
     vh = np.stack(np.broadcast_arrays(ax * v[..., 0], ay * v[..., 1], v[..., 2]), axis=-1)
-    vh = vh / np.linalg.norm(vh, axis=-1, keepdims=True)
+    vh = vh / vectors.norm(vh, keepdims=True)
     lensq = vh[..., 0] ** 2 + vh[..., 1] ** 2
     safe = np.sqrt(np.where(lensq > 0.0, lensq, 1.0))
     t1 = np.where(
@@ -111,7 +112,7 @@ def sample_ggx_vndf(u: ArrayLike, v: ArrayLike, alpha_x: ArrayLike, alpha_y: Arr
         np.stack([-vh[..., 1], vh[..., 0], np.zeros_like(lensq)], axis=-1) / safe[..., None],
         np.array([1.0, 0.0, 0.0]),
     )
-    t2 = np.cross(vh, t1)
+    t2 = vectors.cross(vh, t1)
     r = np.sqrt(u[..., 0])
     phi = 2.0 * np.pi * u[..., 1]
     p1 = r * np.cos(phi)
@@ -121,7 +122,7 @@ def sample_ggx_vndf(u: ArrayLike, v: ArrayLike, alpha_x: ArrayLike, alpha_y: Arr
     p3 = np.sqrt(np.maximum(1.0 - p1 * p1 - p2 * p2, 0.0))
     nh = p1[..., None] * t1 + p2[..., None] * t2 + p3[..., None] * vh
     ne = np.stack(np.broadcast_arrays(ax * nh[..., 0], ay * nh[..., 1], np.maximum(nh[..., 2], 0.0)), axis=-1)
-    return ne / np.linalg.norm(ne, axis=-1, keepdims=True)
+    return ne / vectors.norm(ne, keepdims=True)
 
 
 def pdf_ggx_vndf(h: ArrayLike, v: ArrayLike, alpha_x: ArrayLike, alpha_y: ArrayLike | None = None) -> NDArray:
@@ -131,5 +132,5 @@ def pdf_ggx_vndf(h: ArrayLike, v: ArrayLike, alpha_x: ArrayLike, alpha_y: ArrayL
     ax = np.maximum(np.asarray(alpha_x, dtype=np.float64), ALPHA_MIN)
     ay = ax if alpha_y is None else np.maximum(np.asarray(alpha_y, dtype=np.float64), ALPHA_MIN)
     d = d_ggx_anisotropic(h[..., 2], h[..., 0], h[..., 1], ax, ay)
-    v_dot_h = np.maximum(np.sum(v * h, axis=-1), 0.0)
+    v_dot_h = np.maximum(vectors.dot(v, h), 0.0)
     return smith_g1_ggx(v, ax, ay) * v_dot_h * d / np.maximum(v[..., 2], 1e-300)

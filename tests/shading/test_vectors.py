@@ -1,0 +1,47 @@
+"""The 3-vector helpers give NumPy's own results to the bit (np.sum, np.linalg.norm, np.cross),
+and closed forms where NumPy is not the reference."""
+
+import numpy as np
+import pytest
+
+from pbrtool.shading import vectors
+
+
+@pytest.fixture
+def pairs():
+    rng = np.random.default_rng(7)
+    return rng.normal(size=(5, 7, 3)), rng.normal(size=(5, 7, 3))
+
+
+def test_dot_is_numpy_sum_to_the_bit(pairs):
+    a, b = pairs
+    assert np.array_equal(vectors.dot(a, b), np.sum(a * b, axis=-1))
+    assert np.array_equal(vectors.dot(a, b, keepdims=True), np.sum(a * b, axis=-1, keepdims=True))
+
+
+def test_dot_broadcasts_one_vector_and_keeps_float32():
+    a = np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], np.float32)
+    out = vectors.dot(a, np.array([1.0, 0.0, -1.0], np.float32))
+    assert out.dtype == np.float32 and out.tolist() == [-2.0, -2.0]
+
+
+def test_norm_is_numpy_norm_to_the_bit(pairs):
+    a, _ = pairs
+    assert np.array_equal(vectors.norm(a), np.linalg.norm(a, axis=-1))
+    assert np.array_equal(vectors.norm(a, keepdims=True), np.linalg.norm(a, axis=-1, keepdims=True))
+    assert vectors.norm(np.array([3.0, 4.0, 12.0])) == 13.0
+
+
+def test_cross_is_numpy_cross_to_the_bit(pairs):
+    a, b = pairs
+    assert np.array_equal(vectors.cross(a, b), np.cross(a, b))
+    up = np.array([0.0, 1.0, 0.0])
+    assert np.array_equal(vectors.cross(up, a), np.cross(up, a))  # broadcast of one vector
+
+
+def test_cross_of_the_axes_is_right_handed():
+    x, y, z = np.eye(3)
+    assert vectors.cross(x, y).tolist() == z.tolist()
+    assert vectors.cross(y, z).tolist() == x.tolist()
+    assert vectors.cross(z, x).tolist() == y.tolist()
+    assert vectors.cross(y, x).tolist() == (-z).tolist()
