@@ -10,12 +10,16 @@ thread's import rather than start a second one.
 
 from __future__ import annotations
 
+import atexit
+import gc
+import os
+import signal
 import sys
 import threading
 import types
 import warnings
 
-__all__ = ["colour", "start_import", "importing", "rec709_luminance_weights"]
+__all__ = ["colour", "start_import", "importing", "start_helper", "call", "rec709_luminance_weights"]
 
 # colour-science warns at import that the features of its optional dependencies (Matplotlib,
 # SciPy, NetworkX, ...) are missing; pbrtool uses none of them, so the warning only confuses.
@@ -29,23 +33,31 @@ _OPTIONAL_FEATURES = r'"\w+" related API features are not available'
 _NOT_FOR_PBRTOOL = ("scipy", "matplotlib")
 
 
-def colour():
-    """The colour-science package."""
-    if "colour" in sys.modules:
-        import colour as module
+# The conversion helper makes only conversions: it hides the image and progress-bar packages
+# colour-science would also load (0.1 s of its 0.8 s there).
+_NOT_FOR_THE_HELPER = ("tqdm", "OpenImageIO", "imageio")
 
-        return module
+
+def colour(hide: tuple[str, ...] = ()):
+    """The colour-science package (imported without SciPy, Matplotlib and the packages `hide`
+    names, if they are not imported yet)."""
+    if "colour" in sys.modules:
+        import colour  # noqa: F401 - waits for a thread that is still importing it
+
+        # (the package replaces itself in sys.modules with a wrapper as its import ends; an
+        # import that waited for it returns what it found first: sys.modules has the final one)
+        return sys.modules["colour"]
     warnings.filterwarnings("ignore", message=_OPTIONAL_FEATURES)
-    hidden = [name for name in _NOT_FOR_PBRTOOL if name not in sys.modules]
+    hidden = [name for name in _NOT_FOR_PBRTOOL + tuple(hide) if name not in sys.modules]
     for name in hidden:
         sys.modules[name] = None  # an import of it raises ImportError, as if it were absent
     try:
-        import colour as module
+        import colour  # noqa: F401
     finally:  # the placeholders go, and the stand-ins colour-science puts in their place
         for key in [key for key in sys.modules if key.split(".")[0] in hidden]:
             if not isinstance(sys.modules[key], types.ModuleType):
                 del sys.modules[key]
-    return module
+    return sys.modules["colour"]
 
 
 def _import_quietly() -> None:
@@ -60,10 +72,10 @@ _THREAD: threading.Thread | None = None
 
 def start_import() -> None:
     """Begin importing colour-science on a daemon thread (returns at once; nothing if it is
-    imported or importing already)."""
+    imported or importing already, or where the conversion helper runs)."""
     global _THREAD
-    if "colour" in sys.modules or importing():
-        return
+    if "colour" in sys.modules or importing() or helper_running():
+        return  # (with a helper, conversions are made there: this process need not import it)
     warnings.filterwarnings("ignore", message=_OPTIONAL_FEATURES)
     _THREAD = threading.Thread(target=_import_quietly, name="import colour-science", daemon=True)
     _THREAD.start()
@@ -75,13 +87,156 @@ def importing() -> bool:
     return _THREAD is not None and _THREAD.is_alive()
 
 
+# The helper: a process forked when a command starts (before it imports NumPy and its own
+# modules), which imports colour-science on the other core meanwhile and then makes the few
+# conversions the command needs before it renders (a material's colors), so that this process
+# never waits for the import. Large arrays (textures, images) are converted here instead.
+_HELPER: tuple[int, int, int, int] | None = None  # (owner pid, helper pid, request fd, reply fd)
+_HELPER_LOCK = threading.Lock()
+HELPER_MOST_BYTES = 64 << 20  # larger arguments are converted in this process (a pipe moves 1-2 GB/s)
+
+
+def start_helper() -> bool:
+    """Fork the conversion helper (nothing where colour-science is imported or importing, where
+    one runs, or where fork is missing); whether one runs now."""
+    global _HELPER
+    if "colour" in sys.modules or importing() or not hasattr(os, "fork") or threading.active_count() > 1:
+        return False  # (a process with other threads may fork them holding locks: no helper there)
+    if helper_running():
+        return True
+    requests, replies = os.pipe(), os.pipe()
+    try:
+        pid = os.fork()
+    except OSError:  # no process to spare: convert here
+        for fd in (*requests, *replies):
+            os.close(fd)
+        return False
+    if pid == 0:  # the helper: it never returns
+        code = 0
+        try:
+            os.close(requests[1])
+            os.close(replies[0])
+            _serve(requests[0], replies[1])
+        except BaseException:  # noqa: BLE001 - the parent converts by itself when the helper is gone
+            code = 1
+        finally:
+            os._exit(code)
+    os.close(requests[0])
+    os.close(replies[1])
+    _HELPER = (os.getpid(), pid, requests[1], replies[0])
+    atexit.register(_stop_helper)
+    return True
+
+
+def helper_running() -> bool:
+    """Whether this process has a conversion helper."""
+    return _HELPER is not None and _HELPER[0] == os.getpid()
+
+
+def _stop_helper() -> None:
+    global _HELPER
+    if _HELPER is None or _HELPER[0] != os.getpid():
+        return
+    _, pid, request, reply = _HELPER
+    _HELPER = None
+    for fd in (request, reply):
+        os.close(fd)
+    try:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+    except (ProcessLookupError, ChildProcessError):
+        pass
+
+
+def _read_exactly(fd: int, size: int) -> bytes | None:
+    data = b""
+    while len(data) < size:
+        chunk = os.read(fd, size - len(data))
+        if not chunk:
+            return None
+        data += chunk
+    return data
+
+
+def _send(fd: int, value: object) -> None:
+    import pickle  # lazy: only where a helper runs (`pbrtool lint` and --help never load it)
+
+    data = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+    view = memoryview(len(data).to_bytes(8, "little") + data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+def _receive(fd: int) -> object:
+    header = _read_exactly(fd, 8)
+    if header is None:
+        raise EOFError
+    data = _read_exactly(fd, int.from_bytes(header, "little"))
+    if data is None:
+        raise EOFError
+    import pickle
+
+    return pickle.loads(data)
+
+
+def _serve(requests: int, replies: int) -> None:
+    """The helper's loop: import colour-science, then answer (function, args) with
+    ("ok", function(*args)) or ("error", the exception) until the parent closes its end."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    gc.disable()  # the import makes many objects and frees none: collections only cost time (0.1 s)
+    colour(_NOT_FOR_THE_HELPER)
+    gc.enable()
+    while True:
+        try:
+            function, args = _receive(requests)
+        except EOFError:
+            return
+        try:
+            answer = ("ok", function(*args))
+        except Exception as error:  # noqa: BLE001 - the caller raises it
+            answer = ("error", error)
+        try:
+            _send(replies, answer)
+        except Exception:  # noqa: BLE001 - an answer that does not pickle: its text instead
+            _send(replies, ("error", RuntimeError(repr(answer[1]))))
+
+
+def _bytes(value) -> int:
+    if isinstance(value, (list, tuple)):
+        return sum(_bytes(v) for v in value)
+    return int(getattr(value, "nbytes", 8))
+
+
+def call(function, *args):
+    """function(*args), where function (a module-level function, so that it pickles) uses
+    colour-science: in this process if it has imported colour-science or the arguments are
+    large, else in the helper if one runs, else here after importing it."""
+    helper = _HELPER
+    if "colour" in sys.modules or not helper_running() or _bytes(args) > HELPER_MOST_BYTES:
+        return function(*args)
+    with _HELPER_LOCK:
+        try:
+            _send(helper[2], (function, args))
+            status, value = _receive(helper[3])
+        except (EOFError, OSError):  # the helper is gone: convert here from now on
+            _stop_helper()
+            return function(*args)
+    if status == "error":
+        raise value
+    return value
+
+
 _LUMINANCE_WEIGHTS = None
+
+
+def _luminance_weights():
+    return colour().RGB_COLOURSPACES["ITU-R BT.709"].matrix_RGB_to_XYZ[1].copy()
 
 
 def rec709_luminance_weights():
     """Y row of the Rec.709 RGB -> XYZ matrix (D65): luminance of linear RGB is rgb @ weights."""
     global _LUMINANCE_WEIGHTS
     if _LUMINANCE_WEIGHTS is None:
-        space = colour().RGB_COLOURSPACES["ITU-R BT.709"]
-        _LUMINANCE_WEIGHTS = space.matrix_RGB_to_XYZ[1].copy()
+        _LUMINANCE_WEIGHTS = call(_luminance_weights)
     return _LUMINANCE_WEIGHTS

@@ -67,3 +67,73 @@ def test_colour_science_is_imported_without_scipy_and_converts_as_with_it():
     assert hidden.returncode == 0 and normal.returncode == 0, hidden.stderr + normal.stderr
     values, imported, integral = hidden.stdout.splitlines()
     assert values == normal.stdout.strip() and imported == "False" and float(integral) == 0.5
+
+
+HELPER = (
+    "import sys\n"
+    "import numpy as np\n"
+    "from pbrtool.colour_science import start_helper, helper_running\n"
+    "print(start_helper(), helper_running())\n"
+    "from pbrtool.material.color import srgb_to_linear, linear_to_srgb, to_rec709, colourspace_names\n"
+    "from pbrtool.render.sun import sun_color\n"
+    "import pbrtool.colour_science as c\n"
+    "v = np.array([0.2, 0.5, 0.9])\n"
+    "def made():\n"
+    "    return [srgb_to_linear(v).tolist(), linear_to_srgb(v).tolist(), sun_color(2500.0).tolist(),\n"
+    "            c.call(c._luminance_weights).tolist(),\n"
+    "            list(to_rec709(v, 'Display P3')), len(colourspace_names())]\n"
+    "def failure():\n"
+    "    try:\n"
+    "        to_rec709(v, 'no such space')\n"
+    "    except Exception as error:\n"
+    "        return type(error).__name__, str(error)\n"
+    "by_helper, helper_error = made(), failure()\n"
+    "print('colour' in sys.modules)\n"
+    "c.colour()\n"
+    "print(made() == by_helper, failure() == helper_error, helper_error[0])\n"
+)
+
+
+@pytest.mark.slow  # a real process
+def test_the_helper_converts_to_the_bit_as_this_process_would():
+    """With the conversion helper running, a process converts colors without importing
+    colour-science; the values (and a bad colourspace's error) are those it would make itself."""
+    done = subprocess.run([sys.executable, "-c", HELPER], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["True", "True", "False", "True", "True", "ValueError"], done.stdout
+
+
+HELPER_LIMITS = (
+    "import os, signal, sys, threading, time\n"
+    "import numpy as np\n"
+    "import pbrtool.colour_science as c\n"
+    "from pbrtool.material.color import srgb_to_linear\n"
+    "from pbrtool.workers import fork_pool\n"
+    "blocker = threading.Thread(target=time.sleep, args=(0.5,)); blocker.start()\n"
+    "print(c.start_helper())\n"  # another thread runs: no fork
+    "blocker.join()\n"
+    "print(c.start_helper())\n"
+    "with fork_pool(1) as pool:\n"
+    "    print(pool.apply(c.helper_running))\n"  # a worker forked later has no helper of its own
+    "os.kill(c._HELPER[1], signal.SIGKILL); time.sleep(0.2)\n"
+    "print(round(float(srgb_to_linear(np.array([0.5]))[0]), 6), c.helper_running(), 'colour' in sys.modules)\n"
+)
+
+
+@pytest.mark.slow  # a real process
+def test_the_helper_is_not_forked_beside_threads_nor_used_by_workers_and_its_loss_is_survived():
+    done = subprocess.run([sys.executable, "-c", HELPER_LIMITS], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "True", "False", f"{((0.5 + 0.055) / 1.055) ** 2.4:.6f}", "False", "True"]
+
+
+@pytest.mark.slow  # a real process
+def test_large_arguments_are_converted_in_this_process():
+    code = ("import sys\nimport numpy as np\nimport pbrtool.colour_science as c\n"
+            "from pbrtool.material.color import srgb_to_linear\n"
+            "c.start_helper(); c.HELPER_MOST_BYTES = 16\n"
+            "srgb_to_linear(np.array([0.5])); print('colour' in sys.modules)\n"
+            "srgb_to_linear(np.zeros(3)); print('colour' in sys.modules)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "True"]

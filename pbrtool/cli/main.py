@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import atexit
 import errno
+import gc
 import importlib
 import os
 import resource
@@ -18,7 +19,7 @@ import click
 from pbrtool import __version__
 from pbrtool.cli.options import as_click_error
 from pbrtool.errors import PbrtoolError
-from pbrtool.jobs.process import prepare_computing_process
+from pbrtool.jobs.process import prepare_color_conversions, prepare_computing_process
 
 # pydantic looks for plugins through every installed package's entry points at its first model;
 # pbrtool uses none, and the look costs `pbrtool lint` a tenth of its start-up
@@ -43,6 +44,10 @@ COMMANDS = {
 
 # commands whose arrays are large: glibc is told to reuse freed memory (pbrtool.jobs.process)
 COMPUTING = {"bake", "bake-dfg", "env", "prefilter", "preview"}
+
+# commands that convert material colors before their main work: colour-science is imported by a
+# helper process meanwhile, while this one imports the command (pbrtool.jobs.process)
+CONVERTING = {"bake", "preview", "show"}
 
 # what `pbrtool --help` lists, without importing every command (tests check it against each
 # command's own help)
@@ -84,8 +89,14 @@ class LazyGroup(click.Group):
             return None
         if name in COMPUTING:
             prepare_computing_process()
+        if name in CONVERTING:
+            prepare_color_conversions()
         module, attribute = target.split(":")
-        return getattr(importlib.import_module(module), attribute)
+        command = getattr(importlib.import_module(module), attribute)
+        if _PAUSED_COLLECTION and not gc.isenabled():
+            gc.freeze()  # what the imports made lives as long as the process: later collections skip it
+            gc.enable()
+        return command
 
     def invoke(self, ctx):
         if threading.current_thread() is threading.main_thread():
@@ -148,11 +159,18 @@ def main() -> None:
     """
 
 
+_PAUSED_COLLECTION = False  # whether run() paused the garbage collector for the imports
+
+
 def run() -> None:
     """The `pbrtool` console script: main(), then the exit without Python's teardown of every
     loaded module, which took 20-50 ms of each command (a third of `pbrtool lint one.json`).
     Every output is written and closed by then; the standard streams are flushed and the exit
     handlers (multiprocessing's, tempfile's) run as at a normal exit."""
+    global _PAUSED_COLLECTION
+    if gc.isenabled():  # imports make many objects and free none: no collections until the command's are in
+        _PAUSED_COLLECTION = True
+        gc.disable()
     code = 0
     try:
         main()

@@ -257,9 +257,12 @@ def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int
                   progress: Progress | None, textured: dict | None = None,
                   ) -> tuple[dict[str, PreviewImage], int, np.ndarray, Sun | None]:
     # colour-science (material colors, PNG) imports on a thread meanwhile: this first part
-    # (files, prefiltering, DFG rows) converts no color. (Material colors are converted before
-    # rendering, so a reference render on workers could not fork them before it anyway.)
-    start_import()
+    # (files, prefiltering, DFG rows) converts no color. Not where a reference render forks
+    # workers: a thread still importing at the fork would leave them its import locks, so the
+    # render starts the import once they are forked (material colors meanwhile come from the
+    # conversion helper, pbrtool.colour_science.start_helper, or are converted here).
+    if not (options.jobs > 1 and (options.mode == "reference" or options.compare)):
+        start_import()
     textured = textured or {}
     # the prefiltered levels every roughness of the textures reads, too
     planned = spheres + [material.with_changes(roughness=r) for material, textures in textured.values()

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Literal
 
-from pbrtool.colour_science import colour
+from pbrtool.colour_science import call, colour
 
 __all__ = ["Color", "srgb_to_linear", "linear_to_srgb", "to_rec709", "colourspace_names", "CHROMATIC_ADAPTATION",
            "REC709"]
@@ -28,26 +28,41 @@ CHROMATIC_ADAPTATION = "CAT02"
 REC709 = "ITU-R BT.709"
 
 
+def _decode_srgb(values):
+    return colour().models.eotf_sRGB(values)
+
+
+def _encode_srgb(values):
+    return colour().models.eotf_inverse_sRGB(values)
+
+
+def _names() -> list[str]:
+    return sorted(colour().RGB_COLOURSPACES)
+
+
+def _convert(values, space: str, encoded: bool):
+    return colour().RGB_to_RGB(list(values), space, REC709, chromatic_adaptation_transform=CHROMATIC_ADAPTATION,
+                               apply_cctf_decoding=encoded)
+
+
 def srgb_to_linear(values):
     """sRGB-encoded to linear values, IEC 61966-2-1 EOTF (via colour-science)."""
-    return colour().models.eotf_sRGB(values)
+    return call(_decode_srgb, values)
 
 
 def linear_to_srgb(values):
     """Linear to sRGB-encoded values, IEC 61966-2-1 inverse EOTF (via colour-science)."""
-    return colour().models.eotf_inverse_sRGB(values)
+    return call(_encode_srgb, values)
 
 
 def colourspace_names() -> list[str]:
     """The RGB colourspaces colour-science knows, by the names it accepts."""
-    return sorted(colour().RGB_COLOURSPACES)
+    return call(_names)
 
 
 def to_rec709(values, space: str, encoded: bool = False) -> tuple[float, float, float]:
     """RGB in `space` (linear, or encoded by its transfer function) to linear Rec.709, CAT02."""
-    converted = colour().RGB_to_RGB(list(values), space, REC709, chromatic_adaptation_transform=CHROMATIC_ADAPTATION,
-                                    apply_cctf_decoding=encoded)
-    return tuple(float(v) for v in converted)
+    return tuple(float(v) for v in call(_convert, tuple(values), space, encoded))
 
 
 @dataclass(frozen=True)

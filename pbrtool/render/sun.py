@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from pbrtool.colour_science import colour
+from pbrtool.colour_science import call, colour
 from pbrtool.errors import UsageError
 
 __all__ = ["Sun", "sun_color", "make_sun", "KELVIN_RANGE"]
@@ -38,10 +38,14 @@ def sun_color(kelvin: float) -> NDArray:
     low, high = KELVIN_RANGE
     if not (low <= kelvin <= high):  # also NaN
         raise UsageError(f"the sun's temperature {kelvin:g} K is outside {low:g}-{high:g} K", option="--sun-kelvin")
+    return call(_black_body, float(kelvin))
+
+
+def _black_body(kelvin: float) -> NDArray:
     c = colour()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        xyz = c.sd_to_XYZ(c.sd_blackbody(float(kelvin)))
+        xyz = c.sd_to_XYZ(c.sd_blackbody(kelvin))
         xy = c.XYZ_to_xy(xyz)
         space = c.RGB_COLOURSPACES["sRGB"]
         rgb = c.XYZ_to_RGB(c.xy_to_XYZ(xy), space, illuminant=xy, chromatic_adaptation_transform=None)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from pbrtool.colour_science import colour
+from pbrtool.material.color import linear_to_srgb
 
 __all__ = ["ev100_from_camera", "exposure_from_ev100", "metered_ev100", "aces_filmic", "to_srgb8",
            "INCIDENT_CALIBRATION", "HIGHLIGHT"]
@@ -71,7 +71,7 @@ def to_srgb8(linear: NDArray, exposure: float, alpha: NDArray | None = None, blo
     for top in range(0, height, step):
         rows = slice(top, min(top + step, height))
         mapped = aces_filmic(np.asarray(linear[rows], np.float32) * np.float32(exposure))
-        encoded = colour().models.eotf_inverse_sRGB(mapped)
+        encoded = linear_to_srgb(mapped)
         out[rows, :, :3] = np.round(np.clip(encoded, 0.0, 1.0) * 255.0)
         if alpha is not None:
             out[rows, :, 3] = np.round(np.clip(alpha[rows], 0, 1) * 255)

@@ -51,6 +51,8 @@ LAZY_PLACES = {
     ("pbrtool.jobs.dfg", "pbrtool.io.dfg_files"),
     # pygltflib (90 ms) for .glb containers and writing glTF only: previews of .json materials need none
     ("pbrtool.io.gltf", "pygltflib"),
+    # pickle for the color-conversion helper's messages only: `pbrtool --help` and lint do without
+    ("pbrtool.colour_science", "pickle"),
 }
 
 
