@@ -40,7 +40,10 @@ KERNER = ROOT / "tests" / "data" / "openexr-images" / "KernerEnvLatLong.exr"
 ENVIRONMENT = str(KERNER)
 PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
 SIZE = 128
-TARGETS = (0.05, 0.025, 0.0165)
+ISSUE_TARGETS = (0.05, 0.025, 0.0165)  # issue 17's levels
+# the captured sun makes the noise heavy-tailed: on KernerEnvLatLong neither renderer reaches the
+# issue's levels within 1024 spp, so the table also compares them at levels both reach
+TARGETS = (0.20, 0.15, 0.10) + ISSUE_TARGETS
 MATERIAL = {"baseColor": {"linear": [1.0, 0.69, 0.28]}, "metallic": 1, "roughness": 0.25}
 
 MITSUBA = '''
@@ -115,15 +118,18 @@ def working_variant(python: str, folder: Path) -> str | None:
     return None
 
 
-def sweep(measure, limit: int) -> list[tuple[int, float, float]]:
-    """(spp, seconds, noise) at 4, 8, ... up to `limit` or until the smallest target is met."""
-    found, spp = [], 4
-    while spp <= limit:
-        seconds, noise = measure(spp)
-        found.append((spp, seconds, noise))
-        print(f"  {spp:5d} spp: {seconds:6.2f} s, relative noise {100 * noise:.2f} %", flush=True)
-        if noise <= min(TARGETS):
-            break
+def sweep(measures: dict, limit: int) -> dict[str, list[tuple[int, float, float]]]:
+    """(spp, seconds, noise) of each renderer at 4, 8, ... spp up to `limit`, the renderers
+    alternating at each count; a renderer stops once it meets the smallest target."""
+    found = {name: [] for name in measures}
+    spp = 4
+    while spp <= limit and measures:
+        for name, measure in list(measures.items()):
+            seconds, noise = measure(spp)
+            found[name].append((spp, seconds, noise))
+            print(f"  {name:>8} {spp:5d} spp: {seconds:6.2f} s, relative noise {100 * noise:.2f} %", flush=True)
+            if noise <= min(TARGETS):
+                del measures[name]
         spp *= 2
     return found
 
@@ -142,16 +148,18 @@ def main() -> int:
     ENVIRONMENT = args.env
     with tempfile.TemporaryDirectory(prefix="pbrtool-mitsuba-") as name:
         folder = Path(name)
-        print(f"{os.cpu_count()} cores; pbrtool's reference mode:")
-        ours = sweep(lambda spp: pbrtool(folder, spp), args.limit)
-        theirs, variant = [], None
+        print(f"{os.cpu_count()} cores; pbrtool's reference mode and Mitsuba, alternating:")
+        measures = {"pbrtool": lambda spp: pbrtool(folder, spp)}
+        variant = None
         if args.mitsuba_python:
             variant = working_variant(args.mitsuba_python, folder)
             if variant is None:
                 print("Mitsuba could not be run")
             else:
-                print(f"Mitsuba ({variant}):")
-                theirs = sweep(lambda spp: mitsuba(args.mitsuba_python, variant, folder, spp), args.limit)
+                print(f"Mitsuba: {variant}")
+                measures["Mitsuba"] = lambda spp: mitsuba(args.mitsuba_python, variant, folder, spp)
+        found = sweep(measures, args.limit)
+        ours, theirs = found["pbrtool"], found.get("Mitsuba", [])
         print(f"\n| relative noise | Mitsuba ({variant or 'not run'}) | pbrtool | ratio | goal |")
         print("|---|---|---|---|---|")
         for target in TARGETS:
@@ -160,7 +168,8 @@ def main() -> int:
             peer_text = f"{peer[1]:.2f} s ({peer[0]} spp, {100 * peer[2]:.2f} %)" if peer else "-"
             ratio = f"{mine[1] / peer[1]:.2f}x" if mine and peer else "-"
             verdict = ("met" if mine[1] <= peer[1] else "not met") if mine and peer else "-"
-            print(f"| {100 * target:.2f} % | {peer_text} | {mine_text} | {ratio} | <= 1x: {verdict} |")
+            level = f"{100 * target:.2f} %" + (" (issue 17)" if target in ISSUE_TARGETS else "")
+            print(f"| {level} | {peer_text} | {mine_text} | {ratio} | <= 1x: {verdict} |")
     return 0
 
 

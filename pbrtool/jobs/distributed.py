@@ -3,7 +3,6 @@ are byte-identical to a serial run (each scene is one task running the serial co
 
 from __future__ import annotations
 
-import socket
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -46,6 +45,8 @@ def check_scheduler(address: str, timeout: float = DEFAULT_TIMEOUT) -> None:
     a garbage length as 3 EiB to allocate). Only tcp:// is probed; tls:// goes straight to Dask."""
     if address.startswith(("tls://", "ucx://", "inproc://")):
         return
+    import socket  # lazy: only --scheduler probes a port (`pbrtool lint` of files does without)
+
     host, port = _host_port(address)
     try:
         with socket.create_connection((host, port), timeout=timeout) as peer:

@@ -43,7 +43,8 @@ MaterialEntry = Annotated[Annotated[PathText, Tag("path")] | Annotated[Material,
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    # built at the first scene validated, not at import: linting material files never pays for it
+    model_config = ConfigDict(extra="forbid", defer_build=True)
 
 
 class EnvironmentRef(_Strict):
