@@ -9,9 +9,11 @@ the map's contrast (none for a uniform map, half for a sun, `environment_fractio
   specular and clear-coat lobes; cosine-weighted for diffuse and cloth);
 - environment sampling: a texel with probability proportional to its brightness x solid angle,
   then a uniform direction inside its cell.
-Sample points are 2-D Hammersley sets, shifted per pixel by a seeded random rotation
-(Cranley-Patterson), so renders are deterministic. The per-pixel standard error comes from the
-spread of the per-sample estimates (conservative for stratified points). Float64.
+Sample points are shifted per pixel by a seeded random rotation (Cranley-Patterson), so renders
+are deterministic: BRDF samples take the 2-D Hammersley set; environment samples pick their texel
+by a stratified i/N and their place in its cell by the Halton pair of i (base 2, base 3). The
+per-pixel standard error comes from the spread of the per-sample estimates (conservative for
+stratified points). Float64.
 """
 
 from __future__ import annotations
@@ -205,13 +207,19 @@ def render_reference(
             if samples == 0:
                 continue
             points = sampling.hammersley(samples)
+            index = np.arange(samples)
+            halton = np.stack([sampling.radical_inverse_base2(index), sampling.radical_inverse_base3(index)], axis=-1)
             v_local = _to_local(vv, t, b, nn)[:, None, :].repeat(samples, axis=1)
             if strategy == 0:  # BRDF samples
                 u = np.mod(points[None, :, :] + shift[:, None, :2], 1.0)
                 l = _to_world(sampler.sample(u, v_local), t[:, None], b[:, None], nn[:, None])
             else:  # environment samples
+                # sample i: the texel at i/N of the CDF, then the Halton pair (base 2, base 3) of i
+                # in its cell. Not i/N again there: the samples a texel gets are consecutive, so
+                # one coordinate would cover only that texel's share of its cell, at the shift's
+                # place, and a sun's highlight would stop converging (10 % noise at 1024 spp).
                 u_texel = np.mod((np.arange(samples) + 0.5)[None, :] / samples + shift[:, None, 2], 1.0)
-                u_cell = np.mod(points[None, :, ::-1] + shift[:, None, 3:5], 1.0)
+                u_cell = np.mod(halton[None, :, :] + shift[:, None, 3:5], 1.0)
                 l = environment.sample(u_texel, u_cell)
             flat_l = l.reshape(-1, 3)
             albedo = (np.repeat(e_px, samples, axis=0), np.repeat(ec_px, samples, axis=0))

@@ -16,6 +16,7 @@ from pbrtool.shading.brdf import ALPHA_MIN, d_ggx, d_ggx_anisotropic
 
 __all__ = [
     "radical_inverse_base2",
+    "radical_inverse_base3",
     "hammersley",
     "reflect",
     "sample_cosine_hemisphere",
@@ -37,6 +38,20 @@ def radical_inverse_base2(index: ArrayLike) -> NDArray:
         s = np.uint64(shift)
         bits = (((bits & m) << s) | ((bits >> s) & m)) & np.uint64(0xFFFFFFFF)
     return bits.astype(np.float64) * (1.0 / 4294967296.0)
+
+
+def radical_inverse_base3(index: ArrayLike) -> NDArray:
+    """Van der Corput radical inverse in base 3: the base-3 digits of the index mirrored about
+    the point, sum d_k 3^-(k+1) (Halton 1960's second coordinate)."""
+    remaining = np.asarray(index, dtype=np.uint64).copy()
+    out = np.zeros(remaining.shape)
+    scale = 1.0 / 3.0
+    three = np.uint64(3)
+    while remaining.any():
+        remaining, digit = np.divmod(remaining, three)
+        out += digit * scale
+        scale /= 3.0
+    return out
 
 
 def hammersley(count: int) -> NDArray:

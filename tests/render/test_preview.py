@@ -483,11 +483,12 @@ def test_the_brdf_samplers_pdf_is_the_density_of_its_samples(properties):
     assert estimate == pytest.approx(np.pi, rel=0.01)
 
 
-def test_environment_samples_are_a_hammersley_set_rotated_by_independent_shifts(monkeypatch):
+def test_environment_samples_are_a_halton_set_rotated_by_independent_shifts(monkeypatch):
     """Cranley-Patterson (1976) rotation, as reference.py says: a pixel's environment samples are the
-    points ((k + 0.5)/N, radical_inverse(k), k/N), k < N, each coordinate shifted by its own uniform
-    random number. So within a pixel the points minus the first are those of the unshifted set, and
-    across pixels the differences between two coordinates' shifts are spread over [0, 1)."""
+    points ((k + 0.5)/N, radical_inverse_2(k), radical_inverse_3(k)), k < N, each coordinate
+    shifted by its own uniform random number. So within a pixel the points minus the first are
+    those of the unshifted set, and across pixels the differences between two coordinates' shifts
+    are spread over [0, 1)."""
     seen = []
     sample = EnvironmentSampler.sample
     monkeypatch.setattr(EnvironmentSampler, "sample", lambda self, u_texel, u: seen.append((u_texel, u))
@@ -500,13 +501,39 @@ def test_environment_samples_are_a_hammersley_set_rotated_by_independent_shifts(
     count = points.shape[1]
     k = np.arange(count)
     radical = np.array([int(f"{i:032b}"[::-1], 2) / 2**32 for i in k])
-    unshifted = np.stack([(k + 0.5) / count, radical, k / count], axis=-1)
+    radical_3 = np.array([sum(int(d) * 3.0 ** -(place + 1) for place, d in enumerate(reversed(np.base_repr(i, 3))))
+                          for i in k])
+    unshifted = np.stack([(k + 0.5) / count, radical, radical_3], axis=-1)
     offset = (points - points[:, :1]) - (unshifted - unshifted[:1])
     assert np.abs(np.mod(offset + 0.5, 1.0) - 0.5).max() < 1e-9  # equal up to whole turns
     shifts = np.mod(points[:, 0] - unshifted[0], 1.0)  # [pixels, 3]
     for a, b in ((0, 1), (1, 2), (0, 2)):
         differences = np.mod(shifts[:, a] - shifts[:, b], 1.0)
         assert np.histogram(differences, bins=4, range=(0, 1))[0].min() > 25  # 50 expected in each
+
+
+def test_a_suns_highlight_converges_with_the_samples():
+    """The noise of a polished metal's highlight of a 1.5-degree sun (two seeds' difference) falls
+    to under a fifth from 64 to 1024 spp (1/sqrt: a quarter; the stratified points do better, 6 %
+    measured). The environment samples once reused i/N, the texel's coordinate, inside the
+    texel's cell: a texel's samples, being consecutive, then covered only its share of the cell,
+    and this noise only halved (53 %)."""
+    image = procedural.sky_with_sun(256)
+    sun = procedural.direction_from_angles(30.0, 40.0)
+    view = np.array([0.0, 0.0, 1.0])
+    middle = (sun + view) / np.linalg.norm(sun + view)  # the mirror direction's normal
+    rng = np.random.default_rng(5)
+    n = middle + 0.01 * rng.normal(size=(64, 3))
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    v = np.tile(view, (64, 1))
+    model = SurfaceModel(inputs(baseColor={"linear": [1, 1, 1]}, metallic=1.0, roughness=0.2), DFG)
+    sampler = EnvironmentSampler(image)
+
+    def noise(spp):
+        a, b = (render_reference(model, n, v, sampler, spp=spp, seed=seed).radiance for seed in (1, 2))
+        return np.sqrt(np.mean((a - b) ** 2))
+
+    assert noise(1024) < 0.2 * noise(64)
 
 
 def test_two_samples_half_a_turn_apart_give_the_two_tone_skys_exact_mean_and_spread():
