@@ -10,7 +10,9 @@ Noise, measured the same way for both: two renders with different seeds, the RMS
 difference / sqrt 2 over the sphere's inner disk (radius 0.95), divided by the mean there.
 Time: the whole process as users run it (pbrtool's command line; a Python process that imports
 Mitsuba, loads the scene and renders), the minimum of the two seeds' runs. For each noise target
-the table takes, for each renderer, the fewest samples per pixel (powers of 2) at or below it.
+the table takes, for each renderer, the fewest samples per pixel (4, 6, 8, 12, ...: steps of
+about sqrt 2) at or below it; a renderer that has not reached it at `--limit` spp, in more time
+than the other took, is said to need more than that.
 
     python benchmarks/mitsuba_noise.py --mitsuba-python /path/to/venv/bin/python
 
@@ -119,18 +121,20 @@ def working_variant(python: str, folder: Path) -> str | None:
 
 
 def sweep(measures: dict, limit: int) -> dict[str, list[tuple[int, float, float]]]:
-    """(spp, seconds, noise) of each renderer at 4, 8, ... spp up to `limit`, the renderers
-    alternating at each count; a renderer stops once it meets the smallest target."""
+    """(spp, seconds, noise) of each renderer at 4, 6, 8, 12, 16, ... spp (steps of about
+    sqrt 2) up to `limit`, the renderers alternating at each count; a renderer stops once it
+    meets the smallest target."""
     found = {name: [] for name in measures}
-    spp = 4
-    while spp <= limit and measures:
+    counts = sorted({c for k in range(2, 32) for c in (2**k, 3 * 2 ** (k - 1)) if c <= limit})
+    for spp in counts:
+        if not measures:
+            break
         for name, measure in list(measures.items()):
             seconds, noise = measure(spp)
             found[name].append((spp, seconds, noise))
             print(f"  {name:>8} {spp:5d} spp: {seconds:6.2f} s, relative noise {100 * noise:.2f} %", flush=True)
             if noise <= min(TARGETS):
                 del measures[name]
-        spp *= 2
     return found
 
 
@@ -168,6 +172,10 @@ def main() -> int:
             peer_text = f"{peer[1]:.2f} s ({peer[0]} spp, {100 * peer[2]:.2f} %)" if peer else "-"
             ratio = f"{mine[1] / peer[1]:.2f}x" if mine and peer else "-"
             verdict = ("met" if mine[1] <= peer[1] else "not met") if mine and peer else "-"
+            if mine and not peer and theirs and theirs[-1][1] > mine[1]:  # the peer stopped short, later
+                last = theirs[-1]
+                peer_text = f"more than {last[1]:.2f} s (still {100 * last[2]:.2f} % at {last[0]} spp)"
+                ratio, verdict = f"< {mine[1] / last[1]:.2f}x", "met"
             level = f"{100 * target:.2f} %" + (" (issue 17)" if target in ISSUE_TARGETS else "")
             print(f"| {level} | {peer_text} | {mine_text} | {ratio} | <= 1x: {verdict} |")
     return 0

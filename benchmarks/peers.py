@@ -107,6 +107,49 @@ def jobs(folder: Path, maps: dict[int, Path]) -> list[dict]:
     ]
 
 
+# The machine's own limit on 2-core speed-ups: the prefilter's inner loop (clip, truncation and
+# a table gather over 2M float32s, as convolution.KernelTable.lookup makes them) alone and as two
+# processes at once. On a virtual machine the second core may share memory bandwidth, or be
+# taken by the host (its "steal" time, /proc/stat).
+CEILING = """
+import sys, time
+import numpy as np
+rng = np.random.default_rng(0)
+table = rng.random(4098).astype(np.float32)
+positions = (rng.random(1 << 21) * 4000).astype(np.float32)
+entries = np.empty(positions.shape, np.int32)
+out = np.empty(positions.shape, np.float32)
+start = time.perf_counter()
+for _ in range(40):
+    np.clip(positions, -1.0, 4096.0, out=positions)
+    np.copyto(entries, positions, casting="unsafe")
+    np.take(table, entries, out=out, mode="wrap")
+print(time.perf_counter() - start)
+"""
+
+
+def _steal_ticks() -> tuple[int, int]:
+    """(stolen, all) CPU ticks so far (Linux /proc/stat; zeros elsewhere)."""
+    try:
+        fields = [int(v) for v in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0
+    return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
+
+
+def _ceiling(repeat: int) -> str:
+    alone, together = [], []
+    for _ in range(repeat):
+        alone.append(float(subprocess.run([sys.executable, "-c", CEILING], capture_output=True, text=True,
+                                          check=True).stdout))
+        pair = [subprocess.Popen([sys.executable, "-c", CEILING], stdout=subprocess.PIPE, text=True)
+                for _ in range(2)]
+        together.append(max(float(process.communicate()[0]) for process in pair))
+    one, two = min(alone), min(together)
+    return (f"| the machine: the prefilter's inner loop (NumPy gather), alone / two processes at once | - | "
+            f"{one:.2f} s / {two:.2f} s | {2 * one / two:.2f}x | the most a 2-core speed-up of it can be |")
+
+
 def _best(runs: list[tuple[float, float, float]]) -> tuple[float, float, float]:
     return min(r[0] for r in runs), min(r[1] for r in runs), min(r[2] for r in runs)
 
@@ -114,12 +157,15 @@ def _best(runs: list[tuple[float, float, float]]) -> tuple[float, float, float]:
 def _row(job: dict, folder: Path, repeat: int) -> str:
     if "speedup" in job:
         runs = {1: [], 2: []}
+        stolen, ticks = _steal_ticks()
         for _ in range(repeat):  # alternating
             for count in runs:
                 runs[count].append(timed(job["pbrtool"] + ["--jobs", str(count)], folder))
+        stolen_now, ticks_now = _steal_ticks()
+        steal = f", {100 * (stolen_now - stolen) / max(ticks_now - ticks, 1):.0f} % stolen" if ticks_now else ""
         (one, one_cpu, _), (two, two_cpu, _) = _best(runs[1]), _best(runs[2])
         speedup = one / two
-        return (f"| {job['name']} | - | {one:.2f} s / {two:.2f} s ({one_cpu:.2f} / {two_cpu:.2f} s CPU) | "
+        return (f"| {job['name']} | - | {one:.2f} s / {two:.2f} s ({one_cpu:.2f} / {two_cpu:.2f} s CPU{steal}) | "
                 f"{speedup:.2f}x | >= {job['speedup']}x: {'met' if speedup >= job['speedup'] else 'not met'} |")
     runs = {"pbrtool": [], "peer": []}
     for _ in range(repeat):  # alternating, so that both see the same machine
@@ -162,7 +208,8 @@ def _scaling(folder: Path, maps: dict[int, Path], repeat: int) -> list[str]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--only", default="", help="comma-separated job keys (dfg, sh, prefilter, scaling, ...)")
+    parser.add_argument("--only", default="",
+                        help="comma-separated job keys (dfg, sh, prefilter, scaling, ceiling, ...)")
     args = parser.parse_args()
     wanted = {k for k in args.only.split(",") if k}
     with tempfile.TemporaryDirectory(prefix="pbrtool-peers-") as name:
@@ -174,6 +221,8 @@ def main() -> int:
         for job in jobs(folder, maps):
             if not wanted or job["key"] in wanted:
                 print(_row(job, folder, args.repeat), flush=True)
+        if not wanted or "ceiling" in wanted:
+            print(_ceiling(args.repeat), flush=True)
         if not wanted or "scaling" in wanted:
             print("\n| prefilter cost | CPU | growth | goal |\n|---|---|---|---|")
             for line in _scaling(folder, maps, args.repeat):
