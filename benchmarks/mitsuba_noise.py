@@ -34,6 +34,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from pbrtool.io.images import read_image
 
@@ -79,6 +80,13 @@ def relative_noise(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(np.mean((a - b)[mask] ** 2) / 2) / np.mean((a + b)[mask] / 2))
 
 
+MEANS: dict[str, tuple[int, NDArray]] = {}  # each renderer's latest (spp, mean RGB over the disk)
+
+
+def _keep_mean(name: str, spp: int, images: list[np.ndarray]) -> None:
+    MEANS[name] = (spp, np.mean([image[disk()] for image in images], axis=(0, 1)))
+
+
 def run(command: list[str], env: dict | None = None) -> float:
     start = time.perf_counter()
     done = subprocess.run(command, capture_output=True, text=True, errors="replace", env=env)
@@ -97,6 +105,7 @@ def pbrtool(folder: Path, spp: int) -> tuple[float, float]:
                             "--spp", str(spp), "--size", str(SIZE), "--seed", str(seed), "--no-png", "--no-labels",
                             "-q", "-o", str(out)]))
         images.append(read_image(out)[0][..., :3].astype(np.float64))
+    _keep_mean("pbrtool", spp, images)
     return min(seconds), relative_noise(*images)
 
 
@@ -107,6 +116,7 @@ def mitsuba(python: str, variant: str, folder: Path, spp: int) -> tuple[float, f
         seconds.append(run([python, "-c", MITSUBA, variant, str(spp), str(seed), ENVIRONMENT, str(out)],
                            env=dict(os.environ)))
         images.append(np.load(out).astype(np.float64))
+    _keep_mean("Mitsuba", spp, images)
     return min(seconds), relative_noise(*images)
 
 
@@ -178,6 +188,10 @@ def main() -> int:
                 ratio, verdict = f"< {mine[1] / last[1]:.2f}x", "met"
             level = f"{100 * target:.2f} %" + (" (issue 17)" if target in ISSUE_TARGETS else "")
             print(f"| {level} | {peer_text} | {mine_text} | {ratio} | <= 1x: {verdict} |")
+        if "Mitsuba" in MEANS:  # the two renderers' pictures agree (Mitsuba's conductor Fresnel is not Schlick's)
+            (ours_spp, ours_mean), (theirs_spp, theirs_mean) = MEANS["pbrtool"], MEANS["Mitsuba"]
+            print(f"\nmean RGB over the disk: pbrtool {np.round(ours_mean, 3).tolist()} ({ours_spp} spp), "
+                  f"Mitsuba {np.round(theirs_mean, 3).tolist()} ({theirs_spp} spp)")
     return 0
 
 

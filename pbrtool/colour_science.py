@@ -105,6 +105,7 @@ def start_helper() -> bool:
     if helper_running():
         return True
     requests, replies = os.pipe(), os.pipe()
+    parent = os.getpid()
     try:
         pid = os.fork()
     except OSError:  # no process to spare: convert here
@@ -116,7 +117,7 @@ def start_helper() -> bool:
         try:
             os.close(requests[1])
             os.close(replies[0])
-            _serve(requests[0], replies[1])
+            _serve(requests[0], replies[1], parent)
         except BaseException:  # noqa: BLE001 - the parent converts by itself when the helper is gone
             code = 1
         finally:
@@ -179,11 +180,30 @@ def _receive(fd: int) -> object:
     return pickle.loads(data)
 
 
-def _serve(requests: int, replies: int) -> None:
+_PR_SET_PDEATHSIG = 1  # Linux prctl(2)
+
+
+def _end_with_the_parent(parent: int) -> None:
+    """Linux: the helper is killed when the process that forked it dies, even by SIGKILL (its
+    pipe would otherwise stay open while that process's forked workers live on)."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes  # lazy: in the helper only
+
+    try:
+        ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # it died before prctl took effect
+        os._exit(0)
+
+
+def _serve(requests: int, replies: int, parent: int) -> None:
     """The helper's loop: import colour-science, then answer (function, args) with
     ("ok", function(*args)) or ("error", the exception) until the parent closes its end."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _end_with_the_parent(parent)
     gc.disable()  # the import makes many objects and frees none: collections only cost time (0.1 s)
     colour(_NOT_FOR_THE_HELPER)
     gc.enable()

@@ -1,5 +1,9 @@
+import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -137,3 +141,42 @@ def test_large_arguments_are_converted_in_this_process():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["False", "True"]
+
+
+@pytest.mark.slow  # real processes
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="prctl(PR_SET_PDEATHSIG) is Linux's")
+def test_the_helper_dies_with_a_parent_killed_outright(tmp_path):
+    """A command killed by SIGKILL runs no exit handler, and a worker it forked keeps the helper's
+    pipe open (no end of file for it to see): the helper goes with the command all the same."""
+    pids = tmp_path / "pids"
+    code = ("import os, signal, sys, time\nimport pbrtool.colour_science as c\n"
+            "c.start_helper()\nworker = os.fork()\n"
+            "if worker == 0:\n    time.sleep(60); os._exit(0)\n"
+            "open(sys.argv[1], 'w').write(f'{c._HELPER[1]} {worker}')\nos.kill(os.getpid(), signal.SIGKILL)\n")
+    subprocess.run([sys.executable, "-c", code, str(pids)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   timeout=120)
+    helper, worker = map(int, pids.read_text().split())
+    try:
+        time.sleep(2)  # the helper has imported colour-science by now, and waits on its pipe
+        assert _ended(helper, within=10.0), "the helper outlived its parent by 10 s"
+    finally:
+        for pid in (worker, helper):
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+def _ended(pid: int, within: float) -> bool:
+    """Whether process `pid` is gone, or a zombie, within `within` seconds (Linux's /proc)."""
+    status = Path(f"/proc/{pid}/status")
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        try:
+            state = next(line for line in status.read_text().splitlines() if line.startswith("State:"))
+        except (OSError, StopIteration):
+            return True
+        if "Z" in state.split()[1]:
+            return True
+        time.sleep(0.05)
+    return False

@@ -53,6 +53,7 @@ LAZY_PLACES = {
     ("pbrtool.io.gltf", "pygltflib"),
     # pickle for the color-conversion helper's messages only: `pbrtool --help` and lint do without
     ("pbrtool.colour_science", "pickle"),
+    ("pbrtool.colour_science", "ctypes"),  # the helper's prctl, in the helper only
     ("pbrtool.jobs.distributed", "socket"),  # the scheduler's port is probed with --scheduler only
 }
 
