@@ -4,6 +4,7 @@ not plausible, and environments whose dynamic range overflows the half floats th
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pydantic import ValidationError
 
@@ -17,9 +18,10 @@ from pbrtool.lazy import environment_reader
 from pbrtool.lint.registry import RULES, Hit, rule, schema_rule
 from pbrtool.material.derived import environment_lobes
 from pbrtool.material.loading import MaterialError, load_material
-from pbrtool.scene.loading import output_problem
 from pbrtool.scene.plan import LEVELS
-from pbrtool.scene.schema import Scene, error_message, error_pointer
+
+if TYPE_CHECKING:
+    from pbrtool.scene.schema import Scene
 
 __all__ = ["is_scene", "scene_hits", "SCENE_RULES"]
 
@@ -55,6 +57,8 @@ def is_scene(value) -> bool:
 
 
 def _schema_hits(error: ValidationError) -> list:
+    from pbrtool.scene.schema import error_message, error_pointer
+
     out = []
     for item in error.errors():
         pointer = error_pointer(item["loc"])
@@ -152,6 +156,10 @@ def _material_file_hits(folder: Path, scene: Scene, material_lint) -> list:
 def scene_hits(path: str, document, material_lint) -> list[tuple[str, Hit, str | None]]:
     """(rule key, hit, severity override) for a scene document; `material_lint(bytes)` lints a
     material file's contents and returns its findings."""
+    # lazy: the scene models and loading are for scene files; `pbrtool lint` of materials never loads them
+    from pbrtool.scene.loading import output_problem
+    from pbrtool.scene.schema import Scene
+
     try:
         scene = Scene.model_validate(document.value)
     except ValidationError as error:

@@ -55,6 +55,9 @@ LAZY_PLACES = {
     ("pbrtool.colour_science", "pickle"),
     ("pbrtool.colour_science", "ctypes"),  # the helper's prctl, in the helper only
     ("pbrtool.jobs.distributed", "socket"),  # the scheduler's port is probed with --scheduler only
+    # scene models and loading for scene files only: `pbrtool lint one.json` needs neither
+    ("pbrtool.lint.scene_rules", "pbrtool.scene.loading"),
+    ("pbrtool.lint.scene_rules", "pbrtool.scene.schema"),
 }
 
 
