@@ -20,6 +20,8 @@ def test_radical_inverse_base3_mirrors_the_ternary_digits():
     # 3 = 10_3 -> 0.01_3 = 1/9; 5 = 12_3 -> 0.21_3 = 7/9; 9 = 100_3 -> 1/27; 3^20 -> 3^-21
     got = sampling.radical_inverse_base3([0, 1, 2, 3, 4, 5, 9, 3**20])
     assert np.allclose(got, [0.0, 1 / 3, 2 / 3, 1 / 9, 4 / 9, 7 / 9, 1 / 27, 3.0**-21], rtol=1e-14, atol=0)
+    # exact for indices past float64's 2^53 (the digits come from integer division)
+    assert sampling.radical_inverse_base3([3**39 + 1])[0] == pytest.approx(1 / 3 + 3.0**-40, rel=1e-15)
     first = sampling.radical_inverse_base3(np.arange(3**5))
     assert sorted(np.floor(first * 3**5 + 1e-9).astype(int)) == list(range(3**5))  # one point a stratum
 

@@ -45,3 +45,13 @@ def test_cross_of_the_axes_is_right_handed():
     assert vectors.cross(y, z).tolist() == x.tolist()
     assert vectors.cross(z, x).tolist() == y.tolist()
     assert vectors.cross(y, x).tolist() == (-z).tolist()
+
+
+def test_cross_broadcasts_either_side_and_keeps_the_inputs_precision(pairs):
+    a, b = pairs
+    up = np.array([0.0, 1.0, 0.0])
+    assert np.array_equal(vectors.cross(a, up), np.cross(a, up))  # the larger array first
+    a32, b32 = a.astype(np.float32), b.astype(np.float32)
+    single = vectors.cross(a32, b32)
+    assert single.dtype == np.float32 and np.array_equal(single, np.cross(a32, b32))
+    assert vectors.cross(a32, b).dtype == np.float64 and vectors.cross(a, b32).dtype == np.float64
