@@ -142,6 +142,10 @@ def test_srgb8_is_the_exposed_tone_curve_encoded_and_rounded(block_pixels):
     assert np.abs(out[..., :3].astype(int) - expected).max() <= 1  # float32 tone curve: a rounding step at most
     assert np.array_equal(out[..., 3], np.round(np.clip(alpha, 0, 1) * 255))
     assert to_srgb8(linear, 0.25).shape == (9, 5, 3)
+    # every block is written: the picture upside down is the same rows upside down (a block left
+    # out would hold whatever the memory held, often the previous picture's rows)
+    flipped = to_srgb8(linear[::-1].copy(), 0.25, alpha[::-1].copy(), block_pixels=block_pixels)
+    assert np.array_equal(flipped, out[::-1])
 
 
 def test_the_meter_averages_over_the_whole_visible_disk():
