@@ -149,13 +149,15 @@ def _stop_helper() -> None:
         pass
 
 
-def _read_exactly(fd: int, size: int) -> bytes | None:
-    data = b""
-    while len(data) < size:
-        chunk = os.read(fd, size - len(data))
-        if not chunk:
+def _read_exactly(fd: int, size: int) -> bytearray | None:
+    """`size` bytes from a pipe (which gives 64 KiB a read), or None at its end."""
+    data = bytearray(size)
+    view, done = memoryview(data), 0
+    while done < size:
+        got = os.readv(fd, [view[done:]])
+        if got == 0:
             return None
-        data += chunk
+        done += got
     return data
 
 

@@ -180,3 +180,16 @@ def _ended(pid: int, within: float) -> bool:
             return True
         time.sleep(0.05)
     return False
+
+
+@pytest.mark.slow  # a real process
+def test_the_helper_moves_arrays_larger_than_a_pipe_holds():
+    """An 8 MB array goes to the helper and back in many pipe reads, to the bit."""
+    code = ("import sys\nimport numpy as np\nimport pbrtool.colour_science as c\n"
+            "from pbrtool.material.color import srgb_to_linear\n"
+            "c.start_helper(); x = np.linspace(0.0, 1.0, 1 << 20)\n"
+            "got = srgb_to_linear(x); print('colour' in sys.modules)\n"
+            "print(np.array_equal(got, c.colour().models.eotf_sRGB(x)))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "True"]

@@ -193,6 +193,15 @@ def render_reference(
     rng = np.random.default_rng(seed)
     shifts = rng.random((count, 5))
     sampler = _BrdfSampler(model)
+    # each strategy's unshifted points, the same for every pixel (only the shifts differ): the BRDF
+    # samples' Hammersley set; the environment samples' texel coordinates (i + 1/2)/N and, in the
+    # texel's cell, the Halton pair of i (base 2, base 3). Not i/N again there: the samples a
+    # texel gets are consecutive, so one coordinate would cover only that texel's share of its
+    # cell, at the shift's place, and a sun's highlight would stop converging (10 % noise at 1024 spp).
+    brdf_points = sampling.hammersley(n_brdf)
+    index = np.arange(n_env)
+    texel_points = (index + 0.5) / max(n_env, 1)
+    cell_points = np.stack([sampling.radical_inverse_base2(index), sampling.radical_inverse_base3(index)], axis=-1)
     step = max(1, chunk // spp)
     for start in range(0, count, step):
         part = slice(start, min(start + step, count))
@@ -206,20 +215,13 @@ def render_reference(
         for strategy, samples in enumerate(counts):
             if samples == 0:
                 continue
-            points = sampling.hammersley(samples)
-            index = np.arange(samples)
-            halton = np.stack([sampling.radical_inverse_base2(index), sampling.radical_inverse_base3(index)], axis=-1)
             v_local = _to_local(vv, t, b, nn)[:, None, :].repeat(samples, axis=1)
             if strategy == 0:  # BRDF samples
-                u = np.mod(points[None, :, :] + shift[:, None, :2], 1.0)
+                u = np.mod(brdf_points[None, :, :] + shift[:, None, :2], 1.0)
                 l = _to_world(sampler.sample(u, v_local), t[:, None], b[:, None], nn[:, None])
             else:  # environment samples
-                # sample i: the texel at i/N of the CDF, then the Halton pair (base 2, base 3) of i
-                # in its cell. Not i/N again there: the samples a texel gets are consecutive, so
-                # one coordinate would cover only that texel's share of its cell, at the shift's
-                # place, and a sun's highlight would stop converging (10 % noise at 1024 spp).
-                u_texel = np.mod((np.arange(samples) + 0.5)[None, :] / samples + shift[:, None, 2], 1.0)
-                u_cell = np.mod(halton[None, :, :] + shift[:, None, 3:5], 1.0)
+                u_texel = np.mod(texel_points[None, :] + shift[:, None, 2], 1.0)
+                u_cell = np.mod(cell_points[None, :, :] + shift[:, None, 3:5], 1.0)
                 l = environment.sample(u_texel, u_cell)
             flat_l = l.reshape(-1, 3)
             albedo = (np.repeat(e_px, samples, axis=0), np.repeat(ec_px, samples, axis=0))

@@ -43,7 +43,7 @@ def radical_inverse_base2(index: ArrayLike) -> NDArray:
 def radical_inverse_base3(index: ArrayLike) -> NDArray:
     """Van der Corput radical inverse in base 3: the base-3 digits of the index mirrored about
     the point, sum d_k 3^-(k+1) (Halton 1960's second coordinate)."""
-    remaining = np.asarray(index, dtype=np.uint64).copy()
+    remaining = np.asarray(index, dtype=np.uint64)  # divmod makes new arrays: the input stays as it is
     out = np.zeros(remaining.shape)
     scale = 1.0 / 3.0
     three = np.uint64(3)
