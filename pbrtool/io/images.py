@@ -17,8 +17,8 @@ from pbrtool.errors import OutputError
 from pbrtool.io.files import atomic_path, ensure_room
 from pbrtool.io.limits import HALF_MAX
 
-__all__ = ["ImageWriteError", "write_exr", "write_png", "read_image", "read_texture", "read_attributes", "HALF_MAX",
-           "draw_text"]
+__all__ = ["ImageWriteError", "use_threads", "write_exr", "write_png", "read_image", "read_texture", "read_attributes",
+           "HALF_MAX", "draw_text"]
 
 def oiio_error(source=None) -> str:
     """OpenImageIO's last error (of `source`, an ImageInput/ImageOutput, or global), as text even
@@ -30,6 +30,12 @@ def oiio_error(source=None) -> str:
     return message or "no message"
 
 
+def use_threads(count: int) -> None:
+    """Let OpenImageIO, and OpenEXR's (de)compression under it, use `count` threads: a command's
+    --jobs. Both default to every core, so a `--jobs 1` run would read and write on two."""
+    count = max(int(count), 1)
+    oiio.attribute("threads", count)
+    oiio.attribute("exr_threads", count)
 
 
 # room for an image's header and attributes beyond its pixels, in the space checked before writing

@@ -89,26 +89,26 @@ class KtxCube:
 
 def _unsigned_float_bits(values: np.ndarray, mantissa_bits: int) -> np.ndarray:
     """Unsigned small floats (5-bit exponent, bias 15; OpenGL 4.6 sections 2.3.4.3-2.3.4.4), rounded
-    to nearest even; negative values and NaN become 0, values above the maximum the maximum."""
-    v = np.nan_to_num(np.asarray(values, np.float64), nan=0.0, posinf=np.inf, neginf=0.0)
-    v = np.maximum(v, 0.0)
+    to nearest even; negative values and NaN become 0, values above the maximum the maximum.
+
+    Normal values are rounded on the float64 bits (IEEE 754 binary64: exponent bias 1023, 52
+    mantissa bits): rebiased to 15, their mantissa shifted right by 52 - m with round-to-nearest-even;
+    a carry out of the mantissa raises the exponent field, as the format needs. Below 2^-14 the
+    value is a denormal, m / 2^m x 2^-14: its bits are rint(v 2^(14 + m)), which gives the
+    smallest normal, 1 << m, where it rounds up to it."""
+    shape = np.shape(values)
+    v = np.nan_to_num(np.array(values, np.float64).reshape(-1), nan=0.0, posinf=np.inf, neginf=0.0)
     scale = float(1 << mantissa_bits)
     maximum = (2.0 - 1.0 / scale) * 2.0**15
-    v = np.minimum(v, maximum)
-    exponent = np.floor(np.log2(np.where(v > 0, v, 1.0)))
-    exponent = np.clip(exponent, -14, 15)
-    mantissa = np.rint(v / 2.0**exponent * scale)  # in [scale, 2 scale] for normal values
-    normal = v >= 2.0**-14
-    # denormals: value = m / scale * 2^-14, exponent field 0
-    mantissa = np.where(normal, mantissa, np.rint(v / 2.0**-14 * scale))
-    field_e = np.where(normal, exponent + 15, 0)
-    carry = mantissa >= 2 * scale  # rounding overflowed the mantissa
-    field_e = np.where(carry, field_e + 1, field_e)
-    mantissa = np.where(carry, scale, mantissa)
-    promoted = ~normal & (mantissa >= scale)  # a denormal rounded up to the smallest normal
-    field_e = np.where(promoted, 1, field_e)
-    bits = np.where(normal | promoted, mantissa - scale, mantissa)
-    return (field_e.astype(np.uint32) << mantissa_bits) | bits.astype(np.uint32)
+    np.clip(v, 0.0, maximum, out=v)
+    shift = 52 - mantissa_bits
+    bits = v.view(np.uint64) - np.uint64((1023 - 15) << 52)  # wraps for denormals, which are replaced below
+    bits += np.uint64((1 << (shift - 1)) - 1) + ((bits >> np.uint64(shift)) & np.uint64(1))
+    bits >>= np.uint64(shift)
+    denormal = v < 2.0**-14
+    if denormal.any():
+        bits[denormal] = np.rint(v[denormal] * 2.0 ** (14 + mantissa_bits)).astype(np.uint64)
+    return bits.astype(np.uint32).reshape(shape)
 
 
 def encode_r11g11b10f(rgb: np.ndarray) -> np.ndarray:

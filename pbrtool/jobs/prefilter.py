@@ -19,7 +19,7 @@ from pbrtool.ibl.prefilter import PrefilterQuality, prefilter_levels
 from pbrtool.io.environments import EnvironmentFile, read_environment
 from pbrtool.io.filament_ibl import write_filament_ibl
 from pbrtool.io.files import inputs_record, output_errors
-from pbrtool.io.images import write_exr
+from pbrtool.io.images import use_threads, write_exr
 from pbrtool.io.ktx import KTX1_FORMATS, KTX2_FORMATS, format_limit, text_value, write_ktx1, write_ktx2
 from pbrtool.io.prefiltered import write_prefiltered
 from pbrtool.io.sh_json import write_sh_json
@@ -278,6 +278,7 @@ def prefilter(source: Path, settings: PrefilterSettings,
     settings.sh_only, only project its SH)."""
     source = Path(source)
     settings.check(source)
+    use_threads(settings.jobs)  # the file's decompression too
     if not source.is_file():
         raise InputError(f"{source}: " + ("not a regular file (a folder, device or FIFO); name an environment map"
                                            if source.exists() else "no such file"))

@@ -19,7 +19,7 @@ from pbrtool.ibl.dfg import DfgQuality
 from pbrtool.ibl.environment import Environment
 from pbrtool.ibl.irradiance import sh_irradiance
 from pbrtool.io.files import inputs_record, output_errors
-from pbrtool.io.images import draw_text, write_exr, write_png
+from pbrtool.io.images import draw_text, use_threads, write_exr, write_png
 from pbrtool.jobs.lighting import load_environment, prefilter_for_preview, read_ibl
 from pbrtool.jobs.progress import Progress, stage
 from pbrtool.jobs.textures import load_sphere_sources, read_material_file
@@ -438,6 +438,7 @@ def _check_memory(options: PreviewOptions, spheres: int, columns: int) -> None:
 def preview(options: PreviewOptions, progress: Progress | None = None) -> PreviewResult:
     """Render, expose and write a preview (progress in rows of the cells, per mode)."""
     options.check()
+    use_threads(options.jobs)  # reading the environment and textures, writing the pictures
     loaded = load_sphere_sources(options.materials, options.gltf_materials)
     if options.materials and not loaded:
         raise InputError("the glTF assets given have no materials")

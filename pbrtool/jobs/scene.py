@@ -12,6 +12,7 @@ from pathlib import Path
 from pbrtool import __version__
 from pbrtool.errors import OutputError, PbrtoolError
 from pbrtool.io.files import folder_lock, output_errors
+from pbrtool.io.images import use_threads
 from pbrtool.io.manifest import read_manifest, write_manifest
 from pbrtool.jobs.distributed import DEFAULT_TIMEOUT, bake_distributed
 from pbrtool.jobs.progress import Progress
@@ -141,6 +142,7 @@ def bake_scenes(paths: Sequence[Path], *, force: bool = False, accuracy: float |
             on_done(path, manifest, error)
 
     if workers == 1 and scheduler is None:
+        use_threads(jobs)  # OpenImageIO's reading and writing
         for path in files:
             try:
                 done(path, bake_one(str(path), force, accuracy, log, progress, allow_outside, jobs), None)

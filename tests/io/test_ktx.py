@@ -48,6 +48,30 @@ def test_b10f_bits_and_round_trip():
     assert np.array_equal(decode_r11g11b10f(encode_r11g11b10f(values)), decoded.astype(np.float32))
 
 
+@pytest.mark.parametrize(("channel", "bits"), [(0, 6), (1, 6), (2, 5)])
+def test_small_floats_are_the_nearest_code_ties_to_even(channel, bits):
+    """Against every finite code of the format, decoded by the reference reader: each value gets
+    the code nearest to it, the even one at a tie, and values past the largest code that code
+    (denormals, every binade, ties, the largest code and beyond; OpenGL 4.6 section 2.3.4)."""
+    codes = np.arange(31 << bits)  # exponent fields 0-30: 31 is infinity and NaN
+    shift = (0, 11, 22)[channel]
+    table = ref.decode_r11g11b10(codes << shift)[:, channel]
+    rng = np.random.default_rng(channel)
+    middles = 0.5 * (table[1:] + table[:-1])  # the ties
+    values = np.concatenate([rng.uniform(0.0, 1.0, 4000) * 2.0 ** rng.integers(-25, 17, 4000), middles,
+                             np.nextafter(middles, 0.0), np.nextafter(middles, np.inf), table,
+                             [table[-1] * 1.01, 1e30, 0.0]])
+    rgb = np.zeros((len(values), 3))
+    rgb[:, channel] = values
+    got = (encode_r11g11b10f(rgb).astype(np.int64) >> shift) & ((1 << (bits + 5)) - 1)
+    distance = np.abs(table[None, :] - np.minimum(values, table[-1])[:, None])
+    nearest = distance.min(axis=1, keepdims=True)
+    candidates = distance == nearest
+    assert candidates[np.arange(len(values)), got].all()  # got is one of the nearest codes
+    tie = candidates.sum(axis=1) > 1
+    assert tie.sum() >= len(middles) and (got[tie] % 2 == 0).all()
+
+
 def test_ktx1_r11f_header_and_every_texel(tmp_path):
     levels = cube_levels(16, 5)
     write_ktx1(tmp_path / "c.ktx", levels, "r11f_g11f_b10f", {"sh": b"1 2 3\n\0", "other": b"x\0"})
