@@ -554,11 +554,12 @@ def _band_task(arguments: tuple[int, NDArray]) -> tuple[int, NDArray, NDArray]:
     return (band, *_tiles_sum(shared()[band], tiles))
 
 
-def _sum_bands(setups: list[_BandSetup], jobs: int, done: Callable[[int], None] | None = None) -> list[NDArray]:
-    """Each band's sums [n, 4], band after band (`done(band)` as each is complete). With jobs > 1
+def _sum_bands(setups: list[_BandSetup], jobs: int,
+               done: Callable[[int, NDArray], None] | None = None) -> list[NDArray]:
+    """Each band's sums [n, 4], band after band (`done(band, sums)` as each is complete). With jobs > 1
     the bands' tiles are summed in one pool of that many forked processes; a tile's sums are the
     same whoever computes them, so the result is the same to the byte."""
-    done = done or (lambda band: None)
+    done = done or (lambda band, sums: None)
     out = [np.zeros((len(setup.order), 4)) for setup in setups]
     if jobs > 1 and sum(len(setup.todo) for setup in setups) >= PARALLEL_MIN_TILES:
         tasks = [(band, piece) for band, setup in enumerate(setups)
@@ -568,18 +569,18 @@ def _sum_bands(setups: list[_BandSetup], jobs: int, done: Callable[[int], None] 
             left[band] += 1
         for band, count in enumerate(left):
             if count == 0:
-                done(band)
+                done(band, out[band])
         with sharing_pool(jobs, setups) as pool:
             for band, rows, sums in pool.imap_unordered(_band_task, tasks):
                 out[band][rows] = sums
                 left[band] -= 1
                 if left[band] == 0:
-                    done(band)
+                    done(band, out[band])
     else:
         for band, setup in enumerate(setups):
             rows, sums = _tiles_sum(setup, setup.todo)
             out[band][rows] = sums
-            done(band)
+            done(band, out[band])
     return out
 
 
@@ -628,24 +629,31 @@ def convolve_many(requests: list[tuple[NDArray, float, float, list[Band]]], qual
     groups = [_band_setups(directions, alpha, spacing, bands, quality)
               for directions, alpha, spacing, bands in requests]
     owner = [i for i, group in enumerate(groups) for _ in group]
+    first = np.cumsum([0] + [len(group) for group in groups])
     left = [len(group) for group in groups]
+    out: list[NDArray | None] = [None] * len(requests)
+    sums: list[NDArray | None] = [None] * len(owner)
 
-    def band_done(band: int) -> None:
-        left[owner[band]] -= 1
-        if left[owner[band]] == 0 and done is not None:
-            done(owner[band])
-
-    sums = iter(_sum_bands([setup for group in groups for setup in group], jobs, band_done))
-    out = []
-    for directions, _, _, bands in requests:
+    def band_done(band: int, part: NDArray) -> None:
+        """A request whose bands are all in is put together at once, while the workers sum the others."""
+        sums[band] = part
+        i = owner[band]
+        left[i] -= 1
+        if left[i]:
+            return
+        directions, _, _, bands = requests[i]
         total = np.zeros((len(directions), 4))
-        for band in bands:
-            part = next(sums)
-            if band.face:
-                total += envmap.cube_lookup(part.reshape(6, band.face, band.face, 4), directions)
+        for band_index, band_plan in enumerate(bands, start=first[i]):
+            part, sums[band_index] = sums[band_index], None
+            if band_plan.face:
+                total += envmap.cube_lookup(part.reshape(6, band_plan.face, band_plan.face, 4), directions)
             else:
                 total += part
-        out.append(total[:, :3] / np.maximum(total[:, 3:], 1e-300))
+        out[i] = total[:, :3] / np.maximum(total[:, 3:], 1e-300)
+        if done is not None:
+            done(i)
+
+    _sum_bands([setup for group in groups for setup in group], jobs, band_done)
     return out
 
 

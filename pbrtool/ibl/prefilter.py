@@ -36,6 +36,7 @@ from pbrtool.ibl.convolution import (
 )
 from pbrtool.ibl.environment import Environment, resample_to_cube
 from pbrtool.ibl.gpu_cube import area_average, area_chunks, area_part, face_directions, sums_texels
+from pbrtool.ibl.irradiance import sh_irradiance
 from pbrtool.ibl.levels import levels_read, lod_for  # noqa: F401  (re-exported)
 from pbrtool.shading.brdf import d_ggx
 from pbrtool.workers import shared, sharing_pool
@@ -102,6 +103,7 @@ class Prefiltered:
     roughness: NDArray  # per level
     levels: list[NDArray | None]  # internal cubes [6, w_k, w_k, 3] or lat-long [2 w_k, 4 w_k, 3], float32
     clusters: int  # clusters of the finest level (about the source's texel count)
+    sh: NDArray | None = None  # [9, 3] irradiance SH, when asked for
 
 
 def level_spacing(layout: str, w: int) -> float:
@@ -153,9 +155,42 @@ def _level_zero(environment: Environment, layout: str, face: int, mirror: bool) 
     return _mirror_level(environment, layout, face, d, shape, mirror)
 
 
+def _sh_task() -> NDArray:
+    """The environment's irradiance SH, in a worker of a sharing_pool forked with it."""
+    return sh_irradiance(shared())
+
+
 def _mirror_task(arguments: tuple[str, int, bool]) -> NDArray:
     """Level 0, in a worker of a sharing_pool forked with the environment."""
     return _level_zero(shared(), *arguments)
+
+
+def _plan_beside_workers(environment: Environment, pyramid: LazyPyramid, plan: Callable[[], None], zero: bool,
+                         sh: bool, layout: str, face: int, mirror: bool,
+                         jobs: int) -> tuple[NDArray | None, NDArray | None]:
+    """plan(), with level 0 (if `zero`) and the SH (if `sh`) made by `jobs` workers meanwhile, who
+    also sum the finest clusters' texel chunks of large maps; (level 0, SH), None where not asked."""
+    level, coefficients = None, None
+    with sharing_pool(jobs, environment) as pool:
+        pending, parts = None, None
+        many = environment.texel_count > PARALLEL_TEXELS
+        if zero and many and layout == "gpu" and sums_texels(environment, face):  # in pieces too
+            parts = pool.imap(_area_task, [(face, mirror, rows) for rows in area_chunks(environment, face)])
+        elif zero:
+            pending = pool.apply_async(_mirror_task, ((layout, face, mirror),))
+        sh_pending = pool.apply_async(_sh_task) if sh else None
+        pyramid.pool = pool if many else None  # fewer texels: this process sums them meanwhile
+        try:
+            plan()
+        finally:
+            pyramid.pool = None
+        if parts is not None:
+            level = area_average(environment, face, mirror, parts=parts)
+        elif pending is not None:
+            level = pending.get()
+        if sh_pending is not None:
+            coefficients = sh_pending.get()
+    return level, coefficients
 
 
 def finest_face(environment: Environment, alpha: float, quality: PrefilterQuality) -> int:
@@ -171,13 +206,16 @@ def finest_face(environment: Environment, alpha: float, quality: PrefilterQualit
 
 def prefilter_levels(environment: Environment, face: int, levels: int, *, layout: str = "cube",
                      quality: PrefilterQuality = PrefilterQuality(), needed: set[int] | None = None,
-                     mirror: bool = True, progress: Callable[[int], None] | None = None, jobs: int = 1) -> Prefiltered:
+                     mirror: bool = True, progress: Callable[[int], None] | None = None, jobs: int = 1,
+                     sh: bool = False) -> Prefiltered:
     """Every level of the prefiltered environment: level k has face size face >> k (lat-long:
     4 w x 2 w for w = face >> k) and roughness level_roughness(levels)[k]. Layouts: "cube"
     (OpenEXR's edge-sampled internal cube), "latlong", and "gpu" (GPU faces at texel centers,
     pbrtool.ibl.gpu_cube, flipped in x unless `mirror`). With `needed`, only those levels are
     computed; the others are None (a renderer that reads two levels per roughness needs no more).
-    `jobs`: processes for the convolutions' tiles (the same bytes for any count)."""
+    `jobs`: processes for the convolutions' tiles (the same bytes for any count). `sh`: also the
+    irradiance SH of every source texel (pbrtool.ibl.irradiance.sh_irradiance; with jobs > 1 made
+    by a worker while the clusters are built)."""
     roughness = level_roughness(levels)
     wanted = [k for k in range(levels) if needed is None or k in needed]
     convolved = [k for k in wanted if k > 0]
@@ -186,6 +224,7 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
         report(1)
     out: list[NDArray | None] = [None] * levels
     pyramid = None
+    coefficients = None
     plans: dict[int, list] = {}
     if convolved:
         sharpest = min(float(roughness[k] ** 2) for k in convolved)
@@ -196,23 +235,9 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
                 plans[k] = plan_bands(float(roughness[k] ** 2), pyramid, quality.convolution,
                                       level_spacing(layout, max(face >> k, 1)))
 
-        if jobs > 1:  # level 0 in one worker while the others and this process sum the clusters' texel chunks
-            with sharing_pool(jobs, environment) as pool:
-                pending, parts = None, None
-                many = environment.texel_count > PARALLEL_TEXELS
-                if 0 in wanted and many and layout == "gpu" and sums_texels(environment, face):  # in pieces too
-                    parts = pool.imap(_area_task, [(face, mirror, rows) for rows in area_chunks(environment, face)])
-                elif 0 in wanted:
-                    pending = pool.apply_async(_mirror_task, ((layout, face, mirror),))
-                pyramid.pool = pool if many else None  # fewer texels: this process sums them meanwhile
-                try:
-                    plan()
-                finally:
-                    pyramid.pool = None
-                if parts is not None:
-                    out[0] = area_average(environment, face, mirror, parts=parts)
-                elif pending is not None:
-                    out[0] = pending.get()
+        if jobs > 1:
+            out[0], coefficients = _plan_beside_workers(environment, pyramid, plan, 0 in wanted, sh, layout, face,
+                                                        mirror, jobs)
         else:
             plan()
     if 0 in wanted:
@@ -229,4 +254,6 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
     for k, shape, value in zip(convolved, shapes, values, strict=True):
         out[k] = value.reshape(*shape, 3).astype(np.float32)
     clusters = len(pyramid.finest_built.power) if pyramid is not None else 0
-    return Prefiltered(roughness, out, clusters)
+    if sh and coefficients is None:
+        coefficients = sh_irradiance(environment)
+    return Prefiltered(roughness, out, clusters, coefficients)

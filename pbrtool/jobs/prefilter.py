@@ -239,10 +239,10 @@ def prefilter_environment(env: Environment, settings: PrefilterSettings, source_
     with stage(progress, "prefilter", count) as advance:
         raw = prefilter_levels(env, settings.size, count, layout=layout, needed=settings.computed,
                                mirror=settings.mirror, quality=PrefilterQuality(settings.quality),
-                               progress=advance, jobs=settings.jobs)
+                               progress=advance, jobs=settings.jobs, sh=sh is None)
     computed = sorted(settings.computed) if settings.computed is not None else list(range(count))
     levels = _fill_levels(raw, set(computed), settings.size) if settings.computed is not None else raw.levels
-    coefficients = sh if sh is not None else sh_irradiance(env)  # every source texel
+    coefficients = sh if sh is not None else raw.sh  # every source texel
     result = PrefilterResult(levels, raw.roughness, coefficients, raw.clusters, computed, replaced)
     attributes = {"pbrtool:version": __version__, "pbrtool:command": settings.command_line(source_name),
                   "pbrtool:source": source_name, "pbrtool:method": METHOD,

@@ -8,6 +8,7 @@ from pbrtool.ibl import convolution, envmap, prefilter, procedural
 from pbrtool.ibl.brute_force import prefiltered_reference
 from pbrtool.ibl.convolution import ClusterPyramid
 from pbrtool.ibl.environment import Environment, resample_to_cube, split_bright
+from pbrtool.ibl.irradiance import sh_irradiance
 from pbrtool.jobs.prefilter import read_source
 from pbrtool.shading.brdf import d_ggx
 from tests.common import DATA, latlong_directions, texels_in_chunks, unit_vectors
@@ -259,10 +260,13 @@ def test_one_or_two_workers_prefilter_the_same_bytes(monkeypatch, chunk_rows):
         monkeypatch.setattr(prefilter, "PARALLEL_TEXELS", 0)
     monkeypatch.setattr(convolution, "PARALLEL_MIN_TILES", 1)
     calls = {1: [], 2: []}
-    one = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=1, progress=calls[1].append)
-    two = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=2, progress=calls[2].append)
+    one = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=1, progress=calls[1].append, sh=True)
+    two = prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=2, progress=calls[2].append, sh=True)
     assert all(a.tobytes() == b.tobytes() for a, b in zip(one.levels, two.levels, strict=True))
     assert calls[1] == calls[2] == [1] * 5  # one report a level, either way
+    # the SH, projected by a worker meanwhile or here at the end: those of every source texel
+    assert one.sh.tobytes() == two.sh.tobytes() == sh_irradiance(environment).tobytes()
+    assert prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=2).sh is None  # not asked for
 
 
 @pytest.mark.parametrize("roughness, levels, lod", [(0.0, 5, 0.0), (1.0, 5, 4.0), (0.5, 5, 3.0), (0.3, 9, 4.08),
