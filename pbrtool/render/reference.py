@@ -18,6 +18,7 @@ stratified points). Float64.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -45,11 +46,21 @@ class EnvironmentSampler:
         self.lon_left = np.minimum(longitude + half_lon, np.pi)
         self.lon_right = np.maximum(longitude - half_lon, -np.pi)
         self.omega = envmap.latlong_solid_angles(self.width, self.height)
-        weight = (self.image.max(axis=-1) + 1e-3 * max(self.image.mean(), 1e-12)) * self.omega
+        self.brightness = self.image.max(axis=-1)  # the brightest channel of each texel
+        weight = (self.brightness + 1e-3 * max(self.image.mean(), 1e-12)) * self.omega
         self.cdf = np.cumsum(weight.ravel())
         self.total = self.cdf[-1]
         self.probability = (weight / self.total)
         self.density = self.probability / self.omega  # the pdf per steradian in each texel's cell
+
+    @functools.cached_property
+    def fraction(self) -> float:
+        """environment_fraction(self), made once (each render of a block asks)."""
+        mean = float(np.sum(self.brightness * self.omega) / np.sum(self.omega))
+        if mean <= 0.0:
+            return 0.0
+        contrast = float(self.brightness.max()) / mean
+        return 0.5 * float(np.clip(np.log2(max(contrast, 1.0)) / 4.0, 0.0, 1.0))
 
     def texel_of(self, directions: NDArray) -> tuple[NDArray, NDArray]:
         x, y = envmap.latlong_position(directions, self.width, self.height)
@@ -157,13 +168,10 @@ class _BrdfSampler:
 
 def environment_fraction(environment: EnvironmentSampler) -> float:
     """Share of samples spent on environment sampling: none for a uniform map (BRDF sampling is
-    then nearly exact), half for a map whose brightest texel is 16x its mean or more (a sun)."""
-    brightness = environment.image.max(axis=-1)
-    mean = float(np.sum(brightness * environment.omega) / np.sum(environment.omega))
-    if mean <= 0.0:
-        return 0.0
-    contrast = float(brightness.max()) / mean
-    return 0.5 * float(np.clip(np.log2(max(contrast, 1.0)) / 4.0, 0.0, 1.0))
+    then nearly exact), half for a map whose brightest texel is 16x its mean or more (a sun):
+    log2(contrast) / 8 between, the contrast being the brightest texel's brightest channel over
+    the map's solid-angle mean of it."""
+    return environment.fraction
 
 
 def render_reference(
