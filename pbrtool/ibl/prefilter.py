@@ -168,8 +168,9 @@ def _mirror_task(arguments: tuple[str, int, bool]) -> NDArray:
 def _plan_beside_workers(environment: Environment, pyramid: LazyPyramid, plan: Callable[[], None], zero: bool,
                          sh: bool, layout: str, face: int, mirror: bool,
                          jobs: int) -> tuple[NDArray | None, NDArray | None]:
-    """plan(), with level 0 (if `zero`) and the SH (if `sh`) made by `jobs` workers meanwhile, who
-    also sum the finest clusters' texel chunks of large maps; (level 0, SH), None where not asked."""
+    """plan(), with level 0 (if `zero`) and the SH (if `sh`, of maps up to PARALLEL_TEXELS) made by
+    `jobs` workers meanwhile, who also sum the finest clusters' texel chunks of larger maps;
+    (level 0, SH), None where not made here."""
     level, coefficients = None, None
     with sharing_pool(jobs, environment) as pool:
         pending, parts = None, None
@@ -178,7 +179,9 @@ def _plan_beside_workers(environment: Environment, pyramid: LazyPyramid, plan: C
             parts = pool.imap(_area_task, [(face, mirror, rows) for rows in area_chunks(environment, face)])
         elif zero:
             pending = pool.apply_async(_mirror_task, ((layout, face, mirror),))
-        sh_pending = pool.apply_async(_sh_task) if sh else None
+        # the SH of a large map stays for this process at the end: a worker's temporaries beside
+        # the clusters' would raise the peak (by 160 MiB at 8192 x 4096)
+        sh_pending = pool.apply_async(_sh_task) if sh and not many else None
         pyramid.pool = pool if many else None  # fewer texels: this process sums them meanwhile
         try:
             plan()
