@@ -204,10 +204,8 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
         r, c = divmod(index, columns)
         return slice(r * cell + top, r * cell + bottom), slice(c * cell, (c + 1) * cell)
 
-    covered_pixels = []
     for _, top, bottom in blocks:  # the background and coverage of every cell
         hits = _band_hits(settings, slice(top, bottom))
-        covered_pixels.append(int(hits.mask.sum()))
         background = np.zeros(hits.mask.shape + (3,), np.float32)
         if not settings.alpha:  # only where no sphere covers it
             background[~hits.mask] = environment.lookup(hits.background[~hits.mask])
@@ -216,9 +214,6 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
             alpha[place(index, top, bottom)] = hits.mask
     tasks = [(block, top, bottom, index) for block, top, bottom in blocks for index in range(len(models))]
     if reference and settings.jobs > 1 and len(tasks) > 1:
-        # the blocks with most sphere pixels first (their cost), so that the last ones are short
-        # and no worker waits long for another at the end (the bytes do not depend on the order)
-        tasks.sort(key=lambda task: -covered_pixels[task[0]])
         for (_, top, bottom, index), shaded, cell_error in _parallel_tiles(scene, tasks, settings.jobs):
             if shaded is not None:
                 where = place(index, top, bottom)
