@@ -108,19 +108,20 @@ def jobs(folder: Path, maps: dict[int, Path]) -> list[dict]:
 
 
 # The machine's own limit on 2-core speed-ups: the prefilter's inner loop (clip, truncation and
-# a table gather over 2M float32s, as convolution.KernelTable.lookup makes them) alone and as two
-# processes at once. On a virtual machine the second core may share memory bandwidth, or be
-# taken by the host (its "steal" time, /proc/stat).
+# a table gather over one chunk of float32s, convolution.PAIRS_PER_CHUNK, as
+# convolution.KernelTable.lookup makes them) alone and as two processes at once. On a virtual
+# machine the second core may share memory bandwidth and cache, or be taken by the host (its
+# "steal" time, /proc/stat).
 CEILING = """
 import sys, time
 import numpy as np
 rng = np.random.default_rng(0)
 table = rng.random(4098).astype(np.float32)
-positions = (rng.random(1 << 21) * 4000).astype(np.float32)
+positions = (rng.random(PAIRS) * 4000).astype(np.float32)
 entries = np.empty(positions.shape, np.int32)
 out = np.empty(positions.shape, np.float32)
 start = time.perf_counter()
-for _ in range(40):
+for _ in range(REPEATS):
     np.clip(positions, -1.0, 4096.0, out=positions)
     np.copyto(entries, positions, casting="unsafe")
     np.take(table, entries, out=out, mode="wrap")
@@ -138,11 +139,15 @@ def _steal_ticks() -> tuple[int, int]:
 
 
 def _ceiling(repeat: int) -> str:
+    from pbrtool.ibl.convolution import PAIRS_PER_CHUNK  # noqa: PLC0415 - the loop's own chunk
+
+    repeats = max(1, (40 << 21) // PAIRS_PER_CHUNK)  # 80M values in all
+    script = CEILING.replace("PAIRS", str(PAIRS_PER_CHUNK)).replace("REPEATS", str(repeats))
     alone, together = [], []
     for _ in range(repeat):
-        alone.append(float(subprocess.run([sys.executable, "-c", CEILING], capture_output=True, text=True,
+        alone.append(float(subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                                           check=True).stdout))
-        pair = [subprocess.Popen([sys.executable, "-c", CEILING], stdout=subprocess.PIPE, text=True)
+        pair = [subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
                 for _ in range(2)]
         together.append(max(float(process.communicate()[0]) for process in pair))
     one, two = min(alone), min(together)

@@ -44,7 +44,9 @@ __all__ = ["ConvolutionQuality", "ClusterPyramid", "LazyPyramid", "Band", "plan_
            "band_sum", "convolve", "convolve_many", "kernel_weights"]
 
 MIN_TEXELS = 6 * 16 * 16  # smaller sources are resampled (area-correctly) to a 16-face cube first
-PAIRS_PER_CHUNK = 1 << 21  # texel pairs per matrix product (8 MB of float32 weights)
+# texel pairs per matrix product: its three float32 scratch arrays are 2 MB each, so that two
+# processes' stay in a shared 32 MB L3 cache (with 8 MB ones, --jobs 2 ran 10 % slower)
+PAIRS_PER_CHUNK = 1 << 19
 
 
 @dataclass(frozen=True)
