@@ -55,3 +55,15 @@ def test_cross_broadcasts_either_side_and_keeps_the_inputs_precision(pairs):
     single = vectors.cross(a32, b32)
     assert single.dtype == np.float32 and np.array_equal(single, np.cross(a32, b32))
     assert vectors.cross(a32, b).dtype == np.float64 and vectors.cross(a, b32).dtype == np.float64
+
+
+def test_largest_is_numpy_max_to_the_bit_nan_and_all(pairs):
+    a, _ = pairs
+    a[0, 0, 1] = np.nan
+    a[1, 2] = [-np.inf, 2.0, np.inf]
+    a[2, 3] = [-0.0, 0.0, -1.0]
+    for values in (a, a.astype(np.float32), a[..., ::-1].copy()):
+        expected = values.max(axis=-1)
+        got = vectors.largest(values)
+        assert got.dtype == expected.dtype and np.array_equal(got, expected, equal_nan=True)
+    assert np.isnan(vectors.largest(a)[0, 0])
