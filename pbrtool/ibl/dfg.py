@@ -161,14 +161,15 @@ def _gauss_legendre(count: int) -> tuple[NDArray, NDArray]:
 
 
 def _panel(lobe, n_dot_v, sin_v, alpha, theta_h, u_weight, phi_max, phi_nodes):
-    """Sums over one panel: theta_h, u_weight, phi_max are [T, n]; phi in [0, phi_max] by GL.
+    """Sums over one panel: theta_h, u_weight are [T, n], phi_max [T, n] or one number (pi: every
+    phi visible, whose cosines are then the same for every texel); phi in [0, phi_max] by GL.
 
     The integrand is w = 4 V NoL VoH / NoH per unit of du dphi / (2 pi), doubled for phi < 0.
     """
     gl_x, gl_w = _gauss_legendre(phi_nodes)
     cos_h, sin_h = np.cos(theta_h), np.sin(theta_h)
     nv = n_dot_v[:, None, None]
-    cos_phi = np.cos(phi_max[..., None] * gl_x)  # [T, n, m]
+    cos_phi = np.cos(np.multiply.outer(phi_max, gl_x))  # [T, n, m], or [m] for one phi_max
     v_dot_h = (sin_v[:, None] * sin_h)[..., None] * cos_phi
     v_dot_h += (n_dot_v[:, None] * cos_h)[..., None]
     np.clip(v_dot_h, 0.0, 1.0, out=v_dot_h)
@@ -217,7 +218,7 @@ def _quadrature_lobe(n_dot_v, alpha, nodes, lobe):
     z = z_0 + (z_1 - z_0) * gl_x  # [T, n]
     theta_h = inverse(z, a)
     weight = (z_1 - z_0) * gl_w * mass(z)
-    first = _panel(lobe, n_dot_v, sv, alpha, theta_h, weight, np.full_like(theta_h, np.pi), m_1)
+    first = _panel(lobe, n_dot_v, sv, alpha, theta_h, weight, np.pi, m_1)
 
     gl_x, gl_w = _gauss_legendre(n_2)
     s, jacobian = _clustered(gl_x)
