@@ -269,6 +269,26 @@ def test_one_or_two_workers_prefilter_the_same_bytes(monkeypatch, chunk_rows):
     assert prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=2).sh is None  # not asked for
 
 
+@pytest.mark.parametrize("layout", ["cube", "latlong", "gpu"])
+@pytest.mark.parametrize("many", [False, True])  # level 0 in one worker, or (a map over PARALLEL_TEXELS) in pieces
+def test_every_layout_and_a_subset_of_levels_the_same_with_one_or_two_workers(monkeypatch, layout, many):
+    """Whichever way the workers share level 0, the SH and the clusters (the layout and the map's
+    size choose it), the levels asked for are those of one process to the byte and the others
+    stay None (StageEnvLatLong, a 2x2 face level 0 for a fast test)."""
+    environment, _ = read_source(DATA / "StageEnvLatLong.exr")
+    if many:
+        texels_in_chunks(monkeypatch, environment.image.shape[1] * 16)
+        monkeypatch.setattr(prefilter, "PARALLEL_TEXELS", 0)
+    monkeypatch.setattr(convolution, "PARALLEL_MIN_TILES", 1)
+    for needed in (None, {0, 3}, {2, 3}):
+        one = prefilter.prefilter_levels(environment, 8, 4, layout=layout, needed=needed, jobs=1, sh=True)
+        two = prefilter.prefilter_levels(environment, 8, 4, layout=layout, needed=needed, jobs=2, sh=True)
+        for k, (a, b) in enumerate(zip(one.levels, two.levels, strict=True)):
+            assert (a is None) == (b is None) == (needed is not None and k not in needed)
+            assert a is None or a.tobytes() == b.tobytes()
+        assert one.sh.tobytes() == two.sh.tobytes()
+
+
 @pytest.mark.parametrize("roughness, levels, lod", [(0.0, 5, 0.0), (1.0, 5, 4.0), (0.5, 5, 3.0), (0.3, 9, 4.08),
                                                     (0.0, 1, 0.0), (1.0, 1, 0.0)])
 def test_filaments_lod_from_roughness(roughness, levels, lod):
