@@ -368,3 +368,25 @@ def test_a_finer_level_is_not_built_when_its_coarser_neighbour_already_costs_too
     planned = convolution.plan_bands(alpha, lazy, convolution.ConvolutionQuality(pair_budget=budget), spacing)
     assert planned[0].clusters.face == first.clusters.face and first.clusters.face != big_pyramid.faces[0]
     assert finer not in lazy.built
+
+
+def test_bands_evaluated_on_coarser_cubes_add_up_to_the_brute_force_prefilter():
+    """convolve() at an output spacing where some bands are evaluated on a coarser cube and read
+    bilinearly: the sum of every band is the GGX prefilter summed over every texel (the lobe
+    written out here: D(h) <d.l> with cos^2 theta_h = (1 + d.l) / 2, Walter et al. 2007 eq. 33)."""
+    env = _map()
+    alpha, spacing = 0.2, 2.0 / 63  # a 64-texel face's spacing
+    quality = convolution.ConvolutionQuality()
+    pyramid = convolution.ClusterPyramid.build(env)
+    bands = convolution.plan_bands(alpha, pyramid, quality, spacing)
+    assert any(band.face for band in bands) and any(not band.face for band in bands)
+    d = unit_vectors(150, seed=5)
+    got = convolution.convolve(d, alpha, pyramid, quality, spacing, bands=bands)
+    texels = latlong_directions(64, 32).reshape(-1, 3)
+    omega = env.solid_angles().reshape(-1)
+    cosine = np.clip(d @ texels.T, -1.0, 1.0)
+    cos2 = 0.5 * (1.0 + cosine)
+    lobe = alpha**2 / (np.pi * (cos2 * (alpha**2 - 1.0) + 1.0) ** 2) * np.maximum(cosine, 0.0) * omega
+    expected = lobe @ env.image.reshape(-1, 3).astype(np.float64) / lobe.sum(axis=1, keepdims=True)
+    relative = np.abs(got - expected) / np.maximum(expected, 1e-3 * expected.max())
+    assert np.median(relative) < 2e-3 and relative.max() < 2e-2  # measured: 5e-4 and 9e-3

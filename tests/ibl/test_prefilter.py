@@ -281,12 +281,33 @@ def test_every_layout_and_a_subset_of_levels_the_same_with_one_or_two_workers(mo
         monkeypatch.setattr(prefilter, "PARALLEL_TEXELS", 0)
     monkeypatch.setattr(convolution, "PARALLEL_MIN_TILES", 1)
     for needed in (None, {0, 3}, {2, 3}):
-        one = prefilter.prefilter_levels(environment, 8, 4, layout=layout, needed=needed, jobs=1, sh=True)
-        two = prefilter.prefilter_levels(environment, 8, 4, layout=layout, needed=needed, jobs=2, sh=True)
+        calls = {1: [], 2: []}
+        one = prefilter.prefilter_levels(environment, 8, 4, layout=layout, needed=needed, jobs=1, sh=True,
+                                         progress=calls[1].append)
+        two = prefilter.prefilter_levels(environment, 8, 4, layout=layout, needed=needed, jobs=2, sh=True,
+                                         progress=calls[2].append)
         for k, (a, b) in enumerate(zip(one.levels, two.levels, strict=True)):
             assert (a is None) == (b is None) == (needed is not None and k not in needed)
             assert a is None or a.tobytes() == b.tobytes()
         assert one.sh.tobytes() == two.sh.tobytes()
+        assert calls[1] == calls[2] == [1] * 4  # a report a level, asked for or not
+
+
+@pytest.mark.parametrize("layout", ["cube", "latlong", "gpu"])
+def test_prefilter_directions_at_a_levels_texels_are_that_level(layout):
+    """What the accuracy benchmark measures, prefilter_directions at any directions for a level's
+    texel spacing, is what the level's texels hold: at their own directions, the same bytes."""
+    environment, _ = read_source(DATA / "StageEnvLatLong.exr")
+    quality = prefilter.PrefilterQuality()
+    result = prefilter.prefilter_levels(environment, 8, 4, layout=layout, quality=quality)
+    for k in (1, 3):
+        w = 8 >> k
+        shape, d = prefilter._level_directions(layout, w, True)
+        alpha = float(result.roughness[k] ** 2)
+        pyramid = convolution.LazyPyramid(environment, prefilter.finest_face(
+            environment, float(result.roughness[1] ** 2), quality))
+        values = prefilter.prefilter_directions(d, alpha, pyramid, quality, prefilter.level_spacing(layout, w))
+        assert values.reshape(*shape, 3).astype(np.float32).tobytes() == result.levels[k].tobytes()
 
 
 @pytest.mark.parametrize("roughness, levels, lod", [(0.0, 5, 0.0), (1.0, 5, 4.0), (0.5, 5, 3.0), (0.3, 9, 4.08),
