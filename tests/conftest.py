@@ -17,6 +17,16 @@ sys.pycache_prefix = str(_CACHE)
 os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 os.environ["PYTHONPYCACHEPREFIX"] = str(_CACHE)
 
+# One BLAS thread a process, as the command line sets it (pbrtool.cli.main) before NumPy loads:
+# in-process tests then compute as `pbrtool` and its Dask workers do. OpenBLAS's sums for some
+# matrix shapes depend on its thread count (a [1000, 524] x [524, 4] float32 product differs in
+# the last bits between 1 and 2 threads), so a bake in this process with two BLAS threads and one
+# on a Dask worker with one would differ by rounding (test_parallel_bake_through_dask_matches_serial).
+if "numpy" in sys.modules:
+    raise RuntimeError("tests/conftest.py must run before NumPy is imported, to pin its BLAS threads")
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_variable] = "1"
+
 
 @pytest.fixture
 def here(tmp_path: Path, monkeypatch) -> Path:
