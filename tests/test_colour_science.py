@@ -8,6 +8,19 @@ from pathlib import Path
 import pytest
 
 
+def _printed(code: str) -> list[str]:
+    """What a fresh interpreter running `code` prints, split into words (it must succeed)."""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    return done.stdout.split()
+
+
+# a fresh process with the conversion helper, converting through pbrtool's sRGB decoding
+WITH_HELPER = ("import sys\nimport numpy as np\nimport pbrtool.colour_science as c\n"
+               "from pbrtool.material.color import srgb_to_linear\n"
+               "c.start_helper()\n")
+
+
 @pytest.mark.slow  # a real process
 def test_no_warning_about_colour_sciences_optional_dependencies():
     """A plain install has neither SciPy nor Matplotlib: colour-science warns at import that
@@ -41,9 +54,7 @@ def test_start_import_starts_one_thread_and_says_while_it_imports():
         "import pbrtool.colour_science as c; c._THREAD.join(5)\n"
         "print(importing(), module is sys.modules['colour'])\n"
     )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.split() == ["1", "True", "False", "True"]
+    assert _printed(code) == ["1", "True", "False", "True"]
 
 
 CONVERSIONS = (
@@ -102,9 +113,8 @@ HELPER = (
 def test_the_helper_converts_to_the_bit_as_this_process_would():
     """With the conversion helper running, a process converts colors without importing
     colour-science; the values (and a bad colourspace's error) are those it would make itself."""
-    done = subprocess.run([sys.executable, "-c", HELPER], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["True", "True", "False", "True", "True", "ValueError"], done.stdout
+    printed = _printed(HELPER)
+    assert printed == ["True", "True", "False", "True", "True", "ValueError"], printed
 
 
 HELPER_LIMITS = (
@@ -126,21 +136,16 @@ HELPER_LIMITS = (
 
 @pytest.mark.slow  # a real process
 def test_the_helper_is_not_forked_beside_threads_nor_used_by_workers_and_its_loss_is_survived():
-    done = subprocess.run([sys.executable, "-c", HELPER_LIMITS], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["False", "True", "False", f"{((0.5 + 0.055) / 1.055) ** 2.4:.6f}", "False", "True"]
+    decoded = f"{((0.5 + 0.055) / 1.055) ** 2.4:.6f}"
+    assert _printed(HELPER_LIMITS) == ["False", "True", "False", decoded, "False", "True"]
 
 
 @pytest.mark.slow  # a real process
 def test_large_arguments_are_converted_in_this_process():
-    code = ("import sys\nimport numpy as np\nimport pbrtool.colour_science as c\n"
-            "from pbrtool.material.color import srgb_to_linear\n"
-            "c.start_helper(); c.HELPER_MOST_BYTES = 16\n"
+    code = (WITH_HELPER + "c.HELPER_MOST_BYTES = 16\n"
             "srgb_to_linear(np.array([0.5])); print('colour' in sys.modules)\n"
             "srgb_to_linear(np.zeros(3)); print('colour' in sys.modules)\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["False", "True"]
+    assert _printed(code) == ["False", "True"]
 
 
 @pytest.mark.slow  # real processes
@@ -185,11 +190,7 @@ def _ended(pid: int, within: float) -> bool:
 @pytest.mark.slow  # a real process
 def test_the_helper_moves_arrays_larger_than_a_pipe_holds():
     """An 8 MB array goes to the helper and back in many pipe reads, to the bit."""
-    code = ("import sys\nimport numpy as np\nimport pbrtool.colour_science as c\n"
-            "from pbrtool.material.color import srgb_to_linear\n"
-            "c.start_helper(); x = np.linspace(0.0, 1.0, 1 << 20)\n"
+    code = (WITH_HELPER + "x = np.linspace(0.0, 1.0, 1 << 20)\n"
             "got = srgb_to_linear(x); print('colour' in sys.modules)\n"
             "print(np.array_equal(got, c.colour().models.eotf_sRGB(x)))\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["False", "True"]
+    assert _printed(code) == ["False", "True"]

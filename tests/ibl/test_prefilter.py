@@ -296,16 +296,18 @@ def test_every_layout_and_a_subset_of_levels_the_same_with_one_or_two_workers(mo
 @pytest.mark.parametrize("layout", ["cube", "latlong", "gpu"])
 def test_prefilter_directions_at_a_levels_texels_are_that_level(layout):
     """What the accuracy benchmark measures, prefilter_directions at any directions for a level's
-    texel spacing, is what the level's texels hold: at their own directions, the same bytes."""
+    texel spacing, is what the level's texels hold: at their own directions, the same bytes (the
+    benchmark's figures are then those of the files; the accuracy itself is tested against brute
+    force above)."""
     environment, _ = read_source(DATA / "StageEnvLatLong.exr")
     quality = prefilter.PrefilterQuality()
     result = prefilter.prefilter_levels(environment, 8, 4, layout=layout, quality=quality)
+    pyramid = convolution.LazyPyramid(environment, prefilter.finest_face(
+        environment, float(result.roughness[1] ** 2), quality))
     for k in (1, 3):
         w = 8 >> k
         shape, d = prefilter._level_directions(layout, w, True)
         alpha = float(result.roughness[k] ** 2)
-        pyramid = convolution.LazyPyramid(environment, prefilter.finest_face(
-            environment, float(result.roughness[1] ** 2), quality))
         values = prefilter.prefilter_directions(d, alpha, pyramid, quality, prefilter.level_spacing(layout, w))
         assert values.reshape(*shape, 3).astype(np.float32).tobytes() == result.levels[k].tobytes()
 
