@@ -18,6 +18,7 @@ import sys
 import threading
 import types
 import warnings
+from contextlib import contextmanager
 
 __all__ = ["colour", "start_import", "importing", "start_helper", "call", "rec709_luminance_weights"]
 
@@ -38,6 +39,22 @@ _NOT_FOR_PBRTOOL = ("scipy", "matplotlib")
 _NOT_FOR_THE_HELPER = ("tqdm", "OpenImageIO", "imageio")
 
 
+@contextmanager
+def _hidden(names: tuple[str, ...]):
+    """Imports of these packages (those not imported yet) raise ImportError meanwhile, as if they
+    were absent; afterwards they import again."""
+    warnings.filterwarnings("ignore", message=_OPTIONAL_FEATURES)
+    hidden = [name for name in names if name not in sys.modules]
+    for name in hidden:
+        sys.modules[name] = None
+    try:
+        yield
+    finally:  # the placeholders go, and the stand-ins colour-science puts in their place
+        for key in [key for key in sys.modules if key.split(".")[0] in hidden]:
+            if not isinstance(sys.modules[key], types.ModuleType):
+                del sys.modules[key]
+
+
 def colour(hide: tuple[str, ...] = ()):
     """The colour-science package (imported without SciPy, Matplotlib and the packages `hide`
     names, if they are not imported yet)."""
@@ -47,17 +64,49 @@ def colour(hide: tuple[str, ...] = ()):
         # (the package replaces itself in sys.modules with a wrapper as its import ends; an
         # import that waited for it returns what it found first: sys.modules has the final one)
         return sys.modules["colour"]
-    warnings.filterwarnings("ignore", message=_OPTIONAL_FEATURES)
-    hidden = [name for name in _NOT_FOR_PBRTOOL + tuple(hide) if name not in sys.modules]
-    for name in hidden:
-        sys.modules[name] = None  # an import of it raises ImportError, as if it were absent
-    try:
+    with _hidden(_NOT_FOR_PBRTOOL + tuple(hide)):
         import colour  # noqa: F401
-    finally:  # the placeholders go, and the stand-ins colour-science puts in their place
-        for key in [key for key in sys.modules if key.split(".")[0] in hidden]:
-            if not isinstance(sys.modules[key], types.ModuleType):
-                del sys.modules[key]
     return sys.modules["colour"]
+
+
+# Every conversion the helper makes (pbrtool.material.color, pbrtool.render.sun and the luminance
+# weights below) calls colour-science through these two subpackages, by their full names
+# (colour.models.RGB_to_RGB, not colour.RGB_to_RGB). The helper imports only them and what they
+# import: the package's __init__ imports every other field too (plots, appearance models,
+# spectral recovery, notation systems...), about half of its import time (0.35 s of 0.7 s on
+# the machine of the README's speed table), which a preview otherwise waits for before its
+# first pixel. The values are the same to the bit (tests/test_colour_science.py). colour.utilities
+# comes first, as in every module of the package (from another, its import is circular).
+HELPER_SUBPACKAGES = ("colour.utilities", "colour.colorimetry", "colour.models")
+
+
+def _conversions_only():
+    """colour-science with HELPER_SUBPACKAGES imported and not the rest; the whole package where
+    that is not safe: a user's colour-science settings file (which its __init__ reads into the
+    environment) exists, or the partial import fails."""
+    import importlib.util  # noqa: PLC0415 - in the helper only
+
+    settings = os.path.join(os.path.expanduser("~"), ".colour-science", "colour-science.jenv")
+    spec = importlib.util.find_spec("colour")
+    if spec is None or spec.submodule_search_locations is None or os.path.exists(settings):
+        return colour(_NOT_FOR_THE_HELPER)
+    package = importlib.util.module_from_spec(spec)  # the package, its __init__ not run
+    # set by its __init__: lazily loaded datasets (the observers' colour matching functions) load
+    # when first read, rather than being returned as their loaders
+    package.__disable_lazy_load__ = True
+    sys.modules["colour"] = package
+    try:
+        with _hidden(_NOT_FOR_PBRTOOL + _NOT_FOR_THE_HELPER):
+            for name in HELPER_SUBPACKAGES:
+                module = importlib.import_module(name)
+                for attribute in getattr(module, "__all__", ()):  # the names __init__ takes from it,
+                    if hasattr(module, attribute) and not hasattr(package, attribute):  # which some
+                        setattr(package, attribute, getattr(module, attribute))  # import from the package
+    except Exception:  # noqa: BLE001 - another version's layout: the whole package then
+        for key in [key for key in sys.modules if key == "colour" or key.startswith("colour.")]:
+            del sys.modules[key]
+        return colour(_NOT_FOR_THE_HELPER)
+    return package
 
 
 def _import_quietly() -> None:
@@ -207,7 +256,7 @@ def _serve(requests: int, replies: int, parent: int) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _end_with_the_parent(parent)
     gc.disable()  # the import makes many objects and frees none: collections only cost time (0.1 s)
-    colour(_NOT_FOR_THE_HELPER)
+    _conversions_only()
     gc.enable()
     while True:
         try:
@@ -253,7 +302,7 @@ _LUMINANCE_WEIGHTS = None
 
 
 def _luminance_weights():
-    return colour().RGB_COLOURSPACES["ITU-R BT.709"].matrix_RGB_to_XYZ[1].copy()
+    return colour().models.RGB_COLOURSPACES["ITU-R BT.709"].matrix_RGB_to_XYZ[1].copy()
 
 
 def rec709_luminance_weights():

@@ -88,15 +88,20 @@ HELPER = (
     "import sys\n"
     "import numpy as np\n"
     "from pbrtool.colour_science import start_helper, helper_running\n"
+    "def packages():\n"  # (defined before the fork: the helper can run it)
+    "    return sorted({name.split('.')[1] for name in sys.modules if name.startswith('colour.')})\n"
     "print(start_helper(), helper_running())\n"
     "from pbrtool.material.color import srgb_to_linear, linear_to_srgb, to_rec709, colourspace_names\n"
     "from pbrtool.render.sun import sun_color\n"
     "import pbrtool.colour_science as c\n"
     "v = np.array([0.2, 0.5, 0.9])\n"
-    "def made():\n"
-    "    return [srgb_to_linear(v).tolist(), linear_to_srgb(v).tolist(), sun_color(2500.0).tolist(),\n"
-    "            c.call(c._luminance_weights).tolist(),\n"
-    "            list(to_rec709(v, 'Display P3')), len(colourspace_names())]\n"
+    "ramp = np.linspace(-0.1, 1.2, 27)\n"
+    "def made():\n"  # every conversion pbrtool makes through the helper, over a range of inputs
+    "    names = colourspace_names()\n"
+    "    return [srgb_to_linear(ramp).tolist(), linear_to_srgb(ramp).tolist(),\n"
+    "            [sun_color(k).tolist() for k in (1000.0, 1850.0, 2500.0, 5778.0, 6504.0, 40000.0)],\n"
+    "            c.call(c._luminance_weights).tolist(), names,\n"
+    "            [to_rec709(v, name, encoded) for name in names for encoded in (False, True)]]\n"
     "def failure():\n"
     "    try:\n"
     "        to_rec709(v, 'no such space')\n"
@@ -104,17 +109,58 @@ HELPER = (
     "        return type(error).__name__, str(error)\n"
     "by_helper, helper_error = made(), failure()\n"
     "print('colour' in sys.modules)\n"
+    "print(','.join(c.call(packages)))\n"
     "c.colour()\n"
     "print(made() == by_helper, failure() == helper_error, helper_error[0])\n"
+    "print(len(by_helper[4]) > 30, 'plotting' in packages())\n"
 )
 
 
 @pytest.mark.slow  # a real process
 def test_the_helper_converts_to_the_bit_as_this_process_would():
     """With the conversion helper running, a process converts colors without importing
-    colour-science; the values (and a bad colourspace's error) are those it would make itself."""
+    colour-science; the values (sRGB both ways, black bodies from 1000 K to 40000 K, every
+    colourspace to Rec.709, linear and encoded; a bad colourspace's error) are those it makes
+    itself with the whole package imported, though the helper imports only its colorimetry,
+    RGB models and the utilities, algebra and adaptation they use (HELPER_SUBPACKAGES)."""
     printed = _printed(HELPER)
-    assert printed == ["True", "True", "False", "True", "True", "ValueError"], printed
+    assert printed[:3] == ["True", "True", "False"], printed
+    helper_packages = set(printed[3].split(","))
+    assert {"colorimetry", "models", "utilities"} <= helper_packages
+    assert helper_packages.isdisjoint({"plotting", "appearance", "recovery", "notation", "quality", "io"})
+    assert printed[4:] == ["True", "True", "ValueError", "True", "True"], printed
+
+
+PARTIAL = (
+    "import sys\n"
+    "import pbrtool.colour_science as c\n"
+    "if len(sys.argv) > 1:\n"
+    "    c.HELPER_SUBPACKAGES += (sys.argv[1],)\n"
+    "module = c._conversions_only()\n"
+    "print(hasattr(module, 'RGB_COLOURSPACES'), 'colour.plotting' in sys.modules, 'colour.appearance' in sys.modules)\n"
+)
+
+
+@pytest.mark.slow  # real processes
+def test_the_whole_package_is_imported_where_the_partial_import_is_not_safe(tmp_path):
+    """Without a settings file, only the subpackages (their names at the top, as the package's
+    __init__ puts them there); with one (colour-science's __init__ reads it into the environment)
+    or with a subpackage that fails to import, the whole package, as a plain import gives it."""
+    home = tmp_path / "home"
+    home.mkdir()
+    env = dict(os.environ, HOME=str(home))
+
+    def printed(*args):
+        done = subprocess.run([sys.executable, "-c", PARTIAL, *args], capture_output=True, text=True, timeout=120,
+                              env=env)
+        assert done.returncode == 0, done.stderr
+        return done.stdout.split()
+
+    assert printed() == ["True", "False", "False"]
+    assert printed("colour.no_such_subpackage") == ["True", "True", "True"]
+    (home / ".colour-science").mkdir()
+    (home / ".colour-science" / "colour-science.jenv").write_text('{"PBRTOOL_TEST_SETTING": "1"}')
+    assert printed() == ["True", "True", "True"]
 
 
 HELPER_LIMITS = (

@@ -14,11 +14,8 @@ from pbrtool.ibl import envmap, gpu_cube, procedural
 from pbrtool.ibl.environment import Environment
 from pbrtool.ibl.irradiance import sh_irradiance
 from pbrtool.ibl.levels import DEFAULT_LEVELS, levels_read
-from pbrtool.ibl.prefilter import PrefilterQuality, level_roughness, prefilter_levels
 from pbrtool.ibl.presets import PRESET_NAMES, PRESET_WIDTH
 from pbrtool.io.environments import EnvironmentFileError, read_environment
-from pbrtool.io.filament_ibl import read_filament_ibl
-from pbrtool.io.ktx import read_ktx2
 from pbrtool.io.prefiltered import read_prefiltered, read_prefiltered_header
 from pbrtool.material.derived import environment_lobes
 from pbrtool.material.schema import Material
@@ -65,6 +62,8 @@ def prefilter_for_preview(environment: Environment, cell: int, materials: list[M
     """Split-sum lighting prefiltered now (only the levels the materials read), for spheres of
     `cell` pixels: a face of about half the sphere's size keeps reflections sharp; the finest
     clusters are twice as fine as the face (pbrtool prefilter goes down to the source's texels)."""
+    from pbrtool.ibl.prefilter import PrefilterQuality, prefilter_levels  # noqa: PLC0415 - not for reference renders
+
     size = int(np.clip(1 << max(cell - 1, 1).bit_length() - 1, 16, PREVIEW_IBL_FACE))
     result = prefilter_levels(environment, size, DEFAULT_LEVELS, quality=PrefilterQuality("draft", finest=2 * size),
                               needed=needed_levels(materials) if materials else None)
@@ -86,6 +85,10 @@ def _engine_levels(faces: list[np.ndarray], wanted: set[int], mirror: bool, scal
 
 def _read_engine_ibl(path: Path, materials: list[Material], scale: float) -> IblLighting:
     """Split-sum lighting from a Filament IBL folder (or its _ibl.ktx) or a KTX2 cube map."""
+    from pbrtool.ibl.prefilter import level_roughness  # noqa: PLC0415 - lazy, as the readers
+    from pbrtool.io.filament_ibl import read_filament_ibl  # noqa: PLC0415 - only for engine files
+    from pbrtool.io.ktx import read_ktx2  # noqa: PLC0415
+
     if path.suffix.lower() == ".ktx2":
         cube = read_ktx2(path)
         faces, prescaled = cube.levels, None

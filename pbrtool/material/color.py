@@ -37,11 +37,11 @@ def _encode_srgb(values):
 
 
 def _names() -> list[str]:
-    return sorted(colour().RGB_COLOURSPACES)
+    return sorted(colour().models.RGB_COLOURSPACES)
 
 
 def _convert(values, space: str, encoded: bool):
-    return colour().RGB_to_RGB(list(values), space, REC709, chromatic_adaptation_transform=CHROMATIC_ADAPTATION,
+    return colour().models.RGB_to_RGB(list(values), space, REC709, chromatic_adaptation_transform=CHROMATIC_ADAPTATION,
                                apply_cctf_decoding=encoded)
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
-from pbrtool.ibl.prefilter import lod_for
+from pbrtool.ibl.levels import lod_for
 from pbrtool.material.derived import CLEAR_COAT_F0
 from pbrtool.render.model import SurfaceModel, tangent_frame
 from pbrtool.shading import brdf, sh, vectors

@@ -42,15 +42,15 @@ def sun_color(kelvin: float) -> NDArray:
 
 
 def _black_body(kelvin: float) -> NDArray:
-    c = colour()
+    colorimetry, models = colour().colorimetry, colour().models  # (the conversion helper's subpackages)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        xyz = c.sd_to_XYZ(c.sd_blackbody(kelvin))
-        xy = c.XYZ_to_xy(xyz)
-        space = c.RGB_COLOURSPACES["sRGB"]
-        rgb = c.XYZ_to_RGB(c.xy_to_XYZ(xy), space, illuminant=xy, chromatic_adaptation_transform=None)
+        xyz = colorimetry.sd_to_XYZ(colorimetry.sd_blackbody(kelvin))
+        xy = models.XYZ_to_xy(xyz)
+        space = models.RGB_COLOURSPACES["sRGB"]
+        rgb = models.XYZ_to_RGB(models.xy_to_XYZ(xy), space, illuminant=xy, chromatic_adaptation_transform=None)
         rgb = np.maximum(np.asarray(rgb, np.float64), 0.0)
-        return rgb / float(c.RGB_luminance(rgb, space.primaries, space.whitepoint))
+        return rgb / float(models.RGB_luminance(rgb, space.primaries, space.whitepoint))
 
 
 def make_sun(direction: Sequence[float], lux: float, kelvin: float) -> Sun:

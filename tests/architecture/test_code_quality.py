@@ -29,11 +29,12 @@ def test_no_function_is_more_complex_than_15():
     assert json.loads(result.stdout) == []
 
 
-def _modules_loaded(arguments: list[str], cwd: Path) -> set[str]:
-    """Top-level packages loaded by a real `pbrtool ARGS` process."""
+def _modules_loaded(arguments: list[str], cwd: Path, whole_names: bool = False) -> set[str]:
+    """Top-level packages (or, with whole_names, every module) loaded by a real `pbrtool ARGS` process."""
+    name = "m" if whole_names else "m.split('.')[0]"
     code = ("import sys\nfrom pbrtool.cli.main import main\nsys.argv = ['pbrtool', *sys.argv[1:]]\n"
             "try:\n    main()\nexcept SystemExit:\n    pass\n"
-            "sys.stderr.write(' '.join(sorted({m.split('.')[0] for m in sys.modules})))\n")
+            f"sys.stderr.write(' '.join(sorted({{{name} for m in sys.modules}})))\n")
     result = subprocess.run([sys.executable, "-c", code, *arguments], cwd=cwd, capture_output=True, text=True)
     return set(result.stderr.split())
 
@@ -54,6 +55,23 @@ def test_the_probe_sees_heavy_packages_where_a_command_needs_them(tmp_path):
     """The check above can fail: `pbrtool env` does load NumPy and OpenImageIO."""
     loaded = _modules_loaded(["env", "white", "--width", "8", "-o", str(tmp_path / "w.exr")], tmp_path)
     assert {"numpy", "OpenImageIO"} <= loaded
+
+
+PREFILTER_MACHINERY = {"pbrtool.ibl.prefilter", "pbrtool.ibl.convolution", "pbrtool.io.ktx", "pbrtool.io.filament_ibl"}
+
+
+@pytest.mark.slow  # real processes
+def test_a_reference_preview_loads_no_prefilter_machinery(tmp_path):
+    """A Monte Carlo preview samples the environment itself: it neither prefilters nor reads engine
+    files, so it does not import what those need (part of its start before the first pixel); a
+    split-sum preview does, which shows the probe can see them."""
+    common = [str(ROOT / "materials" / "gold.json"), "--env", "white", "--size", "16", "--no-png", "--jobs", "1",
+              "-q", "-o", str(tmp_path / "p.exr")]
+    reference = _modules_loaded(["preview", *common, "--mode", "reference", "--spp", "4"], tmp_path, True)
+    assert "pbrtool.render.reference" in reference
+    assert not reference & PREFILTER_MACHINERY, sorted(reference & PREFILTER_MACHINERY)
+    split_sum = _modules_loaded(["preview", *common], tmp_path, True)
+    assert {"pbrtool.ibl.prefilter", "pbrtool.ibl.convolution"} <= split_sum
 
 
 def test_the_help_summaries_are_the_commands_own_words():

@@ -54,6 +54,12 @@ LAZY_PLACES = {
     # pickle for the color-conversion helper's messages only: `pbrtool --help` and lint do without
     ("pbrtool.colour_science", "pickle"),
     ("pbrtool.colour_science", "ctypes"),  # the helper's prctl, in the helper only
+    ("pbrtool.colour_science", "importlib.util"),  # the helper's partial import of colour-science
+    # the prefilter machinery and the engine-file readers only where a preview prefilters or reads
+    # an engine file: a reference (Monte Carlo) preview starts without them
+    ("pbrtool.jobs.lighting", "pbrtool.ibl.prefilter"),
+    ("pbrtool.jobs.lighting", "pbrtool.io.filament_ibl"),
+    ("pbrtool.jobs.lighting", "pbrtool.io.ktx"),
     ("pbrtool.jobs.distributed", "socket"),  # the scheduler's port is probed with --scheduler only
     # scene models and loading for scene files only: `pbrtool lint one.json` needs neither
     ("pbrtool.lint.scene_rules", "pbrtool.scene.loading"),
