@@ -181,12 +181,59 @@ def _finest_clusters(environment: Environment, face: int, pool=None) -> tuple[ND
         parts = list(parts)
         cells, moment, power = (np.concatenate(column) for column in zip(*parts, strict=True))
         return _merge(cells, moment, power) if len(parts) > 1 else (cells, moment, power)
+    moment, power = _dense_sums(parts, grid_cells)
+    used = np.flatnonzero(power[:, 3] > 0)
+    return used, moment[used], power[used]
+
+
+def _dense_sums(parts, grid_cells: int) -> tuple[NDArray, NDArray]:
+    """The chunks' (cells, moments, powers) added into every cell of the grid, in chunk order."""
     moment, power = np.zeros((grid_cells, 3)), np.zeros((grid_cells, 4))
     for cells, part_moment, part_power in parts:  # memory: one chunk's sums at a time
         moment[cells] += part_moment
         power[cells] += part_power
-    used = np.flatnonzero(power[:, 3] > 0)
-    return used, moment[used], power[used]
+    return moment, power
+
+
+def _dense_finest(environment: Environment, face: int, pool=None) -> tuple[NDArray, NDArray]:
+    """_finest_clusters' sums for every cell of the grid, in cell order (zeros where no texel falls)."""
+    chunks = environment.cell_chunks(6 * face * face)
+    if pool is None:
+        parts = (_finest_part(environment, face, rows) for rows in chunks)
+    else:
+        parts = pool.imap(_finest_task, [(face, rows) for rows in chunks])
+    return _dense_sums(parts, 6 * face * face)
+
+
+def _halve(sums: NDArray, face: int) -> NDArray:
+    """Dense sums of grid face / 2 from those of grid `face` (an even face): each cell's four
+    children added in cell order, from 0, as _merge adds them (the same bits)."""
+    half, k = face // 2, sums.shape[-1]
+    child = sums.reshape(6, half, 2, half, 2, k)
+    return (child[:, :, 0, :, 0] + child[:, :, 0, :, 1] + child[:, :, 1, :, 0] + child[:, :, 1, :, 1]).reshape(-1, k)
+
+
+def _dense_level(face: int, moment: NDArray, power: NDArray, bucket_ratio: float) -> ClusterLevel:
+    """_level of a grid's dense sums (in cell order; the empty cells dropped). Where the bucket grid
+    divides the face, each bucket is a block of whole cells and a cell's centroid lies in the cell,
+    so the clusters are put in bucket order by moving blocks, with no sort: the order _level's stable
+    sort gives (bucket, then cell)."""
+    grid = max(1, int(round(face / bucket_ratio)))
+    if face % grid:
+        used = np.flatnonzero(power[:, 3] > 0)
+        return _level(face, moment[used], power[used], bucket_ratio)
+    side = face // grid
+
+    def by_bucket(sums: NDArray) -> NDArray:
+        k = sums.shape[-1]
+        return sums.reshape(6, grid, side, grid, side, k).transpose(0, 1, 3, 2, 4, 5).reshape(-1, k)
+
+    moment, power = by_bucket(moment), by_bucket(power)
+    norm = np.linalg.norm(moment, axis=1)
+    used = norm > 0
+    starts = np.concatenate([[0], np.cumsum(used.reshape(6 * grid * grid, side * side).sum(axis=1))])
+    directions = moment[used] / norm[used, None]
+    return ClusterLevel(face, directions.astype(np.float32), _float32_power(power[used]), grid, starts)
 
 
 def source_face(environment: Environment) -> int:
@@ -274,15 +321,31 @@ class LazyPyramid:
     def level(self, face: int) -> ClusterLevel:
         if face not in self.built:
             pool = None if self.resampled else self.pool  # the workers hold the original, not the cube
-            cells, moment, power = _finest_clusters(self.environment, face, pool)
-            grid = face
-            while True:
-                self.built.setdefault(grid, _level(grid, moment, power, self.bucket_ratio))
-                if grid <= 4 or grid // 2 in self.built:
-                    break
-                cells, moment, power = _merge(_parent_cells(cells, grid), moment, power)
-                grid //= 2
+            if 6 * face * face <= DENSE_CELLS and face & (face - 1) == 0:  # every cell, halved down to 4
+                self._build_dense(face, *_dense_finest(self.environment, face, pool))
+            else:
+                self._build_sparse(face, *_finest_clusters(self.environment, face, pool))
         return self.built[face]
+
+    def _build_dense(self, face: int, moment: NDArray, power: NDArray) -> None:
+        """Level `face` and the coarser ones not built yet, from every cell's sums (no sorting)."""
+        grid = face
+        while True:
+            self.built.setdefault(grid, _dense_level(grid, moment, power, self.bucket_ratio))
+            if grid <= 4 or grid // 2 in self.built:
+                return
+            moment, power = _halve(moment, grid), _halve(power, grid)
+            grid //= 2
+
+    def _build_sparse(self, face: int, cells: NDArray, moment: NDArray, power: NDArray) -> None:
+        """The same from the non-empty cells' sums: grids too large to hold whole, or not halving to 4."""
+        grid = face
+        while True:
+            self.built.setdefault(grid, _level(grid, moment, power, self.bucket_ratio))
+            if grid <= 4 or grid // 2 in self.built:
+                return
+            cells, moment, power = _merge(_parent_cells(cells, grid), moment, power)
+            grid //= 2
 
     def level_for(self, width: float) -> ClusterLevel:
         return self.level(_face_for(self.faces, width))

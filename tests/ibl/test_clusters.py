@@ -347,13 +347,67 @@ def test_a_finer_level_built_later_is_binned_alone(monkeypatch, big_pyramid):
     ones it has are not merged again."""
     env = Environment("latlong", np.random.default_rng(3).uniform(0.1, 1.0, (256, 512, 3)).astype(np.float32))
     made = []
-    level = convolution._level
-    monkeypatch.setattr(convolution, "_level", lambda face, *rest: made.append(face) or level(face, *rest))
+    for name in ("_level", "_dense_level"):
+        level = getattr(convolution, name)
+        monkeypatch.setattr(convolution, name, lambda face, *rest, level=level: made.append(face) or level(face, *rest))
     lazy = convolution.LazyPyramid(env)
     lazy.level(big_pyramid.faces[1])
     assert made == big_pyramid.faces[1:]
     lazy.level(big_pyramid.faces[0])
     assert made == big_pyramid.faces[1:] + big_pyramid.faces[:1]
+
+
+def _dark_half_map() -> Environment:
+    """Random texels, black where x < 0 (cells with power 0 and a token moment), and a bright spot."""
+    image = np.random.default_rng(5).uniform(0.0, 2.0, (128, 256, 3)).astype(np.float32)
+    image[:, 64:192] = 0.0
+    image[40, 10] = 5e4
+    return Environment("latlong", image)
+
+
+@pytest.mark.parametrize("finest", [64, 32, 16])
+def test_every_cells_sums_halved_make_the_levels_the_non_empty_cells_merge_into(monkeypatch, finest):
+    """The pyramid built from every cell's sums (halved grid to grid, bucketed by cell: grids up to
+    DENSE_CELLS) is the one built from the non-empty cells (merged by _merge, bucketed by sorting
+    the centroids), to the bit, level after level."""
+    env = _dark_half_map()
+    texels_in_chunks(monkeypatch, 256 * 40)  # several chunks
+    dense = convolution.LazyPyramid(env, finest)
+    dense.level(finest)
+    monkeypatch.setattr(convolution, "DENSE_CELLS", 0)
+    sparse = convolution.LazyPyramid(env, finest)
+    sparse.level(finest)
+    assert sorted(dense.built) == sorted(sparse.built) == sorted(dense.faces)
+    for face in dense.faces:
+        assert _same_level(dense.built[face], sparse.built[face]), face
+        assert dense.built[face].bucket_grid == sparse.built[face].bucket_grid
+
+
+@pytest.mark.parametrize("ratio", [3.0, 4.0])
+def test_a_level_from_every_cells_sums_is_the_level_from_the_non_empty_ones(ratio):
+    """_dense_level of a grid's sums equals _level of its non-empty cells' sums, whether the bucket
+    grid divides the face (cells moved in blocks) or not (ratio 3: sorted as _level sorts)."""
+    env = _dark_half_map()
+    for face in (128, 16, 8, 4):
+        moment, power = convolution._dense_finest(env, face)
+        used = np.flatnonzero(power[:, 3] > 0)
+        assert face != 128 or len(used) < 0.5 * len(power)  # cells finer than the texels: many are empty
+        got = convolution._dense_level(face, moment, power, ratio)
+        assert _same_level(got, convolution._level(face, moment[used], power[used], ratio))
+
+
+def test_halving_adds_the_four_children_of_each_cell():
+    """_halve against an explicit loop over the coarse grid's cells (face, row, column)."""
+    face = 8
+    sums = np.random.default_rng(2).normal(size=(6 * face * face, 3))
+    got = convolution._halve(sums, face)
+    half = face // 2
+    for f in range(6):
+        for row in range(half):
+            for column in range(half):
+                children = [(f * face + 2 * row + dr) * face + 2 * column + dc for dr in (0, 1) for dc in (0, 1)]
+                assert np.array_equal(got[(f * half + row) * half + column],
+                                      ((sums[children[0]] + sums[children[1]]) + sums[children[2]]) + sums[children[3]])
 
 
 def test_a_finer_level_is_not_built_when_its_coarser_neighbour_already_costs_too_much(big_pyramid):
