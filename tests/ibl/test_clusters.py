@@ -46,15 +46,33 @@ def test_finest_clusters_hold_their_texels_power_and_moment(monkeypatch, rows, d
     assert dark.sum() > 20 and np.abs(moment[dark]).max() < 1e-28  # black cells keep only a token weight
 
 
-def test_dense_and_sparse_cells_are_the_same_clusters(monkeypatch):
+@pytest.mark.parametrize("face", [8, 32])  # every cell holds texels; cells finer than the texels, many empty
+def test_dense_and_sparse_cells_are_the_same_clusters(monkeypatch, face):
     env = _map()
     texels_in_chunks(monkeypatch, 64 * 11)
-    dense = convolution._finest_clusters(env, 8)
+    dense = convolution._finest_clusters(env, face)
     monkeypatch.setattr(convolution, "DENSE_CELLS", 0)
-    sparse = convolution._finest_clusters(env, 8)
+    sparse = convolution._finest_clusters(env, face)
+    assert face == 8 or len(sparse[0]) < 0.5 * 6 * face * face  # the empty cells are left out of both
     assert np.array_equal(dense[0], sparse[0])
     assert np.allclose(dense[1], sparse[1], rtol=1e-12, atol=1e-30)
     assert np.allclose(dense[2], sparse[2], rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("dense", [True, False])
+def test_workers_sum_the_finest_cells_to_the_bit_of_this_process(monkeypatch, dense):
+    """_finest_clusters with a sharing_pool's workers summing the texel chunks, on a grid held
+    whole or (DENSE_CELLS 0) as non-empty cells only: this process's sums, to the bit."""
+    from pbrtool.workers import sharing_pool
+
+    env = _map()
+    texels_in_chunks(monkeypatch, 64 * 7)
+    if not dense:
+        monkeypatch.setattr(convolution, "DENSE_CELLS", 0)
+    alone = convolution._finest_clusters(env, 16)
+    with sharing_pool(2, env) as pool:
+        shared = convolution._finest_clusters(env, 16, pool)
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(alone, shared, strict=True))
 
 
 @pytest.mark.parametrize("grid", [4, 8, 16, 64])
@@ -342,14 +360,18 @@ def test_a_lazy_pyramid_plans_the_bands_the_eager_one_does(big_pyramid, alpha, b
         assert alpha < 0.01 or max(lazy.built) < big_pyramid.faces[0]
 
 
-def test_a_finer_level_built_later_is_binned_alone(monkeypatch, big_pyramid):
+@pytest.mark.parametrize("dense", [True, False])
+def test_a_finer_level_built_later_is_binned_alone(monkeypatch, big_pyramid, dense):
     """Asking a LazyPyramid for a finer level than it holds bins that level alone: the coarser
-    ones it has are not merged again."""
+    ones it has are not merged again (from every cell's sums, or, on grids of more cells than
+    DENSE_CELLS, from the non-empty ones)."""
     env = Environment("latlong", np.random.default_rng(3).uniform(0.1, 1.0, (256, 512, 3)).astype(np.float32))
-    made = []
-    for name in ("_level", "_dense_level"):
-        level = getattr(convolution, name)
-        monkeypatch.setattr(convolution, name, lambda face, *rest, level=level: made.append(face) or level(face, *rest))
+    if not dense:
+        monkeypatch.setattr(convolution, "DENSE_CELLS", 6 * 4 * 4)  # faces above 4 are too many cells
+    made = []  # the levels made from every cell's sums (dense), or else from the non-empty cells'
+    name = "_dense_level" if dense else "_level"
+    level = getattr(convolution, name)
+    monkeypatch.setattr(convolution, name, lambda face, *rest: made.append(face) or level(face, *rest))
     lazy = convolution.LazyPyramid(env)
     lazy.level(big_pyramid.faces[1])
     assert made == big_pyramid.faces[1:]
@@ -408,6 +430,35 @@ def test_halving_adds_the_four_children_of_each_cell():
                 children = [(f * face + 2 * row + dr) * face + 2 * column + dc for dr in (0, 1) for dc in (0, 1)]
                 assert np.array_equal(got[(f * half + row) * half + column],
                                       ((sums[children[0]] + sums[children[1]]) + sums[children[2]]) + sums[children[3]])
+
+
+@pytest.mark.parametrize("finest", [7, 10, 12])  # faces that do not halve down to 4 by powers of two
+def test_a_pyramid_of_any_finest_face_holds_the_whole_map_at_every_level(finest):
+    """Every level holds the map's power and solid angle (4 pi), whatever the finest face; faces
+    halve (rounding down) while above 4."""
+    env = _dark_half_map()
+    pyramid = convolution.LazyPyramid(env, finest)
+    pyramid.level(finest)
+    assert sorted(pyramid.built, reverse=True) == pyramid.faces == {7: [7, 3], 10: [10, 5, 2], 12: [12, 6, 3]}[finest]
+    omega = env.solid_angles()
+    expected = np.concatenate([(env.image * omega[..., None]).reshape(-1, 3).sum(0), [omega.sum()]])
+    for level in pyramid.built.values():
+        assert level.power.astype(np.float64).sum(0) == pytest.approx(expected, rel=1e-5)
+
+
+def test_workers_of_a_map_resampled_to_a_cube_do_not_sum_the_original(monkeypatch):
+    """A map under MIN_TEXELS is clustered from its 16-face cube; workers forked with the original
+    map do not sum its texels for it (the pieces mode of large maps): the same pyramid as alone."""
+    from pbrtool.workers import sharing_pool
+
+    tiny = Environment("latlong", np.random.default_rng(4).uniform(0.1, 1.0, (8, 16, 3)).astype(np.float32))
+    alone = convolution.LazyPyramid(tiny)
+    alone.level(16)
+    with sharing_pool(2, tiny) as pool:
+        shared = convolution.LazyPyramid(tiny)
+        shared.pool = pool
+        shared.level(16)
+    assert all(_same_level(alone.built[face], shared.built[face]) for face in alone.faces)
 
 
 def test_a_finer_level_is_not_built_when_its_coarser_neighbour_already_costs_too_much(big_pyramid):
