@@ -70,13 +70,13 @@ def colour(hide: tuple[str, ...] = ()):
 
 
 # Every conversion the helper makes (pbrtool.material.color, pbrtool.render.sun and the luminance
-# weights below) calls colour-science through these two subpackages, by their full names
-# (colour.models.RGB_to_RGB, not colour.RGB_to_RGB). The helper imports only them and what they
-# import: the package's __init__ imports every other field too (plots, appearance models,
-# spectral recovery, notation systems...), about half of its import time (0.35 s of 0.7 s on
-# the machine of the README's speed table), which a preview otherwise waits for before its
-# first pixel. The values are the same to the bit (tests/test_colour_science.py). colour.utilities
-# comes first, as in every module of the package (from another, its import is circular).
+# weights below) calls colour-science through colour.colorimetry and colour.models, by their full
+# names (colour.models.RGB_to_RGB, not colour.RGB_to_RGB). The helper imports only those and what
+# they import: the package's __init__ imports every other field too (plots, appearance models,
+# spectral recovery, notation systems...), which a preview otherwise waits for before its first
+# pixel (0.33-0.39 s against 0.46-0.53 s for the whole package, measured alternately). The values
+# are the same to the bit (tests/test_colour_science.py). colour.utilities comes first, as in every
+# module of the package (from another subpackage, its import is circular).
 HELPER_SUBPACKAGES = ("colour.utilities", "colour.colorimetry", "colour.models")
 
 
