@@ -166,43 +166,36 @@ def _finest_task(arguments: tuple[int, slice]) -> tuple[NDArray, NDArray, NDArra
     return _finest_part(shared(), face, rows)
 
 
+def _chunk_sums(environment: Environment, face: int, pool=None):
+    """_finest_part of each chunk of texel rows, in row order (summed by `pool`'s workers, forked
+    by sharing_pool with this environment, if given)."""
+    chunks = environment.cell_chunks(6 * face * face)
+    if pool is None:
+        return (_finest_part(environment, face, rows) for rows in chunks)
+    return pool.imap(_finest_task, [(face, rows) for rows in chunks])
+
+
 def _finest_clusters(environment: Environment, face: int, pool=None) -> tuple[NDArray, NDArray, NDArray]:
     """(cells, first moments, (power, solid angle)) of the non-empty cells of the finest grid:
-    each chunk of texel rows summed alone (in `pool`'s workers, forked by sharing_pool with this
-    environment, if given), then the chunks' sums added in row order, so that the result is the
-    same to the byte whoever sums which chunk."""
-    grid_cells = 6 * face * face
-    chunks = environment.cell_chunks(grid_cells)
-    if pool is None:
-        parts = (_finest_part(environment, face, rows) for rows in chunks)
-    else:
-        parts = pool.imap(_finest_task, [(face, rows) for rows in chunks])
-    if grid_cells > DENSE_CELLS:
-        parts = list(parts)
+    each chunk of texel rows summed alone (in `pool`'s workers, if given), then the chunks' sums
+    added in row order, so that the result is the same to the byte whoever sums which chunk."""
+    if 6 * face * face > DENSE_CELLS:
+        parts = list(_chunk_sums(environment, face, pool))
         cells, moment, power = (np.concatenate(column) for column in zip(*parts, strict=True))
         return _merge(cells, moment, power) if len(parts) > 1 else (cells, moment, power)
-    moment, power = _dense_sums(parts, grid_cells)
+    moment, power = _dense_finest(environment, face, pool)
     used = np.flatnonzero(power[:, 3] > 0)
     return used, moment[used], power[used]
 
 
-def _dense_sums(parts, grid_cells: int) -> tuple[NDArray, NDArray]:
-    """The chunks' (cells, moments, powers) added into every cell of the grid, in chunk order."""
+def _dense_finest(environment: Environment, face: int, pool=None) -> tuple[NDArray, NDArray]:
+    """_finest_clusters' sums for every cell of the grid, in cell order (zeros where no texel falls)."""
+    grid_cells = 6 * face * face
     moment, power = np.zeros((grid_cells, 3)), np.zeros((grid_cells, 4))
-    for cells, part_moment, part_power in parts:  # memory: one chunk's sums at a time
+    for cells, part_moment, part_power in _chunk_sums(environment, face, pool):  # memory: one chunk's sums at a time
         moment[cells] += part_moment
         power[cells] += part_power
     return moment, power
-
-
-def _dense_finest(environment: Environment, face: int, pool=None) -> tuple[NDArray, NDArray]:
-    """_finest_clusters' sums for every cell of the grid, in cell order (zeros where no texel falls)."""
-    chunks = environment.cell_chunks(6 * face * face)
-    if pool is None:
-        parts = (_finest_part(environment, face, rows) for rows in chunks)
-    else:
-        parts = pool.imap(_finest_task, [(face, rows) for rows in chunks])
-    return _dense_sums(parts, 6 * face * face)
 
 
 def _halve(sums: NDArray, face: int) -> NDArray:

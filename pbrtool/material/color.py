@@ -41,8 +41,8 @@ def _names() -> list[str]:
 
 
 def _convert(values, space: str, encoded: bool):
-    return colour().models.RGB_to_RGB(list(values), space, REC709, chromatic_adaptation_transform=CHROMATIC_ADAPTATION,
-                               apply_cctf_decoding=encoded)
+    return colour().models.RGB_to_RGB(list(values), space, REC709,
+                                      chromatic_adaptation_transform=CHROMATIC_ADAPTATION, apply_cctf_decoding=encoded)
 
 
 def srgb_to_linear(values):
