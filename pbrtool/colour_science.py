@@ -4,8 +4,8 @@ optionally in the background.
 colour-science takes 0.4 s to import (1 s where SciPy is installed, which it then imports), so
 commands that never convert a color (`pbrtool lint` on sRGB files) never import it, and
 commands that will (`pbrtool preview`) start the import on a thread while they read files and
-build rays: `start_import()`. The import system's module lock makes `colour()` wait for that
-thread's import rather than start a second one.
+build rays: `start_import()`. A lock makes `colour()` wait for that thread's import rather than
+start a second one.
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ import types
 import warnings
 from contextlib import contextmanager
 
-__all__ = ["colour", "start_import", "importing", "start_helper", "call", "rec709_luminance_weights"]
+__all__ = ["colour", "import_conversions_only", "start_import", "importing", "start_helper", "call",
+           "rec709_luminance_weights"]
 
 # colour-science warns at import that the features of its optional dependencies (Matplotlib,
 # SciPy, NetworkX, ...) are missing; pbrtool uses none of them, so the warning only confuses.
@@ -55,18 +56,39 @@ def _hidden(names: tuple[str, ...]):
                 del sys.modules[key]
 
 
+_LOCK = threading.RLock()  # held while colour() imports: a second caller (another thread) waits for it
+_CONVERSIONS_ONLY = False  # import_conversions_only() was called
+
+
 def colour(hide: tuple[str, ...] = ()):
     """The colour-science package (imported without SciPy, Matplotlib and the packages `hide`
-    names, if they are not imported yet)."""
-    if "colour" in sys.modules:
-        import colour  # noqa: F401 - waits for a thread that is still importing it
+    names, if they are not imported yet; after import_conversions_only(), only the subpackages
+    pbrtool converts with)."""
+    with _LOCK:
+        if "colour" in sys.modules:
+            import colour  # noqa: F401 - waits for an import of the package that is still running
 
-        # (the package replaces itself in sys.modules with a wrapper as its import ends; an
-        # import that waited for it returns what it found first: sys.modules has the final one)
-        return sys.modules["colour"]
+            # (the package replaces itself in sys.modules with a wrapper as its import ends; an
+            # import that waited for it returns what it found first: sys.modules has the final one)
+            return sys.modules["colour"]
+        if _CONVERSIONS_ONLY:
+            return _conversions_only()
+        return _whole(hide)
+
+
+def _whole(hide: tuple[str, ...]):
     with _hidden(_NOT_FOR_PBRTOOL + tuple(hide)):
         import colour  # noqa: F401
     return sys.modules["colour"]
+
+
+def import_conversions_only() -> None:
+    """From now on colour() imports only HELPER_SUBPACKAGES, as the conversion helper does: for
+    the pbrtool command, whose only uses of colour-science are conversions through them (with
+    --jobs 1 it makes them itself: 0.33-0.39 s of import instead of 0.46-0.53 s). A program
+    that imports pbrtool as a library gets the whole package, which it may use itself."""
+    global _CONVERSIONS_ONLY
+    _CONVERSIONS_ONLY = True
 
 
 # Every conversion the helper makes (pbrtool.material.color, pbrtool.render.sun and the luminance
@@ -89,7 +111,7 @@ def _conversions_only():
     settings = os.path.join(os.path.expanduser("~"), ".colour-science", "colour-science.jenv")
     spec = importlib.util.find_spec("colour")
     if spec is None or spec.submodule_search_locations is None or os.path.exists(settings):
-        return colour(_NOT_FOR_THE_HELPER)
+        return _whole(_NOT_FOR_THE_HELPER)
     package = importlib.util.module_from_spec(spec)  # the package, its __init__ not run
     # set by its __init__: lazily loaded datasets (the observers' colour matching functions) load
     # when first read, rather than being returned as their loaders
@@ -105,7 +127,7 @@ def _conversions_only():
     except Exception:  # noqa: BLE001 - another version's layout: the whole package then
         for key in [key for key in sys.modules if key == "colour" or key.startswith("colour.")]:
             del sys.modules[key]
-        return colour(_NOT_FOR_THE_HELPER)
+        return _whole(_NOT_FOR_THE_HELPER)
     return package
 
 

@@ -4,11 +4,22 @@ workers, not of the command line: Ctrl-C reaches the parent, which stops them.""
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
+from collections.abc import Callable
 from contextlib import contextmanager
 
-__all__ = ["fork_pool", "sharing_pool", "shared", "keep_freed_memory"]
+__all__ = ["usable_cores", "fork_pool", "sharing_pool", "shared", "shared_zeros", "share_work", "keep_freed_memory"]
+
+def usable_cores() -> int:
+    """The CPUs this process may run on (its affinity: taskset, a container's cpuset), which is
+    what --jobs defaults to; os.cpu_count() where the affinity is unknown."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # macOS has no sched_getaffinity
+        return os.cpu_count() or 1
+
 
 _SHARED: object = None  # what the workers of sharing_pool read: inherited by fork, never pickled
 
@@ -41,6 +52,169 @@ def sharing_pool(processes: int, data: object):
 def shared() -> object:
     """The `data` of the sharing_pool this worker was forked by (in the parent: while it is open)."""
     return _SHARED
+
+
+def shared_zeros(shape: tuple[int, ...], dtype="float64"):
+    """A NumPy array of zeros in memory shared with the processes forked after it is made (an
+    anonymous shared mapping): what share_work's workers write into it, this process reads."""
+    import mmap
+
+    import numpy as np
+
+    dtype = np.dtype(dtype)
+    count = 1
+    for size in shape:
+        count *= int(size)
+    memory = mmap.mmap(-1, max(count * dtype.itemsize, 1))  # MAP_SHARED | MAP_ANONYMOUS, zeroed
+    return np.frombuffer(memory, dtype, count).reshape(shape)
+
+
+_FAILED = 0xFFFFFFFF  # a worker's record: an exception follows (pickled, to the pipe's end)
+
+
+def _claim(counter, count: int) -> int | None:
+    """The next task no process has taken (None when none is left)."""
+    with counter.get_lock():
+        index = counter.value
+        counter.value = index + 1
+    return index if index < count else None
+
+
+def _work_loop(counter, count: int, work: Callable[[int], None], reply: int) -> None:
+    """A forked worker of share_work: claim, work, report each index on `reply`; never returns."""
+    code = 0
+    try:
+        _worker_signals()
+        _end_with_the_parent()
+        while (index := _claim(counter, count)) is not None:
+            work(index)
+            os.write(reply, index.to_bytes(4, "little"))  # 4 bytes: one atomic write
+    except BaseException as error:  # noqa: BLE001 - the parent raises it
+        code = 1
+        try:
+            import pickle
+
+            try:
+                message = pickle.dumps(error)
+            except Exception:  # noqa: BLE001 - an exception that does not pickle: its text
+                message = pickle.dumps(RuntimeError(repr(error)))
+            view = memoryview(_FAILED.to_bytes(4, "little") + message)
+            while view:
+                view = view[os.write(reply, view):]
+        except BaseException:  # noqa: BLE001 - the parent then does this worker's tasks itself
+            pass
+    finally:
+        os._exit(code)
+
+
+_PR_SET_PDEATHSIG = 1  # Linux prctl(2)
+
+
+def _end_with_the_parent() -> None:
+    """Linux: this worker is killed when the process that forked it dies, even by SIGKILL."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass
+
+
+class _Replies:
+    """The workers' pipes, read as their records come: task indices (4 bytes each), or a failure
+    record and the pickled exception to the pipe's end."""
+
+    def __init__(self):
+        self.pipes: list[int] = []  # read ends not at their end yet
+        self.pending: dict[int, bytearray] = {}
+
+    def read(self, timeout: float | None) -> list[int]:
+        """Indices the workers finished (waiting up to `timeout` s for one; None: until one comes
+        or a pipe ends); raises a worker's exception."""
+        import select
+
+        ready, _, _ = select.select(self.pipes, [], [], timeout)
+        done = []
+        for fd in ready:
+            data = os.read(fd, 1 << 16)
+            buffer = self.pending.setdefault(fd, bytearray())
+            buffer += data
+            while len(buffer) >= 4 and int.from_bytes(buffer[:4], "little") != _FAILED:
+                done.append(int.from_bytes(buffer[:4], "little"))
+                del buffer[:4]
+            if not data:  # the worker ended
+                self.pipes.remove(fd)
+                os.close(fd)
+                if buffer[:4] == _FAILED.to_bytes(4, "little"):
+                    import pickle
+
+                    raise pickle.loads(bytes(buffer[4:]))
+        return done
+
+    def close(self) -> None:
+        for fd in self.pipes:
+            os.close(fd)
+        self.pipes = []
+
+
+def share_work(count: int, work: Callable[[int], None], jobs: int,
+               finished: Callable[[int], None] | None = None) -> None:
+    """work(i) for every i in range(count), by this process and jobs - 1 processes forked now,
+    each taking the next task no one has taken as it is free, so that no process waits while
+    tasks are left and this one works too (a pool's parent only waits). `finished(i)` is called
+    here once task i is done, in whatever order tasks end. work() writes its results where this
+    process reads them: into shared_zeros() arrays made before the call (a worker's other writes
+    stay in the worker). A worker's exception is raised here; the tasks of a worker that died
+    are done here. With jobs 1 (or one task, or no fork) every task is done here in order."""
+    finished = finished or (lambda index: None)
+    jobs = min(jobs, count)
+    if jobs <= 1 or not hasattr(os, "fork"):
+        for index in range(count):
+            work(index)
+            finished(index)
+        return
+    import multiprocessing  # lazy: for its shared counter and lock
+
+    counter = multiprocessing.get_context("fork").Value("q", 0)
+    replies = _Replies()
+    workers: list[int] = []
+    done = [False] * count
+
+    def record(indices: list[int]) -> None:
+        for index in indices:
+            done[index] = True
+            finished(index)
+
+    try:
+        for _ in range(jobs - 1):
+            read, write = os.pipe()
+            pid = os.fork()
+            if pid == 0:
+                os.close(read)
+                _work_loop(counter, count, work, write)
+            os.close(write)
+            workers.append(pid)
+            replies.pipes.append(read)
+        while (index := _claim(counter, count)) is not None:
+            work(index)
+            record([index])
+            record(replies.read(0))
+        while replies.pipes:
+            record(replies.read(None))
+        for index in range(count):  # those of a worker that died (killed, out of memory)
+            if not done[index]:
+                work(index)
+                record([index])
+    finally:
+        replies.close()
+        for pid in workers:
+            try:
+                os.kill(pid, signal.SIGKILL)  # (one that ended is a zombie until waited for)
+                os.waitpid(pid, 0)
+            except (ProcessLookupError, ChildProcessError):
+                pass
 
 
 # glibc's mallopt parameters (malloc.h)

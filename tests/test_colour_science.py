@@ -131,6 +131,46 @@ def test_the_helper_converts_to_the_bit_as_this_process_would():
     assert printed[4:] == ["True", "True", "ValueError", "True", "True"], printed
 
 
+IN_THIS_PROCESS = (
+    "import sys, threading\n"
+    "import numpy as np\n"
+    "import pbrtool.colour_science as c\n"
+    "if sys.argv[1] == 'conversions':\n"
+    "    c.import_conversions_only()\n"
+    "c.start_import()\n"  # a thread imports meanwhile: the first conversion waits for it
+    "from pbrtool.material.color import srgb_to_linear, linear_to_srgb, to_rec709, colourspace_names\n"
+    "from pbrtool.render.sun import sun_color\n"
+    "v = np.array([0.2, 0.5, 0.9])\n"
+    "ramp = np.linspace(-0.1, 1.2, 27)\n"
+    "first = srgb_to_linear(ramp).tolist()\n"
+    "names = colourspace_names()\n"
+    "print(repr([first, linear_to_srgb(ramp).tolist(),\n"
+    "            [sun_color(k).tolist() for k in (1000.0, 1850.0, 2500.0, 5778.0, 6504.0, 40000.0)],\n"
+    "            c.rec709_luminance_weights().tolist(), names,\n"
+    "            [to_rec709(v, name, encoded) for name in names for encoded in (False, True)]]))\n"
+    "print(','.join(sorted({name.split('.')[1] for name in sys.modules if name.startswith('colour.')})))\n"
+)
+
+
+@pytest.mark.slow  # real processes
+def test_the_command_imports_only_the_conversions_and_converts_to_the_bit_as_the_whole_package():
+    """After import_conversions_only() (the pbrtool command calls it), a process that converts
+    itself (--jobs 1: no helper) imports colour-science's colorimetry, models and utilities only,
+    on a thread that its first conversion waits for, and every conversion is the same to the bit
+    as with the whole package (which a program importing pbrtool as a library gets)."""
+    runs = {}
+    for mode in ("conversions", "whole"):
+        done = subprocess.run([sys.executable, "-c", IN_THIS_PROCESS, mode], capture_output=True, text=True,
+                              timeout=120)
+        assert done.returncode == 0, done.stderr
+        runs[mode] = done.stdout.splitlines()
+    assert runs["conversions"][0] == runs["whole"][0]
+    partial, whole = set(runs["conversions"][1].split(",")), set(runs["whole"][1].split(","))
+    assert {"colorimetry", "models", "utilities"} <= partial
+    assert partial.isdisjoint({"plotting", "appearance", "recovery", "notation", "quality", "io"})
+    assert {"plotting", "appearance", "io"} <= whole
+
+
 PARTIAL = (
     "import sys\n"
     "import pbrtool.colour_science as c\n"

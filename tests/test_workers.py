@@ -1,7 +1,11 @@
 """pbrtool.workers: forked pools that share read-only data, and the allocator setting of computing commands."""
 
+import os
+import signal
 import sys
+import time
 
+import numpy as np
 import pytest
 
 from pbrtool import workers
@@ -17,6 +21,115 @@ def test_a_sharing_pools_workers_read_its_data_and_the_parent_forgets_it():
         assert workers.shared() is data
         assert pool.map(_read_shared, range(5)) == [30, 10, 40, 10, 50]
     assert workers.shared() is None
+
+
+def test_shared_zeros_are_zeros_that_a_forked_process_writes_for_this_one():
+    values = workers.shared_zeros((3, 4), np.float32)
+    assert values.shape == (3, 4) and values.dtype == np.float32 and not values.any()
+    pid = os.fork()
+    if pid == 0:  # the child writes and leaves at once
+        values[1, 2] = 7.5
+        os._exit(0)
+    os.waitpid(pid, 0)
+    assert values[1, 2] == 7.5 and values.sum() == 7.5
+    assert workers.shared_zeros((0, 3)).shape == (0, 3)  # an empty one too
+
+
+def _gone(pid: int) -> bool:
+    """Whether a process no longer exists (ended and waited for)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+def _share(count: int, jobs: int, work=None, pause: float = 0.0):
+    """share_work over `count` tasks that each write index + 1 and their process's pid into shared
+    arrays; (values, pids, the indices finished() was given, in order)."""
+    values = workers.shared_zeros((count,))
+    pids = workers.shared_zeros((count,), np.int64)
+    finished = []
+
+    def task(index: int) -> None:
+        if work is not None:
+            work(index)
+        time.sleep(pause)
+        values[index] = index + 1
+        pids[index] = os.getpid()
+
+    workers.share_work(count, task, jobs, finished.append)
+    return values, pids, finished
+
+
+@pytest.mark.parametrize("jobs", [1, 2, 3])
+def test_share_work_does_every_task_once_and_says_so_here(jobs):
+    """Every task's result reaches this process (through the shared arrays), and finished() is
+    called here once a task, for all of them, whatever the number of processes."""
+    values, pids, finished = _share(40, jobs, pause=0.005)
+    assert values.tolist() == list(range(1, 41))
+    assert sorted(finished) == list(range(40))
+    assert os.getpid() in set(pids.tolist())  # this process works too
+    assert len(set(pids.tolist())) <= jobs
+    if jobs == 1:
+        assert finished == list(range(40))  # in order, here
+
+
+def test_share_work_uses_the_other_processes_and_leaves_none_behind():
+    """With 3 jobs and tasks that take a while, 3 processes take tasks; all of them end with the call."""
+    values, pids, _ = _share(30, 3, pause=0.02)
+    assert len(set(pids.tolist())) == 3 and values.all()
+    assert all(_gone(pid) for pid in set(pids.tolist()) - {os.getpid()})
+
+
+def test_a_workers_exception_is_raised_here():
+    parent = os.getpid()
+
+    def fail_in_a_worker(index: int) -> None:
+        if os.getpid() != parent:
+            raise ValueError(f"task {index} failed")
+
+    with pytest.raises(ValueError, match=r"task \d+ failed"):
+        _share(20, 2, fail_in_a_worker, pause=0.02)
+
+
+def test_the_tasks_of_a_worker_that_died_are_done_here():
+    """A worker killed outright (out of memory, kill -9) takes its task with it: this process
+    does it, and every result is in."""
+    parent = os.getpid()
+
+    def die_in_a_worker(index: int) -> None:
+        if os.getpid() != parent:
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    values, pids, finished = _share(20, 2, die_in_a_worker, pause=0.01)
+    assert values.tolist() == list(range(1, 21)) and sorted(finished) == list(range(20))
+    assert set(pids.tolist()) == {parent}
+
+
+def test_an_interrupt_here_ends_the_workers():
+    """Ctrl-C in this process (a KeyboardInterrupt in its own task) stops the call and its workers."""
+    parent = os.getpid()
+    pids = workers.shared_zeros((50,), np.int64)
+
+    def task(index: int) -> None:
+        pids[index] = os.getpid()
+        time.sleep(0.02)
+        if os.getpid() == parent and index > 5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        workers.share_work(50, task, 3)
+    others = set(pids.tolist()) - {0, parent}
+    assert others and all(_gone(pid) for pid in others)
+    assert not pids.all()  # stopped before the end
+
+
+def test_usable_cores_is_the_affinity_mask():
+    if hasattr(os, "sched_getaffinity"):
+        assert workers.usable_cores() == len(os.sched_getaffinity(0))
+    else:
+        assert workers.usable_cores() == (os.cpu_count() or 1)
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 
@@ -12,6 +11,7 @@ from pbrtool.cli.options import echo_json, invocation, json_option, quiet_option
 from pbrtool.cli.progress import progress_factory
 from pbrtool.jobs.dfg import DFG_FORMATS, DfgSettings, default_output
 from pbrtool.jobs.dfg import bake_dfg as bake_dfg_job
+from pbrtool.jobs.process import usable_cores
 
 MAX_SIZE = 4096
 
@@ -58,7 +58,7 @@ def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_for
     """
     settings = DfgSettings(size=size, cloth=cloth, layout=layout, method=method, samples=samples, half=half,
                            output=output or default_output(output_format), output_format=output_format, png=png,
-                           command=invocation(), jobs=jobs or os.cpu_count() or 1)
+                           command=invocation(), jobs=jobs or usable_cores())
     start = time.perf_counter()
     result = bake_dfg_job(settings, progress=progress_factory(quiet or as_json))
     if as_json:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -21,6 +20,7 @@ from pbrtool.jobs.lint import (
     save_report,
 )
 from pbrtool.jobs.lint import lint as lint_job
+from pbrtool.jobs.process import usable_cores
 
 
 def _rule_tokens(ctx, param, values):
@@ -104,7 +104,7 @@ def lint(paths, output_format, profile, target, select, ignore, severity, fail_o
     settings = LintSettings(profile=profile, target=target, select=select, ignore=ignore, severity=severity,
                             fail_on=fail_on, use_config=not no_config, exclude=tuple(exclude),
                             respect_gitignore=not no_gitignore, texel_tolerance=texel_tolerance, heatmap=heatmap,
-                            jobs=jobs or os.cpu_count() or 1, scheduler=scheduler, timeout=timeout)
+                            jobs=jobs or usable_cores(), scheduler=scheduler, timeout=timeout)
     if output is not None:
         check_report_path(output, paths)
     result = lint_job(paths, settings)

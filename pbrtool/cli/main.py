@@ -19,7 +19,12 @@ import click
 from pbrtool import __version__
 from pbrtool.cli.options import as_click_error
 from pbrtool.errors import PbrtoolError
-from pbrtool.jobs.process import prepare_color_conversions, prepare_computing_process
+from pbrtool.jobs.process import (
+    import_conversions_only,
+    prepare_color_conversions,
+    prepare_computing_process,
+    usable_cores,
+)
 
 # pydantic looks for plugins through every installed package's entry points at its first model;
 # pbrtool uses none, and the look costs `pbrtool lint` a tenth of its start-up
@@ -46,8 +51,19 @@ COMMANDS = {
 COMPUTING = {"bake", "bake-dfg", "env", "prefilter", "preview"}
 
 # commands that convert material colors before their main work: colour-science is imported by a
-# helper process meanwhile, while this one imports the command (pbrtool.jobs.process)
+# helper process meanwhile, while this one imports the command (pbrtool.jobs.process); not where
+# the command may use one core only (--jobs 1, or a single usable CPU): the helper is a second
 CONVERTING = {"bake", "preview", "show"}
+
+
+def _one_core(arguments: list[str]) -> bool:
+    """Whether a command's arguments ask for one process (--jobs 1), or only one CPU is usable."""
+    for index, argument in enumerate(arguments):
+        if argument == "--":
+            break
+        if argument == "--jobs=1" or (argument == "--jobs" and arguments[index + 1:index + 2] == ["1"]):
+            return True
+    return usable_cores() == 1
 
 # what `pbrtool --help` lists, without importing every command (tests check it against each
 # command's own help)
@@ -83,13 +99,18 @@ class LazyGroup(click.Group):
         with formatter.section("Commands"):
             formatter.write_dl(rows)
 
+    def resolve_command(self, ctx, args):
+        ctx.meta["pbrtool.arguments"] = list(args[1:])  # the command's own, for get_command
+        return super().resolve_command(ctx, args)
+
     def get_command(self, ctx, name):
         target = COMMANDS.get(name)
         if target is None:
             return None
         if name in COMPUTING:
             prepare_computing_process()
-        if name in CONVERTING:
+        arguments = ctx.meta.get("pbrtool.arguments", []) if ctx is not None else []
+        if name in CONVERTING and not _one_core(arguments):
             prepare_color_conversions()
         module, attribute = target.split(":")
         command = getattr(importlib.import_module(module), attribute)
@@ -168,6 +189,7 @@ def run() -> None:
     Every output is written and closed by then; the standard streams are flushed and the exit
     handlers (multiprocessing's, tempfile's) run as at a normal exit."""
     global _PAUSED_COLLECTION
+    import_conversions_only()  # the command's only uses of colour-science are conversions
     if gc.isenabled():  # imports make many objects and free none: no collections until the command's are in
         _PAUSED_COLLECTION = True
         gc.disable()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 
@@ -12,6 +11,7 @@ from pbrtool.cli.options import echo_json, finite, invocation, json_option, quie
 from pbrtool.cli.progress import progress_factory
 from pbrtool.jobs.prefilter import FORMATS, PIXEL_FORMATS, QUALITIES, PrefilterSettings
 from pbrtool.jobs.prefilter import prefilter as prefilter_job
+from pbrtool.jobs.process import usable_cores
 
 
 def _power_of_two(ctx, param, value):
@@ -86,7 +86,7 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
                                  output=output or Path(default[output_format]), sh_path=sh_path,
                                  irradiance_path=irradiance, output_format=output_format, pixel_format=pixel_format,
                                  mirror=not no_mirror, command=invocation(), sh_only=sh_only,
-                                 jobs=jobs or os.cpu_count() or 1)
+                                 jobs=jobs or usable_cores())
     start = time.perf_counter()
     result = prefilter_job(environment, settings, progress=progress_factory(quiet or as_json))
     if as_json:

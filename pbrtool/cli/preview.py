@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import time
 from pathlib import Path
 
@@ -13,6 +12,7 @@ from pbrtool.cli.options import echo_json, finite, invocation, json_option, quie
 from pbrtool.cli.progress import progress_factory
 from pbrtool.jobs.preview import GRID_PARAMETERS, PreviewOptions, PreviewResult
 from pbrtool.jobs.preview import preview as preview_job
+from pbrtool.jobs.process import usable_cores
 
 
 def _grid(ctx, param, values):
@@ -201,7 +201,7 @@ def preview(
         camera=_camera(aperture, shutter, iso),
         energy_compensation=not no_energy_compensation,
         diffuse=diffuse,
-        jobs=jobs or os.cpu_count() or 1,
+        jobs=jobs or usable_cores(),
         output=output,
         png=png,
         write_png=not no_png,

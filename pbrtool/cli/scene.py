@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 
@@ -11,6 +10,7 @@ import click
 
 from pbrtool.cli.options import CommandError, echo_json, finite, json_option, quiet_option
 from pbrtool.cli.progress import progress_factory, say
+from pbrtool.jobs.process import usable_cores
 from pbrtool.jobs.scene import PlannedScene, bake_scenes, plan_scene
 
 ACCURACY = finite(0, 1, min_open=True, max_open=True)
@@ -104,7 +104,7 @@ def bake(scenes, force, workers, scheduler, timeout, accuracy, allow_outside, jo
 
     start = time.perf_counter()
     if jobs is None:
-        jobs = 1 if workers > 1 or scheduler is not None else os.cpu_count() or 1
+        jobs = 1 if workers > 1 or scheduler is not None else usable_cores()
     result = bake_scenes(scenes, force=force, accuracy=accuracy, workers=workers, scheduler=scheduler, timeout=timeout,
                          allow_outside=allow_outside, jobs=jobs,
                          log=lambda message: say(message, silent), progress=progress_factory(silent),

@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment, resample_to_cube
 from pbrtool.ibl.quadrature import gauss_legendre
-from pbrtool.workers import shared, sharing_pool
+from pbrtool.workers import share_work, shared, shared_zeros
 
 __all__ = ["ConvolutionQuality", "ClusterPyramid", "LazyPyramid", "Band", "plan_bands", "lobe_quadrature", "band_mass",
            "band_sum", "convolve", "convolve_many", "kernel_weights"]
@@ -607,34 +607,38 @@ def _tiles_sum(setup: _BandSetup, tiles: NDArray) -> tuple[NDArray, NDArray]:
     return np.concatenate(rows_parts), np.concatenate(sums_parts)
 
 
-def _band_task(arguments: tuple[int, NDArray]) -> tuple[int, NDArray, NDArray]:
-    band, tiles = arguments
-    return (band, *_tiles_sum(shared()[band], tiles))
-
-
 def _sum_bands(setups: list[_BandSetup], jobs: int,
                done: Callable[[int, NDArray], None] | None = None) -> list[NDArray]:
     """Each band's sums [n, 4], band after band (`done(band, sums)` as each is complete). With jobs > 1
-    the bands' tiles are summed in one pool of that many forked processes; a tile's sums are the
+    the bands' tiles are summed by this process and jobs - 1 forked ones, each taking the next
+    piece as it is free (pbrtool.workers.share_work), into arrays they share; a tile's sums are the
     same whoever computes them, so the result is the same to the byte."""
     done = done or (lambda band, sums: None)
-    out = [np.zeros((len(setup.order), 4)) for setup in setups]
     if jobs > 1 and sum(len(setup.todo) for setup in setups) >= PARALLEL_MIN_TILES:
         tasks = [(band, piece) for band, setup in enumerate(setups)
                  for piece in np.array_split(setup.todo, PIECES_PER_JOB * jobs) if piece.size]
+        out = [shared_zeros((len(setup.order), 4)) for setup in setups]
         left = [0] * len(setups)
         for band, _ in tasks:
             left[band] += 1
         for band, count in enumerate(left):
             if count == 0:
                 done(band, out[band])
-        with sharing_pool(jobs, setups) as pool:
-            for band, rows, sums in pool.imap_unordered(_band_task, tasks):
-                out[band][rows] = sums
-                left[band] -= 1
-                if left[band] == 0:
-                    done(band, out[band])
+
+        def work(index: int) -> None:
+            band, tiles = tasks[index]
+            rows, sums = _tiles_sum(setups[band], tiles)
+            out[band][rows] = sums
+
+        def finished(index: int) -> None:
+            band = tasks[index][0]
+            left[band] -= 1
+            if left[band] == 0:
+                done(band, out[band])
+
+        share_work(len(tasks), work, jobs, finished)
     else:
+        out = [np.zeros((len(setup.order), 4)) for setup in setups]
         for band, setup in enumerate(setups):
             rows, sums = _tiles_sum(setup, setup.todo)
             out[band][rows] = sums

@@ -155,34 +155,56 @@ def _level_zero(environment: Environment, layout: str, face: int, mirror: bool) 
     return _mirror_level(environment, layout, face, d, shape, mirror)
 
 
-def _sh_task() -> NDArray:
-    """The environment's irradiance SH, in a worker of a sharing_pool forked with it."""
-    return sh_irradiance(shared())
-
-
 def _mirror_task(arguments: tuple[str, int, bool]) -> NDArray:
     """Level 0, in a worker of a sharing_pool forked with the environment."""
     return _level_zero(shared(), *arguments)
 
 
+def _plan_beside_a_thread(environment: Environment, plan: Callable[[], None], zero: bool, sh: bool, layout: str,
+                          face: int, mirror: bool) -> tuple[NDArray | None, NDArray | None]:
+    """plan(), with level 0 (if `zero`) and the SH (if `sh`) made on a thread meanwhile: NumPy lets
+    go of the interpreter's lock in their array passes, so the two run on two cores without a
+    fork, whose copy-on-write page faults slowed this process's sums (measured on KernerEnv at
+    2048 x 1024: 0.34-0.38 s for the pair against 0.41-0.44 s with a forked worker, 0.49-0.56 s
+    one after the other); (level 0, SH), None where not made here."""
+    import threading  # noqa: PLC0415 - only where jobs > 1
+
+    made: dict[str, object] = {}
+
+    def beside() -> None:
+        try:
+            made["level"] = _level_zero(environment, layout, face, mirror) if zero else None
+            made["sh"] = sh_irradiance(environment) if sh else None
+        except BaseException as error:  # noqa: BLE001 - raised by the caller's thread
+            made["error"] = error
+
+    thread = threading.Thread(target=beside, name="level 0 and SH", daemon=True)
+    thread.start()
+    plan()
+    thread.join()
+    if "error" in made:
+        raise made["error"]
+    return made["level"], made["sh"]
+
+
 def _plan_beside_workers(environment: Environment, pyramid: LazyPyramid, plan: Callable[[], None], zero: bool,
                          sh: bool, layout: str, face: int, mirror: bool,
                          jobs: int) -> tuple[NDArray | None, NDArray | None]:
-    """plan(), with level 0 (if `zero`) and the SH (if `sh`, of maps up to PARALLEL_TEXELS) made by
-    `jobs` workers meanwhile, who also sum the finest clusters' texel chunks of larger maps;
-    (level 0, SH), None where not made here."""
-    level, coefficients = None, None
+    """plan(), with level 0 (if `zero`) and the SH (if `sh`, of maps up to PARALLEL_TEXELS) made
+    meanwhile: on a thread for maps up to PARALLEL_TEXELS, else by `jobs` forked workers, who
+    also sum the finest clusters' texel chunks; (level 0, SH), None where not made here."""
+    if environment.texel_count <= PARALLEL_TEXELS:
+        return _plan_beside_a_thread(environment, plan, zero, sh, layout, face, mirror)
+    level = None
     with sharing_pool(jobs, environment) as pool:
         pending, parts = None, None
-        many = environment.texel_count > PARALLEL_TEXELS
-        if zero and many and layout == "gpu" and sums_texels(environment, face):  # in pieces too
+        if zero and layout == "gpu" and sums_texels(environment, face):  # in pieces too
             parts = pool.imap(_area_task, [(face, mirror, rows) for rows in area_chunks(environment, face)])
         elif zero:
             pending = pool.apply_async(_mirror_task, ((layout, face, mirror),))
         # the SH of a large map stays for this process at the end: a worker's temporaries beside
         # the clusters' would raise the peak (by 160 MiB at 8192 x 4096)
-        sh_pending = pool.apply_async(_sh_task) if sh and not many else None
-        pyramid.pool = pool if many else None  # fewer texels: this process sums them meanwhile
+        pyramid.pool = pool
         try:
             plan()
         finally:
@@ -191,9 +213,7 @@ def _plan_beside_workers(environment: Environment, pyramid: LazyPyramid, plan: C
             level = area_average(environment, face, mirror, parts=parts)
         elif pending is not None:
             level = pending.get()
-        if sh_pending is not None:
-            coefficients = sh_pending.get()
-    return level, coefficients
+    return level, None
 
 
 def finest_face(environment: Environment, alpha: float, quality: PrefilterQuality) -> int:

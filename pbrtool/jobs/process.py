@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from pbrtool.colour_science import start_helper
-from pbrtool.workers import keep_freed_memory
+from pbrtool.colour_science import import_conversions_only, start_helper
+from pbrtool.workers import keep_freed_memory, usable_cores
 
-__all__ = ["prepare_computing_process", "prepare_color_conversions"]
+__all__ = ["prepare_computing_process", "prepare_color_conversions", "import_conversions_only", "usable_cores"]
 
 
 def prepare_computing_process() -> bool:

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from pbrtool.colour_science import colour, importing, start_import
+from pbrtool.colour_science import colour, importing
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment
 from pbrtool.material.derived import ShadingInputs, shading_inputs
@@ -22,7 +22,7 @@ from pbrtool.render.reference import EnvironmentSampler, render_reference
 from pbrtool.render.split_sum import IblLighting, shade_split_sum
 from pbrtool.render.sun import Sun
 from pbrtool.render.textured import SphereTextures, perturbed_normals, sphere_uv, texel_groups
-from pbrtool.workers import fork_pool
+from pbrtool.workers import share_work, shared_zeros
 
 __all__ = ["Sun", "PreviewSettings", "PreviewImage", "render_preview", "error_metrics", "BLOCK_PIXELS"]
 
@@ -126,9 +126,6 @@ class _Scene:
     dfg: DfgTable
 
 
-_WORKER_SCENE: _Scene | None = None
-
-
 def _shade_sphere(scene: _Scene, index: int, hits, seed: tuple, report=None):
     """(radiance, standard error) of sphere `index` at the visible pixels of `hits`."""
     settings = scene.settings
@@ -143,32 +140,6 @@ def _shade_sphere(scene: _Scene, index: int, hits, seed: tuple, report=None):
 
 def _band_hits(settings: PreviewSettings, band: slice):
     return intersect_unit_sphere(*primary_rays(settings.cell, settings.cell, settings.fov_deg, band))
-
-
-def _worker_task(task: tuple) -> tuple:
-    """One sphere's rows in a worker process (the scene inherited by fork)."""
-    block, top, bottom, index = task
-    scene = _WORKER_SCENE
-    hits = _band_hits(scene.settings, slice(top, bottom))
-    if not hits.mask.any():
-        return task, None, None
-    shaded, error = _shade_sphere(scene, index, hits, (scene.settings.seed, index, block))
-    return task, shaded, error
-
-
-def _parallel_tiles(scene: _Scene, tasks: list[tuple], jobs: int):
-    """Yield (task, radiance, error) for every task, shaded by `jobs` forked workers; the results
-    are those of the serial loop (the same seeds, the same pixels), in any completion order."""
-    global _WORKER_SCENE
-    _WORKER_SCENE = scene
-    if importing():
-        colour()  # a thread still importing colour-science would leave the children its import lock
-    try:
-        with fork_pool(jobs) as pool:
-            start_import()  # if it is not imported yet, this process has nothing else to do meanwhile
-            yield from pool.imap_unordered(_worker_task, tasks)
-    finally:
-        _WORKER_SCENE = None
 
 
 def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, environment: NDArray | Environment,
@@ -188,17 +159,20 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
     cell = settings.cell
     columns = max(1, min(settings.columns, len(materials)))
     rows = int(np.ceil(len(materials) / columns))
-    radiance = np.zeros((rows * cell, columns * cell, 3), np.float32)
-    alpha = np.zeros((rows * cell, columns * cell), np.float32)
     reference = settings.mode == "reference"
-    error = np.zeros_like(radiance) if reference else None
-    sampler = _reference_sampler(environment) if reference else None
-    models = [SurfaceModel(inputs, dfg, settings.energy_compensation, settings.diffuse_model) for inputs in materials]
-    scene = _Scene(models, textured, settings, ibl, sampler, dfg)
     step = max(1, BLOCK_PIXELS // cell)
     if reference:
         step = max(1, min(step, -(-cell // REFERENCE_BLOCKS)))
     blocks = [(block, top, min(top + step, cell)) for block, top in enumerate(range(0, cell, step))]
+    tasks = [(block, top, bottom, index) for block, top, bottom in blocks for index in range(len(materials))]
+    parallel = reference and settings.jobs > 1 and len(tasks) > 1
+    zeros = shared_zeros if parallel else np.zeros  # (the workers shade into the shared image)
+    radiance = zeros((rows * cell, columns * cell, 3), np.float32)
+    alpha = np.zeros((rows * cell, columns * cell), np.float32)
+    error = zeros(radiance.shape, np.float32) if reference else None
+    sampler = _reference_sampler(environment) if reference else None
+    models = [SurfaceModel(inputs, dfg, settings.energy_compensation, settings.diffuse_model) for inputs in materials]
+    scene = _Scene(models, textured, settings, ibl, sampler, dfg)
 
     def place(index, top, bottom):
         r, c = divmod(index, columns)
@@ -212,27 +186,31 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
         for index in range(len(models)):
             radiance[place(index, top, bottom)] = background
             alpha[place(index, top, bottom)] = hits.mask
-    tasks = [(block, top, bottom, index) for block, top, bottom in blocks for index in range(len(models))]
-    if reference and settings.jobs > 1 and len(tasks) > 1:
-        for (_, top, bottom, index), shaded, cell_error in _parallel_tiles(scene, tasks, settings.jobs):
-            if shaded is not None:
-                where = place(index, top, bottom)
-                mask = alpha[where] > 0
-                radiance[where][mask] = shaded
-                error[where][mask] = cell_error
-            if progress is not None:
-                progress(bottom - top)
+
+    def shade(task: tuple, report=None) -> bool:
+        """Shade one sphere's rows (the seed is the block's own, whoever shades it); whether any
+        pixel of them shows the sphere."""
+        block, top, bottom, index = task
+        hits = _band_hits(settings, slice(top, bottom))
+        if not hits.mask.any():
+            return False
+        shaded, cell_error = _shade_sphere(scene, index, hits, (settings.seed, index, block), report)
+        where = place(index, top, bottom)
+        radiance[where][hits.mask] = shaded
+        if reference:
+            error[where][hits.mask] = cell_error
+        return True
+
+    if parallel:  # this process and jobs - 1 forked ones, each taking the next block as it is free
+        if importing():
+            colour()  # a thread still importing colour-science would leave the children its lock
+        share_work(len(tasks), lambda i: shade(tasks[i]), settings.jobs,
+                   None if progress is None else lambda i: progress(tasks[i][2] - tasks[i][1]))
     else:
-        for block, top, bottom, index in tasks:
-            hits = _band_hits(settings, slice(top, bottom))
+        for task in tasks:
+            _, top, bottom, index = task
             report = None if progress is None else (lambda share, rows=bottom - top: progress(rows * share))
-            if hits.mask.any():
-                shaded, cell_error = _shade_sphere(scene, index, hits, (settings.seed, index, block), report)
-                where = place(index, top, bottom)
-                radiance[where][hits.mask] = shaded
-                if reference:
-                    error[where][hits.mask] = cell_error
-            if progress is not None and not (reference and hits.mask.any()):
+            if not (shade(task, report) and reference) and progress is not None:
                 progress(bottom - top)  # rows of this sphere's cell done
     covered = alpha if settings.alpha else np.ones_like(alpha)
     return PreviewImage(radiance, covered, error, alpha > 0)

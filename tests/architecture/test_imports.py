@@ -45,6 +45,12 @@ LAZY_PLACES = {
     ("pbrtool.io.files", "pathspec"),
     ("pbrtool.workers", "multiprocessing"),
     ("pbrtool.workers", "ctypes"),  # mallopt, for the computing commands only
+    # share_work's: a worker's exception, its pipes, the arrays it shares (`lint` loads none)
+    ("pbrtool.workers", "pickle"),
+    ("pbrtool.workers", "select"),
+    ("pbrtool.workers", "mmap"),
+    ("pbrtool.workers", "numpy"),
+    ("pbrtool.ibl.prefilter", "threading"),  # level 0 beside the clusters, with jobs > 1 only
     # tqdm (and the package metadata it reads) only where a progress bar may show: a terminal, no --quiet
     ("pbrtool.cli.progress", "tqdm"),
     # bake-dfg imports its writers (OpenImageIO) while its workers compute

@@ -66,3 +66,33 @@ def test_show_converts_colors_by_its_helper_and_leaves_no_process(tmp_path):
     assert shown["base_color"] == pytest.approx(expected, rel=1e-12)
     assert _processes_reading(material) == [], "a process of the command outlived it"
     assert os.getpid() not in _processes_reading(material)
+
+
+@pytest.mark.parametrize(("arguments", "forked"), [
+    (["preview", "--jobs", "1", "--help"], False),
+    (["preview", "--jobs=1", "--help"], False),
+    (["preview", "--jobs", "2", "--help"], True),
+    (["preview", "--help"], True),  # every core (two or more here, or the test is skipped)
+    (["preview", "--help", "--", "--jobs", "1"], True),  # after --, not an option
+    (["lint", "--jobs", "2", "--help"], False),  # lint converts nothing before its work
+])
+def test_the_helper_is_a_second_process_only_where_a_command_may_use_two(monkeypatch, arguments, forked):
+    """The conversion helper is not forked for --jobs 1: the command then uses one core, as asked."""
+    from pbrtool.workers import usable_cores
+
+    if usable_cores() < 2:
+        pytest.skip("one usable CPU: no helper in any case")
+    calls = []
+    monkeypatch.setattr(cli_main, "prepare_color_conversions", lambda: calls.append(True))
+    monkeypatch.setattr(cli_main, "prepare_computing_process", lambda: True)
+    monkeypatch.setattr(cli_main, "_PAUSED_COLLECTION", False)
+    cli_main.main.main(args=arguments, prog_name="pbrtool", standalone_mode=False)
+    assert calls == ([True] if forked else [])
+
+
+def test_no_helper_where_one_cpu_is_usable(monkeypatch):
+    monkeypatch.setattr(cli_main, "usable_cores", lambda: 1)
+    assert cli_main._one_core(["--size", "64"]) and cli_main._one_core([])
+    monkeypatch.setattr(cli_main, "usable_cores", lambda: 4)
+    assert not cli_main._one_core(["--size", "64"]) and cli_main._one_core(["x.json", "--jobs", "1"])
+    assert not cli_main._one_core(["--jobs", "12"]) and not cli_main._one_core(["--jobs"])

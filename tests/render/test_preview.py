@@ -278,18 +278,19 @@ def test_preview_reports_progress_and_masks_the_spheres_in_both_modes():
 
 
 def test_reference_mode_on_two_workers_gives_the_same_bytes(monkeypatch):
-    """Reference blocks shaded by 2 forked workers or by this process: each block's seed is its own,
+    """Reference blocks shaded by two processes or by this one: each block's seed is its own,
     so the radiance and its standard error are the same to the byte (two spheres, one unlit: a block
     with no lit pixel)."""
     env = procedural.sky_with_sun(64)
     materials = [inputs(baseColor=[0.5, 0.4, 0.3], roughness=0.4), inputs(shadingModel="unlit")]
     one = render_preview(materials, PreviewSettings(cell=16, columns=2, mode="reference", spp=4), env, DFG)
-    done, pools = [], []
-    real_pool = preview_module.fork_pool
-    monkeypatch.setattr(preview_module, "fork_pool", lambda jobs: pools.append(jobs) or real_pool(jobs))
+    done, shares = [], []
+    real_share = preview_module.share_work
+    monkeypatch.setattr(preview_module, "share_work",
+                        lambda count, work, jobs, done: shares.append(jobs) or real_share(count, work, jobs, done))
     two = render_preview(materials, PreviewSettings(cell=16, columns=2, mode="reference", spp=4, jobs=2), env, DFG,
                          progress=done.append)
-    assert pools == [2] and sum(done) == 2 * 16  # two processes; every row of both cells reported once
+    assert shares == [2] and sum(done) == 2 * 16  # two processes; every row of both cells reported once
     assert one.radiance.tobytes() == two.radiance.tobytes()
     assert one.standard_error.tobytes() == two.standard_error.tobytes()
     assert one.radiance[one.sphere_mask].max() > 0
