@@ -10,7 +10,10 @@ equal noise is benchmarks/mitsuba_noise.py.
 
 Inputs: OpenEXR's captured KernerEnvLatLong (tests/data) resampled by OpenImageIO to 8192x4096,
 4096x2048, 2048x1024 and 512x256 in a temporary folder. Times are whole processes, as users run
-them, from a shell.
+them, from a shell. pbrtool's modules are byte-compiled first, as pip installs them: a shell
+with PYTHONDONTWRITEBYTECODE set (this workplace's) would otherwise compile them at every run.
+`--jobs 1` is one process on one core (no colour helper, OpenImageIO on one thread): its CPU
+time, printed beside its wall time, shows it.
 """
 
 from __future__ import annotations
@@ -210,6 +213,14 @@ def _scaling(folder: Path, maps: dict[int, Path], repeat: int) -> list[str]:
     return lines
 
 
+def byte_compiled() -> Path:
+    """Byte-compile the pbrtool package the `pbrtool` script imports (where it is); its folder."""
+    found = subprocess.run([sys.executable, "-c", "import pbrtool, os; print(os.path.dirname(pbrtool.__file__))"],
+                           capture_output=True, text=True, check=True).stdout.strip()
+    subprocess.run([sys.executable, "-m", "compileall", "-q", found], check=True)
+    return Path(found)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=3)
@@ -220,7 +231,9 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="pbrtool-peers-") as name:
         folder = Path(name)
         maps = {width: resampled(folder, width) for width in (512, 2048, 4096, 8192)}
-        print(f"{os.cpu_count()} cores; cmgen {cmgen_version()}; minimum of {args.repeat} runs\n")
+        package = byte_compiled()
+        print(f"{os.cpu_count()} cores; cmgen {cmgen_version()}; minimum of {args.repeat} runs; "
+              f"pbrtool from {package} (byte-compiled)\n")
         print("| job | peer | pbrtool | ratio | goal |")
         print("|---|---|---|---|---|")
         for job in jobs(folder, maps):

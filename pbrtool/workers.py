@@ -190,7 +190,12 @@ def share_work(count: int, work: Callable[[int], None], jobs: int,
     try:
         for _ in range(jobs - 1):
             read, write = os.pipe()
-            pid = os.fork()
+            try:
+                pid = os.fork()
+            except OSError:  # no process to spare: the ones there are (this one at least) do the work
+                os.close(read)
+                os.close(write)
+                break
             if pid == 0:
                 os.close(read)
                 _work_loop(counter, count, work, write)
