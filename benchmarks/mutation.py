@@ -39,7 +39,9 @@ EQUIVALENT = ROOT / "tests" / "mutation_equivalent.txt"
 MODULES = ["pbrtool/shading", "pbrtool/ibl", "pbrtool/render", "pbrtool/material/derived.py", "pbrtool/lint/rules.py",
            # issue 14's kernels: texel statistics, texture rules, the glTF mapping, color conversion
            "pbrtool/lint/texels.py", "pbrtool/lint/texel_rules.py", "pbrtool/material/gltf_mapping.py",
-           "pbrtool/material/color.py"]
+           "pbrtool/material/color.py",
+           # issue 17's shared work: the processes that share every parallel loop
+           "pbrtool/workers.py"]
 KILLED = {1, 3}  # a test failed (mutmut's exit codes)
 TIMEOUT = {24, -24, 152, 255, 36}  # past 3x the tests' usual CPU time plus 10 s: a hang, counted as killed
 SURVIVED = {0}
@@ -157,7 +159,8 @@ MODULE_TESTS = {"pbrtool/shading": ["tests/shading", "tests/render/test_physics.
                 "pbrtool/lint/rules.py": ["tests/lint", "tests/cli/test_lint.py"],
                 "pbrtool/lint/texels.py": ["tests/lint"], "pbrtool/lint/texel_rules.py": ["tests/lint"],
                 "pbrtool/material/gltf_mapping.py": ["tests/lint", "tests/material"],
-                "pbrtool/material/color.py": ["tests/material", "tests/lint"]}
+                "pbrtool/material/color.py": ["tests/material", "tests/lint"],
+                "pbrtool/workers.py": ["tests/test_workers.py", "tests/ibl/test_prefilter.py", "tests/render"]}
 
 
 SCRATCH = ROOT / "build" / "mutation-recheck"  # rechecks run here, so a run in progress is left alone

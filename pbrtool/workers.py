@@ -1,6 +1,11 @@
 """Worker processes for the loops that use every core: forked (so they share the parent's
 imported modules and read-only arrays without copying them), with the signal handling of
-workers, not of the command line: Ctrl-C reaches the parent, which stops them."""
+workers, not of the command line: Ctrl-C reaches the parent, which stops them.
+
+share_work is for loops whose results are arrays: this process works beside the others, every
+process takes the next task as it is free, and results are written into shared memory, so
+nothing is pickled and no core waits (the prefilter's tiles, reference blocks). The pools
+(fork_pool, sharing_pool) are for tasks whose results are objects (lint reports, DFG rows)."""
 
 from __future__ import annotations
 

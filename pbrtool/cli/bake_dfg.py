@@ -37,7 +37,7 @@ MAX_SIZE = 4096
               "glsl: a GLSL const array, to embed in an engine or shader; cmgen: cmgen's --ibl-dfg=*.inc "
               "(RG16F half bits in GL order, for Filament's sources).")
 @click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
-              help="Processes [default: every core]: the error estimate is computed beside the bake; the same "
+              help="Processes [default: every usable core]: the error estimate is computed beside the bake; the same "
                    "table and estimate whatever N.")
 @quiet_option
 @json_option

@@ -74,7 +74,7 @@ def _share(ctx, param, value):
               help="Write, per checked texture, a PNG overlay of the texels that break a rule (red too dark or too "
                    "smooth, blue too bright, yellow not a pure metal).")
 @click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
-              help="Processes [default: every core, from 16 files or any glTF asset]; the report is the same.")
+              help="Processes [default: every usable core, from 16 files or any glTF asset]; the report is the same.")
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Lint the files on an existing Dask cluster (tcp://host:8786), as bake does; its workers must "
                    "see the same files. The report is the same.")

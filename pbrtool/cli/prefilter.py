@@ -59,7 +59,7 @@ def _power_of_two(ctx, param, value):
 @click.option("--half", is_flag=True, help="Store half floats (values above 65504 are an error unless --clamp).")
 @click.option("--clamp", is_flag=True, help="With --half, clamp values above 65504.")
 @click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
-              help="Processes for the convolutions [default: every core]; the same output whatever N.")
+              help="Processes for the convolutions [default: every usable core]; the same output whatever N.")
 @quiet_option
 @json_option
 def prefilter(environment, output, output_format, pixel_format, no_mirror, size, levels, quality, layout,

@@ -106,8 +106,8 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
 @click.option("--seed", type=click.IntRange(0, None), default=0, show_default=True,
               help="Reference mode: the same seed gives the same image.")
 @click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
-              help="Reference mode: processes to shade with [default: every core]; the image is the same "
-                   "whatever N.")
+              help="Reference mode: processes to shade with (1: this one alone, no second process for "
+                   "colour conversions either) [default: every usable core]; the image is the same whatever N.")
 @click.option("--compare", is_flag=True, help="Render both modes; write the error image and print RMSE, max, PSNR.")
 @click.option("--ibl", type=click.Path(exists=True, path_type=Path), default=None,
               help="Prebaked light: a cube from pbrtool prefilter (OpenEXR, KTX2), or a Filament IBL folder "

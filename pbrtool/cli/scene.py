@@ -77,7 +77,7 @@ def plan(scene, output_format, accuracy, allow_outside, quiet):
 @click.option("--allow-outside", is_flag=True,
               help="Let output folders lie outside their scene's folder (never a root, home or a folder above it).")
 @click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
-              help="Processes for each step of a scene (DFG, prefilter) [default: every core; 1 a scene with "
+              help="Processes for each step of a scene (DFG, prefilter) [default: every usable core; 1 a scene with "
                    "--workers or --scheduler]; the same bytes whatever N.")
 @quiet_option
 @json_option
