@@ -201,9 +201,12 @@ def share_work(count: int, work: Callable[[int], None], jobs: int,
                 os.close(read)
                 os.close(write)
                 break
-            if pid == 0:
-                os.close(read)
-                _work_loop(counter, count, work, write)
+            if pid == 0:  # the worker: whatever happens, it never returns into the caller's code
+                try:
+                    os.close(read)
+                    _work_loop(counter, count, work, write)
+                finally:
+                    os._exit(1)
             os.close(write)
             workers.append(pid)
             replies.pipes.append(read)
@@ -213,15 +216,21 @@ def share_work(count: int, work: Callable[[int], None], jobs: int,
             record(replies.read(0))
         while replies.pipes:
             record(replies.read(None))
-        for index in range(count):  # those of a worker that died (killed, out of memory)
-            if not done[index]:
-                work(index)
-                record([index])
+        crashed = False
+        while workers:  # every pipe has ended: so has every worker
+            _, status = os.waitpid(workers.pop(), 0)
+            crashed = crashed or status != 0
+        lost = [index for index in range(count) if not done[index]]
+        if lost and not crashed:
+            raise RuntimeError(f"share_work: {len(lost)} tasks were neither done nor lost with a worker")
+        for index in lost:  # the task a worker was killed at (out of memory, kill -9)
+            work(index)
+            record([index])
     finally:
         replies.close()
-        for pid in workers:
+        for pid in workers:  # (those not waited for above: stopped, then waited for)
             try:
-                os.kill(pid, signal.SIGKILL)  # (one that ended is a zombie until waited for)
+                os.kill(pid, signal.SIGKILL)
                 os.waitpid(pid, 0)
             except (ProcessLookupError, ChildProcessError):
                 pass

@@ -125,11 +125,62 @@ def test_an_interrupt_here_ends_the_workers():
     assert not pids.all()  # stopped before the end
 
 
-def test_usable_cores_is_the_affinity_mask():
-    if hasattr(os, "sched_getaffinity"):
-        assert workers.usable_cores() == len(os.sched_getaffinity(0))
-    else:
-        assert workers.usable_cores() == (os.cpu_count() or 1)
+def test_replies_are_read_record_by_record_from_each_pipe_and_a_failure_raised_at_its_end():
+    """The workers' pipes as the parent reads them: a lone 4-byte record is a finished task; a
+    failure record's pickled exception may come in pieces, with another pipe's records between,
+    and is raised as itself once its pipe ends."""
+    import pickle
+
+    replies = workers._Replies()
+    (a_read, a_write), (b_read, b_write) = os.pipe(), os.pipe()
+    replies.pipes += [a_read, b_read]
+    try:
+        os.write(a_write, (7).to_bytes(4, "little"))
+        assert replies.read(5.0) == [7]
+        failure = workers._FAILED.to_bytes(4, "little") + pickle.dumps(ValueError("task 9 failed"))
+        os.write(a_write, failure[:10])
+        os.write(b_write, (3).to_bytes(4, "little") + (4).to_bytes(4, "little"))
+        got = []
+        while len(got) < 2:
+            got += replies.read(5.0)
+        assert got == [3, 4]
+        os.write(a_write, failure[10:])
+        os.close(a_write)
+        with pytest.raises(ValueError, match="task 9 failed"):
+            while True:
+                replies.read(5.0)
+        os.close(b_write)
+        assert replies.read(5.0) == [] and replies.pipes == []  # b's end: no more pipes
+    finally:
+        replies.close()
+
+
+def test_usable_cores_is_the_affinity_mask_or_the_cpu_count(monkeypatch):
+    """taskset or a container's cpuset narrows it (one CPU: 1); without an affinity call (macOS)
+    it is the CPU count, or 1 where even that is unknown."""
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {3}, raising=False)
+    assert workers.usable_cores() == 1
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 2, 5}, raising=False)
+    assert workers.usable_cores() == 3
+    monkeypatch.delattr(os, "sched_getaffinity", raising=False)
+    monkeypatch.setattr(os, "cpu_count", lambda: 6)
+    assert workers.usable_cores() == 6
+    monkeypatch.setattr(os, "cpu_count", lambda: None)
+    assert workers.usable_cores() == 1
+
+
+def test_claims_give_each_task_once_in_order_then_none():
+    import multiprocessing
+
+    counter = multiprocessing.get_context("fork").Value("q", 0)
+    assert [workers._claim(counter, 4) for _ in range(6)] == [0, 1, 2, 3, None, None]
+
+
+def test_a_fork_pool_has_the_processes_asked_for_forked():
+    """Forked (the workers see what this process set after its imports), as many as asked."""
+    with workers.sharing_pool(3, "set after import") as pool:
+        assert pool._processes == 3
+        assert pool.apply(workers.shared) == "set after import"
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")

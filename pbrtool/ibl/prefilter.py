@@ -178,10 +178,12 @@ def _plan_beside_a_thread(environment: Environment, plan: Callable[[], None], ze
         except BaseException as error:  # noqa: BLE001 - raised by the caller's thread
             made["error"] = error
 
-    thread = threading.Thread(target=beside, name="level 0 and SH", daemon=True)
+    thread = threading.Thread(target=beside, name="level 0 and SH")
     thread.start()
-    plan()
-    thread.join()
+    try:
+        plan()
+    finally:  # (an interrupted plan waits for the thread: a few tenths of a second at most)
+        thread.join()
     if "error" in made:
         raise made["error"]
     return made["level"], made["sh"]

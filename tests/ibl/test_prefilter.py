@@ -269,6 +269,84 @@ def test_one_or_two_workers_prefilter_the_same_bytes(monkeypatch, chunk_rows):
     assert prefilter.prefilter_levels(environment, 16, 5, layout="gpu", jobs=2).sh is None  # not asked for
 
 
+def test_with_two_jobs_level_zero_and_the_sh_are_made_beside_the_clusters(monkeypatch):
+    """A map up to PARALLEL_TEXELS: level 0 and the SH on another thread while this one builds
+    the clusters (the planning thread never makes them); a map over it: by the forked workers,
+    level 0's pieces and the finest clusters' texel chunks too (this process sums none)."""
+    import os
+    import threading
+
+    from pbrtool.ibl import gpu_cube
+    from pbrtool.workers import shared_zeros
+
+    environment, _ = read_source(DATA / "StageEnvLatLong.exr")
+    made = []
+    for name in ("_level_zero", "sh_irradiance"):
+        real = getattr(prefilter, name)
+        monkeypatch.setattr(prefilter, name, lambda *a, real=real, name=name, **k: made.append(
+            (name, threading.current_thread() is threading.main_thread())) or real(*a, **k))
+    prefilter.prefilter_levels(environment, 8, 4, layout="gpu", jobs=2, sh=True)
+    assert sorted(made) == [("_level_zero", False), ("sh_irradiance", False)]
+
+    texels_in_chunks(monkeypatch, environment.image.shape[1] * 16)
+    monkeypatch.setattr(prefilter, "PARALLEL_TEXELS", 0)
+    where = shared_zeros((2, 2), np.int64)  # pieces made [level 0, clusters] x [by this process, by others]
+    for index, (modules, name) in enumerate((((prefilter, gpu_cube), "area_part"), ((convolution,), "_finest_part"))):
+        real = getattr(modules[0], name)
+
+        def noted(*a, real=real, index=index, **k):
+            where[index, int(os.getpid() != parent)] += 1
+            return real(*a, **k)
+
+        for module in modules:  # (the workers' task calls prefilter's name, area_average gpu_cube's)
+            monkeypatch.setattr(module, name, noted)
+    parent = os.getpid()
+    if not gpu_cube.sums_texels(environment, 8):
+        pytest.skip("level 0 of this map is not summed from texels")
+    two = prefilter.prefilter_levels(environment, 8, 4, layout="gpu", jobs=2, quality=prefilter.PrefilterQuality(
+        finest=32))
+    one = prefilter.prefilter_levels(environment, 8, 4, layout="gpu", jobs=1, quality=prefilter.PrefilterQuality(
+        finest=32))
+    chunks = len(gpu_cube.area_chunks(environment, 8))
+    assert chunks > 1 and where[0].tolist() == [chunks, chunks]  # by the workers at --jobs 2, here at --jobs 1
+    assert where[1, 1] > 1 and where[1, 0] == where[1, 1]  # the texel chunks likewise
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(one.levels, two.levels, strict=True))
+
+
+def test_with_two_jobs_both_processes_sum_tiles(monkeypatch):
+    """At --jobs 2 this process and a forked one each sum some of the tiles (tiles slowed down to
+    2 ms, so that the second process starts before the first has taken them all)."""
+    import os
+    import time
+
+    from pbrtool.workers import shared_zeros
+
+    environment, _ = read_source(DATA / "StageEnvLatLong.exr")
+    monkeypatch.setattr(convolution, "PARALLEL_MIN_TILES", 1)
+    parent, by = os.getpid(), shared_zeros((2,), np.int64)  # tiles summed [here, elsewhere]
+    real = convolution._tiles_sum
+
+    def slowed(setup, tiles):
+        time.sleep(0.002)
+        by[int(os.getpid() != parent)] += 1
+        return real(setup, tiles)
+
+    monkeypatch.setattr(convolution, "_tiles_sum", slowed)
+    prefilter.prefilter_levels(environment, 8, 4, layout="gpu", jobs=2)
+    assert by[0] > 0 and by[1] > 0
+
+
+def test_an_error_on_the_thread_beside_the_clusters_is_raised_as_itself(monkeypatch):
+    environment, _ = read_source(DATA / "StageEnvLatLong.exr")
+
+    def fails(*args, **kwargs):
+        raise ValueError("level 0 failed")
+
+    monkeypatch.setattr(prefilter, "_level_zero", fails)
+    with pytest.raises(ValueError, match="level 0 failed"):
+        prefilter.prefilter_levels(environment, 8, 4, layout="gpu", jobs=2)
+
+
 @pytest.mark.parametrize("layout", ["cube", "latlong", "gpu"])
 @pytest.mark.parametrize("many", [False, True])  # level 0 in one worker, or (a map over PARALLEL_TEXELS) in pieces
 def test_every_layout_and_a_subset_of_levels_the_same_with_one_or_two_workers(monkeypatch, layout, many):

@@ -294,6 +294,22 @@ def test_reference_mode_on_two_workers_gives_the_same_bytes(monkeypatch):
     assert one.radiance.tobytes() == two.radiance.tobytes()
     assert one.standard_error.tobytes() == two.standard_error.tobytes()
     assert one.radiance[one.sphere_mask].max() > 0
+    # float32 images either way (half the memory of float64), and shared without a progress bar too
+    assert one.radiance.dtype == two.radiance.dtype == two.standard_error.dtype == np.float32
+    quiet = render_preview(materials, PreviewSettings(cell=16, columns=2, mode="reference", spp=4, jobs=2), env, DFG)
+    assert quiet.radiance.tobytes() == one.radiance.tobytes()
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_reference_progress_counts_the_rows_where_no_sphere_shows(monkeypatch, jobs):
+    """Blocks of one row: a 64-pixel cell's top and bottom rows miss the sphere (it spans 1 / 1.05
+    of the cell), and they are reported as done like the others, shaded here or shared."""
+    monkeypatch.setattr(preview_module, "BLOCK_PIXELS", 64)
+    done = []
+    image = render_preview([inputs(roughness=0.5)], PreviewSettings(cell=64, mode="reference", spp=1, jobs=jobs),
+                           WHITE, DFG, progress=done.append)
+    assert not image.sphere_mask[0].any() and image.sphere_mask[32].any()
+    assert sum(done) == pytest.approx(64)
 
 
 def test_reference_mode_reads_a_cube_environment_as_its_latlong_map():
