@@ -2,6 +2,7 @@
 
 import os
 import signal
+import subprocess
 import sys
 import time
 
@@ -123,6 +124,34 @@ def test_an_interrupt_here_ends_the_workers():
     others = set(pids.tolist()) - {0, parent}
     assert others and all(_gone(pid) for pid in others)
     assert not pids.all()  # stopped before the end
+
+
+def test_without_fork_or_with_a_fork_refused_every_task_is_done_here(monkeypatch):
+    """No fork (another system) or no process to spare (fork fails: EAGAIN): this process does
+    every task, and the pipe of the refused fork is closed (no descriptor left open)."""
+    def refused():
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+
+    before = len(os.listdir("/proc/self/fd")) if os.path.isdir("/proc/self/fd") else None
+    monkeypatch.setattr(os, "fork", refused)
+    values, pids, finished = _share(12, 3)
+    assert values.tolist() == list(range(1, 13)) and set(pids.tolist()) == {os.getpid()}
+    if before is not None:
+        assert len(os.listdir("/proc/self/fd")) == before
+    monkeypatch.delattr(os, "fork")
+    values, pids, finished = _share(12, 3)
+    assert values.tolist() == list(range(1, 13)) and finished == list(range(12))
+
+
+def test_only_the_calling_process_returns_from_share_work(tmp_path):
+    """In a fresh interpreter: after share_work, one process goes on (the caller), and the
+    workers have ended without running the caller's code (which prints a line here)."""
+    code = ("import os\nfrom pbrtool import workers\nparent = os.getpid()\n"
+            "import time\nworkers.share_work(8, lambda i: time.sleep(0.01), 2)\n"
+            "print('returned', os.getpid() == parent, flush=True)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == ["returned True"]
 
 
 def test_replies_are_read_record_by_record_from_each_pipe_and_a_failure_raised_at_its_end():
