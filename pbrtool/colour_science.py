@@ -20,6 +20,8 @@ import types
 import warnings
 from contextlib import contextmanager
 
+from pbrtool.workers import end_with_the_parent, write_all
+
 __all__ = ["colour", "import_conversions_only", "start_import", "importing", "start_helper", "call",
            "rec709_luminance_weights"]
 
@@ -236,9 +238,7 @@ def _send(fd: int, value: object) -> None:
     import pickle  # lazy: only where a helper runs (`pbrtool lint` and --help never load it)
 
     data = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
-    view = memoryview(len(data).to_bytes(8, "little") + data)
-    while view:
-        view = view[os.write(fd, view):]
+    write_all(fd, len(data).to_bytes(8, "little") + data)
 
 
 def _receive(fd: int) -> object:
@@ -253,30 +253,12 @@ def _receive(fd: int) -> object:
     return pickle.loads(data)
 
 
-_PR_SET_PDEATHSIG = 1  # Linux prctl(2)
-
-
-def _end_with_the_parent(parent: int) -> None:
-    """Linux: the helper is killed when the process that forked it dies, even by SIGKILL (its
-    pipe would otherwise stay open while that process's forked workers live on)."""
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes  # lazy: in the helper only
-
-    try:
-        ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
-    except (OSError, AttributeError):
-        return
-    if os.getppid() != parent:  # it died before prctl took effect
-        os._exit(0)
-
-
 def _serve(requests: int, replies: int, parent: int) -> None:
     """The helper's loop: import colour-science, then answer (function, args) with
     ("ok", function(*args)) or ("error", the exception) until the parent closes its end."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _end_with_the_parent(parent)
+    end_with_the_parent(parent)  # (its pipe would otherwise stay open while the parent's workers live on)
     gc.disable()  # the import makes many objects and frees none: collections only cost time (0.1 s)
     _conversions_only()
     gc.enable()

@@ -9,13 +9,15 @@ nothing is pickled and no core waits (the prefilter's tiles, reference blocks). 
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import sys
 from collections.abc import Callable
 from contextlib import contextmanager
 
-__all__ = ["usable_cores", "fork_pool", "sharing_pool", "shared", "shared_zeros", "share_work", "keep_freed_memory"]
+__all__ = ["usable_cores", "fork_pool", "sharing_pool", "shared", "shared_zeros", "share_work",
+           "end_with_the_parent", "write_all", "keep_freed_memory"]
 
 def usable_cores() -> int:
     """The CPUs this process may run on (its affinity: taskset, a container's cpuset), which is
@@ -67,9 +69,7 @@ def shared_zeros(shape: tuple[int, ...], dtype="float64"):
     import numpy as np
 
     dtype = np.dtype(dtype)
-    count = 1
-    for size in shape:
-        count *= int(size)
+    count = math.prod(int(size) for size in shape)
     memory = mmap.mmap(-1, max(count * dtype.itemsize, 1))  # MAP_SHARED | MAP_ANONYMOUS, zeroed
     return np.frombuffer(memory, dtype, count).reshape(shape)
 
@@ -85,12 +85,12 @@ def _claim(counter, count: int) -> int | None:
     return index if index < count else None
 
 
-def _work_loop(counter, count: int, work: Callable[[int], None], reply: int) -> None:
+def _work_loop(counter, count: int, work: Callable[[int], None], reply: int, parent: int) -> None:
     """A forked worker of share_work: claim, work, report each index on `reply`; never returns."""
     code = 0
     try:
         _worker_signals()
-        _end_with_the_parent()
+        end_with_the_parent(parent)
         while (index := _claim(counter, count)) is not None:
             work(index)
             os.write(reply, index.to_bytes(4, "little"))  # 4 bytes: one atomic write
@@ -103,9 +103,7 @@ def _work_loop(counter, count: int, work: Callable[[int], None], reply: int) -> 
                 message = pickle.dumps(error)
             except Exception:  # noqa: BLE001 - an exception that does not pickle: its text
                 message = pickle.dumps(RuntimeError(repr(error)))
-            view = memoryview(_FAILED.to_bytes(4, "little") + message)
-            while view:
-                view = view[os.write(reply, view):]
+            write_all(reply, _FAILED.to_bytes(4, "little") + message)
         except BaseException:  # noqa: BLE001 - the parent then does this worker's tasks itself
             pass
     finally:
@@ -115,16 +113,27 @@ def _work_loop(counter, count: int, work: Callable[[int], None], reply: int) -> 
 _PR_SET_PDEATHSIG = 1  # Linux prctl(2)
 
 
-def _end_with_the_parent() -> None:
-    """Linux: this worker is killed when the process that forked it dies, even by SIGKILL."""
+def end_with_the_parent(parent: int) -> None:
+    """Linux: this forked process (a worker, the colour helper) is killed when `parent`, the
+    process that forked it, dies, even by SIGKILL; it ends at once if that happened before prctl
+    took effect. Elsewhere nothing (the parent's exit handlers stop it)."""
     if not sys.platform.startswith("linux"):
         return
-    import ctypes
+    import ctypes  # lazy: in forked processes only
 
     try:
-        ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
     except (OSError, AttributeError):
-        pass
+        return
+    if os.getppid() != parent:
+        os._exit(0)
+
+
+def write_all(fd: int, data: bytes) -> None:
+    """All of `data` to a pipe (a write may take only part of it)."""
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
 
 
 class _Replies:
@@ -183,6 +192,7 @@ def share_work(count: int, work: Callable[[int], None], jobs: int,
     import multiprocessing  # lazy: for its shared counter and lock
 
     counter = multiprocessing.get_context("fork").Value("q", 0)
+    parent = os.getpid()
     replies = _Replies()
     workers: list[int] = []
     done = [False] * count
@@ -204,7 +214,7 @@ def share_work(count: int, work: Callable[[int], None], jobs: int,
             if pid == 0:  # the worker: whatever happens, it never returns into the caller's code
                 try:
                     os.close(read)
-                    _work_loop(counter, count, work, write)
+                    _work_loop(counter, count, work, write, parent)
                 finally:
                     os._exit(1)
             os.close(write)

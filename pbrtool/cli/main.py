@@ -52,7 +52,7 @@ COMPUTING = {"bake", "bake-dfg", "env", "prefilter", "preview"}
 
 # commands that convert material colors before their main work: colour-science is imported by a
 # helper process meanwhile, while this one imports the command (pbrtool.jobs.process); not where
-# the command may use one core only (--jobs 1, or a single usable CPU): the helper is a second
+# the command may use one core only (--jobs 1, or a single usable CPU): the helper is a second process
 CONVERTING = {"bake", "preview", "show"}
 
 

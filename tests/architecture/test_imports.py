@@ -59,7 +59,6 @@ LAZY_PLACES = {
     ("pbrtool.io.gltf", "pygltflib"),
     # pickle for the color-conversion helper's messages only: `pbrtool --help` and lint do without
     ("pbrtool.colour_science", "pickle"),
-    ("pbrtool.colour_science", "ctypes"),  # the helper's prctl, in the helper only
     ("pbrtool.colour_science", "importlib.util"),  # the helper's partial import of colour-science
     # the prefilter machinery and the engine-file readers only where a preview prefilters or reads
     # an engine file: a reference (Monte Carlo) preview starts without them
