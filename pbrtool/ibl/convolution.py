@@ -29,7 +29,7 @@ matrix product. The denominator, int K dl, is summed the same way over the clust
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,7 +41,7 @@ from pbrtool.ibl.quadrature import gauss_legendre
 from pbrtool.workers import share_work, shared, shared_zeros
 
 __all__ = ["ConvolutionQuality", "ClusterPyramid", "LazyPyramid", "Band", "plan_bands", "lobe_quadrature", "band_mass",
-           "band_sum", "convolve", "convolve_many", "kernel_weights"]
+           "band_sum", "convolve", "convolve_many", "prepare_many", "kernel_weights"]
 
 MIN_TEXELS = 6 * 16 * 16  # smaller sources are resampled (area-correctly) to a 16-face cube first
 # texel pairs per matrix product: its three float32 scratch arrays are 2 MB each, so that two
@@ -139,26 +139,37 @@ def _merge(cell: NDArray, moment: NDArray, power: NDArray) -> tuple[NDArray, NDA
 DENSE_CELLS = 1 << 23  # grids up to this many cells are summed densely (no sorting), ~450 MB at most
 
 
-def _finest_part(environment: Environment, face: int, rows: slice) -> tuple[NDArray, NDArray, NDArray]:
-    """(cells, first moments, (power, solid angle)) of the cells of grid `face` that texel rows
-    `rows` of the environment fall in (every texel has a solid angle > 0, so these are the
-    non-empty ones)."""
+def _texel_weights(environment: Environment, face: int, rows: slice) -> tuple[NDArray, Iterator[NDArray]]:
+    """The cell of grid `face` that each texel of rows `rows` falls in, and the texels' weights in
+    the seven sums a cell keeps, one array at a time: the first moment (x, y, z: direction x
+    brightness), the power (r, g, b: radiance x solid angle) and the solid angle."""
     directions, omega, radiance = environment.texels_in(rows)
     channels = radiance.T.astype(np.float64)  # [3, n]: contiguous channels, for bincount's weights
     peak = np.maximum(np.maximum(channels[0], channels[1]), channels[2])
     brightness = np.maximum(peak, 0.0) * omega + 1e-30 * omega
-    cell = _cells(directions, face)
+
+    def weights() -> Iterator[NDArray]:
+        for k in range(3):
+            yield directions[:, k] * brightness
+        for channel in channels:
+            yield channel * omega
+        yield omega
+
+    return _cells(directions, face), weights()
+
+
+def _finest_part(environment: Environment, face: int, rows: slice) -> tuple[NDArray, NDArray, NDArray]:
+    """(cells, first moments, (power, solid angle)) of the cells of grid `face` that texel rows
+    `rows` of the environment fall in (every texel has a solid angle > 0, so these are the
+    non-empty ones)."""
+    cell, weights = _texel_weights(environment, face, rows)
     grid_cells = 6 * face * face
     if grid_cells > DENSE_CELLS:
-        weighted = np.concatenate([(channels * omega).T, omega[:, None]], axis=1)
-        return _merge(cell, directions * brightness[:, None], weighted)
-    solid = np.bincount(cell, weights=omega, minlength=grid_cells)
-    used = np.flatnonzero(solid > 0)
-    moment = np.stack([np.bincount(cell, weights=directions[:, k] * brightness, minlength=grid_cells)[used]
-                       for k in range(3)], axis=1)
-    power = np.stack([np.bincount(cell, weights=channel * omega, minlength=grid_cells)[used] for channel in channels]
-                     + [solid[used]], axis=1)
-    return used, moment, power
+        sums = np.stack(list(weights), axis=1)
+        return _merge(cell, sums[:, :3], sums[:, 3:])
+    dense = [np.bincount(cell, weights=w, minlength=grid_cells) for w in weights]
+    used = np.flatnonzero(dense[6] > 0)
+    return used, np.stack([s[used] for s in dense[:3]], axis=1), np.stack([s[used] for s in dense[3:]], axis=1)
 
 
 def _finest_task(arguments: tuple[int, slice]) -> tuple[NDArray, NDArray, NDArray]:
@@ -183,50 +194,63 @@ def _finest_clusters(environment: Environment, face: int, pool=None) -> tuple[ND
         parts = list(_chunk_sums(environment, face, pool))
         cells, moment, power = (np.concatenate(column) for column in zip(*parts, strict=True))
         return _merge(cells, moment, power) if len(parts) > 1 else (cells, moment, power)
-    moment, power = _dense_finest(environment, face, pool)
-    used = np.flatnonzero(power[:, 3] > 0)
-    return used, moment[used], power[used]
+    sums = _dense_finest(environment, face, pool)
+    used = np.flatnonzero(sums[6] > 0)
+    return used, sums[:3, used].T, sums[3:, used].T
 
 
-def _dense_finest(environment: Environment, face: int, pool=None) -> tuple[NDArray, NDArray]:
-    """_finest_clusters' sums for every cell of the grid, in cell order (zeros where no texel falls)."""
+def _dense_finest(environment: Environment, face: int, pool=None) -> NDArray:
+    """_finest_clusters' sums for every cell of the grid, in cell order (zeros where no texel
+    falls), channel by channel [7, cells]: the first moment (x, y, z), the power (r, g, b) and the
+    solid angle. Each chunk's sums are added to every cell, from 0 (a cell no texel of the chunk
+    falls in adds 0): the same bits as adding only each chunk's non-empty cells, which is what the
+    workers' chunks give (`pool`)."""
     grid_cells = 6 * face * face
-    moment, power = np.zeros((grid_cells, 3)), np.zeros((grid_cells, 4))
-    for cells, part_moment, part_power in _chunk_sums(environment, face, pool):  # memory: one chunk's sums at a time
-        moment[cells] += part_moment
-        power[cells] += part_power
-    return moment, power
+    sums = np.zeros((7, grid_cells))
+    if pool is None:
+        for rows in environment.cell_chunks(grid_cells):  # memory: one chunk's weights at a time
+            cell, weights = _texel_weights(environment, face, rows)
+            for total, w in zip(sums, weights, strict=True):
+                total += np.bincount(cell, weights=w, minlength=grid_cells)
+    else:
+        for cells, part_moment, part_power in _chunk_sums(environment, face, pool):
+            sums[:3, cells] += part_moment.T
+            sums[3:, cells] += part_power.T
+    return sums
 
 
 def _halve(sums: NDArray, face: int) -> NDArray:
-    """Dense sums of grid face / 2 from those of grid `face` (an even face): each cell's four
-    children added in cell order, from 0, as _merge adds them (the same bits)."""
-    half, k = face // 2, sums.shape[-1]
-    child = sums.reshape(6, half, 2, half, 2, k)
-    return (child[:, :, 0, :, 0] + child[:, :, 0, :, 1] + child[:, :, 1, :, 0] + child[:, :, 1, :, 1]).reshape(-1, k)
+    """Dense sums [k, cells] of grid face / 2 from those of grid `face` (an even face): each cell's
+    four children added in cell order, from 0, as _merge adds them (the same bits)."""
+    half, k = face // 2, sums.shape[0]
+    child = sums.reshape(k, 6, half, 2, half, 2)
+    return (child[..., 0, :, 0] + child[..., 0, :, 1] + child[..., 1, :, 0] + child[..., 1, :, 1]).reshape(k, -1)
 
 
-def _dense_level(face: int, moment: NDArray, power: NDArray, bucket_ratio: float) -> ClusterLevel:
-    """_level of a grid's dense sums (in cell order; the empty cells dropped). Where the bucket grid
-    divides the face, each bucket is a block of whole cells and a cell's centroid lies in the cell,
-    so the clusters are put in bucket order by moving blocks, with no sort: the order _level's stable
-    sort gives (bucket, then cell)."""
+def _dense_level(face: int, sums: NDArray, bucket_ratio: float) -> ClusterLevel:
+    """_level of a grid's dense sums ([7, cells] in cell order, as _dense_finest's; the empty cells
+    dropped). Where the bucket grid divides the face, each bucket is a block of whole cells and a
+    cell's centroid lies in the cell, so the clusters are put in bucket order by moving blocks, with
+    no sort: the order _level's stable sort gives (bucket, then cell)."""
     grid = max(1, int(round(face / bucket_ratio)))
     if face % grid:
-        used = np.flatnonzero(power[:, 3] > 0)
-        return _level(face, moment[used], power[used], bucket_ratio)
+        used = np.flatnonzero(sums[6] > 0)
+        return _level(face, sums[:3, used].T, sums[3:, used].T, bucket_ratio)
     side = face // grid
-
-    def by_bucket(sums: NDArray) -> NDArray:
-        k = sums.shape[-1]
-        return sums.reshape(6, grid, side, grid, side, k).transpose(0, 1, 3, 2, 4, 5).reshape(-1, k)
-
-    moment, power = by_bucket(moment), by_bucket(power)
-    norm = np.linalg.norm(moment, axis=1)
-    used = norm > 0
-    starts = np.concatenate([[0], np.cumsum(used.reshape(6 * grid * grid, side * side).sum(axis=1))])
-    directions = moment[used] / norm[used, None]
-    return ClusterLevel(face, directions.astype(np.float32), _float32_power(power[used]), grid, starts)
+    sums = sums.reshape(7, 6, grid, side, grid, side).transpose(0, 1, 2, 4, 3, 5).reshape(7, -1)  # by bucket
+    norm = np.sqrt(sums[0] * sums[0] + sums[1] * sums[1] + sums[2] * sums[2])  # (as np.linalg.norm)
+    nonempty = norm > 0
+    used = np.flatnonzero(nonempty)
+    starts = np.concatenate([[0], np.cumsum(nonempty.reshape(6 * grid * grid, side * side).sum(axis=1))])
+    directions = np.empty((len(used), 3), np.float32)
+    power = np.empty((len(used), 4), np.float32)
+    norm = norm[used]
+    scale = _power_scale(float(sums[3:6].max()))  # (empty cells add 0s, which leave the choice alone)
+    for k in range(3):  # column by column: the same bits as the division and cast of whole arrays
+        np.divide(sums[k, used], norm, out=directions[:, k])
+    for k in range(4):
+        power[:, k] = sums[3 + k, used] * scale if scale != 1.0 else sums[3 + k, used]
+    return ClusterLevel(face, directions, power, grid, starts)
 
 
 def source_face(environment: Environment) -> int:
@@ -315,19 +339,20 @@ class LazyPyramid:
         if face not in self.built:
             pool = None if self.resampled else self.pool  # the workers hold the original, not the cube
             if 6 * face * face <= DENSE_CELLS and face & (face - 1) == 0:  # every cell, halved down to 4
-                self._build_dense(face, *_dense_finest(self.environment, face, pool))
+                self._build_dense(face, _dense_finest(self.environment, face, pool))
             else:
                 self._build_sparse(face, *_finest_clusters(self.environment, face, pool))
         return self.built[face]
 
-    def _build_dense(self, face: int, moment: NDArray, power: NDArray) -> None:
-        """Level `face` and the coarser ones not built yet, from every cell's sums (no sorting)."""
+    def _build_dense(self, face: int, sums: NDArray) -> None:
+        """Level `face` and the coarser ones not built yet, from every cell's sums (_dense_finest's;
+        no sorting)."""
         grid = face
         while True:
-            self.built.setdefault(grid, _dense_level(grid, moment, power, self.bucket_ratio))
+            self.built.setdefault(grid, _dense_level(grid, sums, self.bucket_ratio))
             if grid <= 4 or grid // 2 in self.built:
                 return
-            moment, power = _halve(moment, grid), _halve(power, grid)
+            sums = _halve(sums, grid)
             grid //= 2
 
     def _build_sparse(self, face: int, cells: NDArray, moment: NDArray, power: NDArray) -> None:
@@ -360,14 +385,17 @@ def _level(face: int, moment: NDArray, power: NDArray, bucket_ratio: float) -> C
     return ClusterLevel(face, directions[order].astype(np.float32), _float32_power(power[used][order]), grid, starts)
 
 
+def _power_scale(peak: float) -> float:
+    """The power of two _float32_power scales by, for the largest power `peak` (1 up to 2^64)."""
+    return 2.0 ** (64 - np.ceil(np.log2(peak))) if peak > 2.0**64 else 1.0
+
+
 def _float32_power(power: NDArray) -> NDArray:
     """(power, solid angle) in float32, all four columns scaled by one power of two when the largest
     power passes 2^64 (inputs near float32's maximum), so that kernel weights (up to 1/alpha^4) times
     power, summed, stay finite in float32. P is their ratio, which the common factor leaves exact."""
-    peak = float(np.max(power[:, :3])) if power.size else 0.0
-    if peak > 2.0**64:
-        power = power * 2.0 ** (64 - np.ceil(np.log2(peak)))
-    return power.astype(np.float32)
+    scale = _power_scale(float(np.max(power[:, :3])) if power.size else 0.0)
+    return (power * scale if scale != 1.0 else power).astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -682,14 +710,22 @@ def convolve(directions: NDArray, alpha: float, pyramid: ClusterPyramid | LazyPy
     return convolve_many([(directions, alpha, spacing, bands)], quality, jobs)[0]
 
 
+def prepare_many(requests: list[tuple[NDArray, float, float, list[Band]]],
+                 quality: ConvolutionQuality) -> list[list[_BandSetup]]:
+    """What convolve_many sums for each request: its bands' evaluation points sorted into tiles
+    and their kernel tables (made beforehand where a core is free meanwhile)."""
+    return [_band_setups(directions, alpha, spacing, bands, quality) for directions, alpha, spacing, bands in requests]
+
+
 def convolve_many(requests: list[tuple[NDArray, float, float, list[Band]]], quality: ConvolutionQuality,
-                  jobs: int = 1, done: Callable[[int], None] | None = None) -> list[NDArray]:
+                  jobs: int = 1, done: Callable[[int], None] | None = None,
+                  prepared: list[list[_BandSetup]] | None = None) -> list[NDArray]:
     """convolve() for each (directions, alpha, spacing, planned bands), every band of every
     request summed at once (in one pool of workers with jobs > 1: no core waits for a level's
     last tile, and small levels are shared too); the same values as one call each.
-    `done(i)` is called as request i's sums are all in (requests are summed in order)."""
-    groups = [_band_setups(directions, alpha, spacing, bands, quality)
-              for directions, alpha, spacing, bands in requests]
+    `done(i)` is called as request i's sums are all in (requests are summed in order).
+    `prepared`: prepare_many(requests, quality), if made already."""
+    groups = prepared if prepared is not None else prepare_many(requests, quality)
     owner = [i for i, group in enumerate(groups) for _ in group]
     first = np.cumsum([0] + [len(group) for group in groups])
     left = [len(group) for group in groups]

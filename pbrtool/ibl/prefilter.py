@@ -32,6 +32,7 @@ from pbrtool.ibl.convolution import (
     convolve_many,
     lobe_quadrature,
     plan_bands,
+    prepare_many,
     source_face,
 )
 from pbrtool.ibl.environment import Environment, resample_to_cube
@@ -250,15 +251,21 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
     out: list[NDArray | None] = [None] * levels
     pyramid = None
     coefficients = None
-    plans: dict[int, list] = {}
+    shapes, requests, prepared = [], [], []
     if convolved:
         sharpest = min(float(roughness[k] ** 2) for k in convolved)
         pyramid = LazyPyramid(environment, quality.finest or finest_face(environment, sharpest, quality))
 
-        def plan() -> None:  # planning builds the cluster levels the bands use, and only those
+        def plan() -> None:
+            """The levels' bands (planning builds the cluster levels they use, and only those),
+            their evaluation points sorted into tiles and their kernel tables."""
             for k in convolved:
-                plans[k] = plan_bands(float(roughness[k] ** 2), pyramid, quality.convolution,
-                                      level_spacing(layout, max(face >> k, 1)))
+                w = max(face >> k, 1)
+                shape, d = _level_directions(layout, w, mirror)
+                bands = plan_bands(float(roughness[k] ** 2), pyramid, quality.convolution, level_spacing(layout, w))
+                shapes.append(shape)
+                requests.append((d, float(roughness[k] ** 2), level_spacing(layout, w), bands))
+            prepared.extend(prepare_many(requests, quality.convolution))
 
         if jobs > 1:
             out[0], coefficients = _plan_beside_workers(environment, pyramid, plan, 0 in wanted, sh, layout, face,
@@ -269,13 +276,7 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
         if out[0] is None:
             out[0] = _level_zero(environment, layout, face, mirror)
         report(1)
-    shapes, requests = [], []
-    for k in convolved:
-        w = max(face >> k, 1)
-        shape, d = _level_directions(layout, w, mirror)
-        shapes.append(shape)
-        requests.append((d, float(roughness[k] ** 2), level_spacing(layout, w), plans[k]))
-    values = convolve_many(requests, quality.convolution, jobs, done=lambda index: report(1))
+    values = convolve_many(requests, quality.convolution, jobs, done=lambda index: report(1), prepared=prepared)
     for k, shape, value in zip(convolved, shapes, values, strict=True):
         out[k] = value.reshape(*shape, 3).astype(np.float32)
     clusters = len(pyramid.finest_built.power) if pyramid is not None else 0

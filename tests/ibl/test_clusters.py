@@ -411,25 +411,26 @@ def test_a_level_from_every_cells_sums_is_the_level_from_the_non_empty_ones(rati
     grid divides the face (cells moved in blocks) or not (ratio 3: sorted as _level sorts)."""
     env = _dark_half_map()
     for face in (128, 16, 8, 4):
-        moment, power = convolution._dense_finest(env, face)
-        used = np.flatnonzero(power[:, 3] > 0)
-        assert face != 128 or len(used) < 0.5 * len(power)  # cells finer than the texels: many are empty
-        got = convolution._dense_level(face, moment, power, ratio)
-        assert _same_level(got, convolution._level(face, moment[used], power[used], ratio))
+        sums = convolution._dense_finest(env, face)
+        used = np.flatnonzero(sums[6] > 0)
+        assert face != 128 or len(used) < 0.5 * sums.shape[1]  # cells finer than the texels: many are empty
+        got = convolution._dense_level(face, sums, ratio)
+        assert _same_level(got, convolution._level(face, sums[:3, used].T, sums[3:, used].T, ratio))
 
 
 def test_halving_adds_the_four_children_of_each_cell():
     """_halve against an explicit loop over the coarse grid's cells (face, row, column)."""
     face = 8
-    sums = np.random.default_rng(2).normal(size=(6 * face * face, 3))
+    sums = np.random.default_rng(2).normal(size=(3, 6 * face * face))  # channel by channel
     got = convolution._halve(sums, face)
     half = face // 2
+    assert got.shape == (3, 6 * half * half)
     for f in range(6):
         for row in range(half):
             for column in range(half):
                 children = [(f * face + 2 * row + dr) * face + 2 * column + dc for dr in (0, 1) for dc in (0, 1)]
-                assert np.array_equal(got[(f * half + row) * half + column],
-                                      ((sums[children[0]] + sums[children[1]]) + sums[children[2]]) + sums[children[3]])
+                assert np.array_equal(got[:, (f * half + row) * half + column], ((sums[:, children[0]] + sums[
+                    :, children[1]]) + sums[:, children[2]]) + sums[:, children[3]])
 
 
 @pytest.mark.parametrize("finest", [7, 10, 12])  # faces that do not halve down to 4 by powers of two

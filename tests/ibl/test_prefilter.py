@@ -291,7 +291,7 @@ def test_with_two_jobs_level_zero_and_the_sh_are_made_beside_the_clusters(monkey
     texels_in_chunks(monkeypatch, environment.image.shape[1] * 16)
     monkeypatch.setattr(prefilter, "PARALLEL_TEXELS", 0)
     where = shared_zeros((2, 2), np.int64)  # pieces made [level 0, clusters] x [by this process, by others]
-    for index, (modules, name) in enumerate((((prefilter, gpu_cube), "area_part"), ((convolution,), "_finest_part"))):
+    for index, (modules, name) in enumerate((((prefilter, gpu_cube), "area_part"), ((convolution,), "_texel_weights"))):
         real = getattr(modules[0], name)
 
         def noted(*a, real=real, index=index, **k):
