@@ -406,16 +406,31 @@ def test_every_cells_sums_halved_make_the_levels_the_non_empty_cells_merge_into(
 
 
 @pytest.mark.parametrize("ratio", [3.0, 4.0])
-def test_a_level_from_every_cells_sums_is_the_level_from_the_non_empty_ones(ratio):
+@pytest.mark.parametrize("red_gain", [1.0, 2.0**100])  # 2^100: only red's power passes 2^64
+def test_a_level_from_every_cells_sums_is_the_level_from_the_non_empty_ones(ratio, red_gain):
     """_dense_level of a grid's sums equals _level of its non-empty cells' sums, whether the bucket
-    grid divides the face (cells moved in blocks) or not (ratio 3: sorted as _level sorts)."""
+    grid divides the face (cells moved in blocks) or not (ratio 3: sorted as _level sorts), and
+    whichever channel holds the peak that decides the float32 scaling."""
     env = _dark_half_map()
     for face in (128, 16, 8, 4):
         sums = convolution._dense_finest(env, face)
+        sums[3] *= red_gain
         used = np.flatnonzero(sums[6] > 0)
         assert face != 128 or len(used) < 0.5 * sums.shape[1]  # cells finer than the texels: many are empty
         got = convolution._dense_level(face, sums, ratio)
         assert _same_level(got, convolution._level(face, sums[:3, used].T, sums[3:, used].T, ratio))
+
+
+@pytest.mark.parametrize("peak", [0.0, 1.0, 1000.0, 2.0**64, 2.0**64 * 1.5, 2.0**65, 3.0**64, 2.0**100, 3.0e38])
+def test_power_scale_brings_a_peak_past_2_64_to_at_most_2_64_by_a_power_of_two(peak):
+    """_power_scale (its docstring): 1 for peaks up to 2^64; above, the power of two that puts the
+    peak in (2^63, 2^64] (exact scaling, so that P = power / solid angle is unchanged)."""
+    scale = convolution._power_scale(peak)
+    if peak <= 2.0**64:
+        assert scale == 1.0
+    else:
+        mantissa, _ = np.frexp(scale)
+        assert mantissa == 0.5 and 2.0**63 < peak * scale <= 2.0**64
 
 
 def test_halving_adds_the_four_children_of_each_cell():

@@ -273,6 +273,7 @@ def test_with_two_jobs_level_zero_and_the_sh_are_made_beside_the_clusters(monkey
     """A map up to PARALLEL_TEXELS: level 0 and the SH on another thread while this one builds
     the clusters (the planning thread never makes them); a map over it: by the forked workers,
     level 0's pieces and the finest clusters' texel chunks too (this process sums none)."""
+    import multiprocessing
     import os
     import threading
 
@@ -291,11 +292,13 @@ def test_with_two_jobs_level_zero_and_the_sh_are_made_beside_the_clusters(monkey
     texels_in_chunks(monkeypatch, environment.image.shape[1] * 16)
     monkeypatch.setattr(prefilter, "PARALLEL_TEXELS", 0)
     where = shared_zeros((2, 2), np.int64)  # pieces made [level 0, clusters] x [by this process, by others]
+    counting = multiprocessing.get_context("fork").Lock()  # the pool's workers add to the same cells
     for index, (modules, name) in enumerate((((prefilter, gpu_cube), "area_part"), ((convolution,), "_texel_weights"))):
         real = getattr(modules[0], name)
 
         def noted(*a, real=real, index=index, **k):
-            where[index, int(os.getpid() != parent)] += 1
+            with counting:
+                where[index, int(os.getpid() != parent)] += 1
             return real(*a, **k)
 
         for module in modules:  # (the workers' task calls prefilter's name, area_average gpu_cube's)
@@ -525,3 +528,30 @@ def test_a_levels_texels_are_prefilter_directions_at_its_spacing():
     pyramid = ClusterPyramid.build(env, prefilter.finest_face(env, alpha, quality))
     expected = prefilter.prefilter_directions(envmap.unit_cube_directions(16), alpha, pyramid, quality, 2 / 15)
     assert result.levels[2].tobytes() == expected.reshape(6, 16, 16, 3).astype(np.float32).tobytes()
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_each_levels_band_setups_are_made_once_and_each_level_reported_done(monkeypatch, jobs):
+    """prefilter_levels makes the setups of every convolved level once, in its plan (beside level
+    0's thread at --jobs 2), and convolve_many sums those without making its own; convolve_many
+    tells `done` each request's index once, as its sums are in."""
+    environment, _ = read_source(DATA / "StageEnvLatLong.exr")
+    made = []
+    real = convolution._band_setups
+
+    def counted(*args, **kwargs):
+        made.append(args[1])  # the request's alpha
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(convolution, "_band_setups", counted)
+    result = prefilter.prefilter_levels(environment, 8, 4, layout="gpu", jobs=jobs)
+    assert sorted(made) == sorted(float(r**2) for r in result.roughness[1:])  # levels 1-3, one each
+    pyramid = convolution.LazyPyramid(environment)
+    quality = convolution.ConvolutionQuality()
+    requests = []
+    for alpha in (0.3, 0.6, 0.9):
+        d = unit_vectors(40, seed=int(alpha * 10))
+        requests.append((d, alpha, 0.25, convolution.plan_bands(alpha, pyramid, quality, 0.25)))
+    done = []
+    values = convolution.convolve_many(requests, quality, jobs, done=done.append)
+    assert sorted(done) == [0, 1, 2] and [len(v) for v in values] == [40, 40, 40]
