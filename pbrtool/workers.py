@@ -19,6 +19,7 @@ from contextlib import contextmanager
 __all__ = ["usable_cores", "fork_pool", "sharing_pool", "shared", "shared_zeros", "share_work",
            "end_with_the_parent", "write_all", "keep_freed_memory"]
 
+
 def usable_cores() -> int:
     """The CPUs this process may run on (its affinity: taskset, a container's cpuset), which is
     what --jobs defaults to; os.cpu_count() where the affinity is unknown."""

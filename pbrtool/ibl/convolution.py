@@ -194,7 +194,12 @@ def _finest_clusters(environment: Environment, face: int, pool=None) -> tuple[ND
         parts = list(_chunk_sums(environment, face, pool))
         cells, moment, power = (np.concatenate(column) for column in zip(*parts, strict=True))
         return _merge(cells, moment, power) if len(parts) > 1 else (cells, moment, power)
-    sums = _dense_finest(environment, face, pool)
+    return _nonempty_cells(_dense_finest(environment, face, pool))
+
+
+def _nonempty_cells(sums: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """(cells, first moments [n, 3], (power, solid angle) [n, 4]) of the cells of dense sums
+    ([7, cells], _dense_finest's) that any texel falls in."""
     used = np.flatnonzero(sums[6] > 0)
     return used, sums[:3, used].T, sums[3:, used].T
 
@@ -234,8 +239,7 @@ def _dense_level(face: int, sums: NDArray, bucket_ratio: float) -> ClusterLevel:
     no sort: the order _level's stable sort gives (bucket, then cell)."""
     grid = max(1, int(round(face / bucket_ratio)))
     if face % grid:
-        used = np.flatnonzero(sums[6] > 0)
-        return _level(face, sums[:3, used].T, sums[3:, used].T, bucket_ratio)
+        return _level(face, *_nonempty_cells(sums)[1:], bucket_ratio)
     side = face // grid
     sums = sums.reshape(7, 6, grid, side, grid, side).transpose(0, 1, 2, 4, 3, 5).reshape(7, -1)  # by bucket
     norm = np.sqrt(sums[0] * sums[0] + sums[1] * sums[1] + sums[2] * sums[2])  # (as np.linalg.norm)
@@ -721,7 +725,7 @@ def convolve_many(requests: list[tuple[NDArray, float, float, list[Band]]], qual
                   jobs: int = 1, done: Callable[[int], None] | None = None,
                   prepared: list[list[_BandSetup]] | None = None) -> list[NDArray]:
     """convolve() for each (directions, alpha, spacing, planned bands), every band of every
-    request summed at once (in one pool of workers with jobs > 1: no core waits for a level's
+    request summed at once (shared by jobs processes with jobs > 1: no core waits for a level's
     last tile, and small levels are shared too); the same values as one call each.
     `done(i)` is called as request i's sums are all in (requests are summed in order).
     `prepared`: prepare_many(requests, quality), if made already."""

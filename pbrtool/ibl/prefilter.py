@@ -261,10 +261,10 @@ def prefilter_levels(environment: Environment, face: int, levels: int, *, layout
             their evaluation points sorted into tiles and their kernel tables."""
             for k in convolved:
                 w = max(face >> k, 1)
+                alpha, spacing = float(roughness[k] ** 2), level_spacing(layout, w)
                 shape, d = _level_directions(layout, w, mirror)
-                bands = plan_bands(float(roughness[k] ** 2), pyramid, quality.convolution, level_spacing(layout, w))
                 shapes.append(shape)
-                requests.append((d, float(roughness[k] ** 2), level_spacing(layout, w), bands))
+                requests.append((d, alpha, spacing, plan_bands(alpha, pyramid, quality.convolution, spacing)))
             prepared.extend(prepare_many(requests, quality.convolution))
 
         if jobs > 1:
