@@ -16,6 +16,33 @@ def _read_shared(index: int) -> int:
     return workers.shared()[index] * 10
 
 
+def _worker_handlers(_: int = 0) -> tuple[bool, bool]:
+    """(SIGINT ignored, SIGTERM at its default) in the process that runs this."""
+    return signal.getsignal(signal.SIGINT) == signal.SIG_IGN, signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+
+
+def test_workers_leave_ctrl_c_to_the_parent_and_end_at_sigterm():
+    """A pool's workers and share_work's ignore SIGINT (Ctrl-C reaches the whole process group:
+    the parent alone handles it and stops them) and end at SIGTERM with no clean-up; this
+    process's own handlers are left as they were."""
+    assert signal.getsignal(signal.SIGINT) != signal.SIG_IGN  # so that inheriting them would show
+    with workers.fork_pool(1) as pool:
+        assert pool.apply(_worker_handlers) == (True, True)
+    parent = os.getpid()
+    seen = workers.shared_zeros((16, 2), np.int64)
+
+    def note(index: int) -> None:
+        if os.getpid() != parent:
+            seen[index] = [1 + int(flag) for flag in _worker_handlers()]
+        else:
+            time.sleep(0.05)  # leave tasks to the worker
+
+    workers.share_work(16, note, 2)
+    by_worker = seen[seen[:, 0] > 0]
+    assert len(by_worker) > 0 and (by_worker == 2).all()
+    assert signal.getsignal(signal.SIGINT) != signal.SIG_IGN
+
+
 def test_a_sharing_pools_workers_read_its_data_and_the_parent_forgets_it():
     data = [3, 1, 4, 1, 5]
     with workers.sharing_pool(2, data) as pool:
