@@ -24,23 +24,29 @@ def _worker_handlers(_: int = 0) -> tuple[bool, bool]:
 def test_workers_leave_ctrl_c_to_the_parent_and_end_at_sigterm():
     """A pool's workers and share_work's ignore SIGINT (Ctrl-C reaches the whole process group:
     the parent alone handles it and stops them) and end at SIGTERM with no clean-up; this
-    process's own handlers are left as they were."""
-    assert signal.getsignal(signal.SIGINT) != signal.SIG_IGN  # so that inheriting them would show
-    with workers.fork_pool(1) as pool:
-        assert pool.apply(_worker_handlers) == (True, True)
-    parent = os.getpid()
-    seen = workers.shared_zeros((16, 2), np.int64)
+    process's own handlers are left as they were. (This process takes Ctrl-C and ignores SIGTERM
+    meanwhile, so that workers that inherited its handlers would show: a shell's background job
+    starts with SIGINT ignored.)"""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler), signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    try:
+        with workers.fork_pool(1) as pool:
+            assert pool.apply(_worker_handlers) == (True, True)
+        parent = os.getpid()
+        seen = workers.shared_zeros((16, 2), np.int64)
 
-    def note(index: int) -> None:
-        if os.getpid() != parent:
-            seen[index] = [1 + int(flag) for flag in _worker_handlers()]
-        else:
-            time.sleep(0.05)  # leave tasks to the worker
+        def note(index: int) -> None:
+            if os.getpid() != parent:
+                seen[index] = [1 + int(flag) for flag in _worker_handlers()]
+            else:
+                time.sleep(0.05)  # leave tasks to the worker
 
-    workers.share_work(16, note, 2)
-    by_worker = seen[seen[:, 0] > 0]
-    assert len(by_worker) > 0 and (by_worker == 2).all()
-    assert signal.getsignal(signal.SIGINT) != signal.SIG_IGN
+        workers.share_work(16, note, 2)
+        by_worker = seen[seen[:, 0] > 0]
+        assert len(by_worker) > 0 and (by_worker == 2).all()
+        assert _worker_handlers() == (False, False)
+    finally:
+        signal.signal(signal.SIGINT, before[0])
+        signal.signal(signal.SIGTERM, before[1])
 
 
 def test_a_sharing_pools_workers_read_its_data_and_the_parent_forgets_it():
