@@ -109,8 +109,24 @@ def jobs(folder: Path, maps: dict[int, Path]) -> list[dict]:
          "pbrtool": p + sphere, "speedup": 1.7},
         {"key": "help", "name": "pbrtool --help", "pbrtool": p + ["--help"], "peer": None, "target": 0.15},
         {"key": "lint", "name": "pbrtool lint one.json", "pbrtool": p + ["lint", str(ROOT / "materials" / "gold.json")],
-         "peer": None, "target": 0.2},
+         "peer": None, "target": 0.2, "floor": [sys.executable, "-c", FLOOR]},
     ]
+
+
+# The floor under `pbrtool lint one.json`: what any click command that validates with a pydantic
+# model pays before its own work, as pbrtool's command line sets it up (no pydantic plugins, no
+# garbage collection while importing): Python, click, pydantic, one model, one validation.
+FLOOR = """
+import gc, os
+os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+gc.disable()
+import json, pathlib
+import click
+from pydantic import BaseModel
+class One(BaseModel):
+    x: float = 0.0
+One.model_validate(json.loads('{"x": 1.0}'))
+"""
 
 
 # The machine's own limit on 2-core speed-ups: the prefilter's inner loop (clip, truncation and
@@ -178,10 +194,12 @@ def _row(job: dict, folder: Path, repeat: int) -> str:
         speedup = one / two
         return (f"| {job['name']} | - | {one:.2f} s / {two:.2f} s ({one_cpu:.2f} / {two_cpu:.2f} s CPU{steal}) | "
                 f"{speedup:.2f}x | >= {job['speedup']}x: {'met' if speedup >= job['speedup'] else 'not met'} |")
-    runs = {"pbrtool": [], "peer": []}
+    runs = {"pbrtool": [], "peer": [], "floor": []}
     for _ in range(repeat):  # alternating, so that both see the same machine
         if job["peer"] is not None and CMGEN is not None:
             runs["peer"].append(timed(job["peer"], folder))
+        if "floor" in job:
+            runs["floor"].append(timed(job["floor"], folder))
         runs["pbrtool"].append(timed(job["pbrtool"], folder))
     ours, ours_cpu, ours_peak = _best(runs["pbrtool"])
     if runs["peer"]:
@@ -193,7 +211,12 @@ def _row(job: dict, folder: Path, repeat: int) -> str:
                 f"<= {job['goal']}x: {verdict} |")
     if job["peer"] is not None:
         return f"| {job['name']} | cmgen absent: skipped | {ours:.2f} s | - | - |"
-    return (f"| {job['name']} | - | {ours:.2f} s | - | <= {job['target']} s: "
+    floor = ""
+    if runs["floor"]:  # what the same command would take with nothing of pbrtool's
+        under = min(r[0] for r in runs["floor"])
+        floor = (f" (the floor, Python + click + pydantic + one model: {under:.2f} s; "
+                 f"pbrtool's own: {ours - under:.2f} s)")
+    return (f"| {job['name']} | - | {ours:.2f} s{floor} | - | <= {job['target']} s: "
             f"{'met' if ours <= job['target'] else 'not met'} |")
 
 
