@@ -41,7 +41,9 @@ MODULES = ["pbrtool/shading", "pbrtool/ibl", "pbrtool/render", "pbrtool/material
            "pbrtool/lint/texels.py", "pbrtool/lint/texel_rules.py", "pbrtool/material/gltf_mapping.py",
            "pbrtool/material/color.py",
            # issue 17's shared work: the processes that share every parallel loop
-           "pbrtool/workers.py"]
+           "pbrtool/workers.py",
+           # issue 13's engine files: the KTX 1 and KTX 2 containers
+           "pbrtool/io/ktx.py"]
 KILLED = {1, 3}  # a test failed (mutmut's exit codes)
 TIMEOUT = {24, -24, 152, 255, 36}  # past 3x the tests' usual CPU time plus 10 s: a hang, counted as killed
 SURVIVED = {0}
@@ -160,7 +162,8 @@ MODULE_TESTS = {"pbrtool/shading": ["tests/shading", "tests/render/test_physics.
                 "pbrtool/lint/texels.py": ["tests/lint"], "pbrtool/lint/texel_rules.py": ["tests/lint"],
                 "pbrtool/material/gltf_mapping.py": ["tests/lint", "tests/material"],
                 "pbrtool/material/color.py": ["tests/material", "tests/lint"],
-                "pbrtool/workers.py": ["tests/test_workers.py", "tests/ibl/test_prefilter.py", "tests/render"]}
+                "pbrtool/workers.py": ["tests/test_workers.py", "tests/ibl/test_prefilter.py", "tests/render"],
+                "pbrtool/io/ktx.py": ["tests/io"]}
 
 
 SCRATCH = ROOT / "build" / "mutation-recheck"  # rechecks run here, so a run in progress is left alone

@@ -204,6 +204,12 @@ def _read(path: Path) -> bytes:
         raise InputError(f"{path}: cannot read it: {error.strerror or error}") from None
 
 
+def _face_size(fmt: _Ktx1Format, size: int) -> int:
+    """The bytes of one S x S face: rows padded to 4 bytes (KTX 1.1 section 2.19)."""
+    row = size * fmt.texel_bytes
+    return (row + (-row) % 4) * size
+
+
 def _decode_face(data: bytes, size: int, fmt: _Ktx1Format) -> np.ndarray:
     row = size * fmt.texel_bytes
     stride = row + (-row) % 4
@@ -225,6 +231,17 @@ def _parse_key_values(data: bytes) -> dict[str, bytes]:
     return out
 
 
+def _check_cube(path: Path, width: int, height: int, depth: int, layers: int, levels: int, names: str) -> int:
+    """The number of mip levels of a single, square cube map (0 in the file means 1), else InputError."""
+    if width < 1 or height != width or depth or layers:
+        raise InputError(f"{path}: not a single cube map of square faces ({names} {width}, {height}, {depth}, "
+                         f"{layers}); pbrtool reads one cube map, not arrays or 3D textures")
+    count = max(levels, 1)
+    if count > width.bit_length():
+        raise InputError(f"{path}: {count} mip levels, more than the {width.bit_length()} a {width}-texel face has")
+    return count
+
+
 def read_ktx1(path: Path) -> KtxCube:
     """A KTX 1.1 cube map written in one of KTX1_FORMATS (the internal format decides; cmgen's
     files, which give the sized format as glType too, read as well)."""
@@ -235,27 +252,35 @@ def read_ktx1(path: Path) -> KtxCube:
     names = ("endianness", "glType", "glTypeSize", "glFormat", "glInternalFormat", "glBaseInternalFormat",
              "pixelWidth", "pixelHeight", "pixelDepth", "numberOfArrayElements", "numberOfFaces",
              "numberOfMipmapLevels", "bytesOfKeyValueData")
-    header = dict(zip(names, fields))
+    header = dict(zip(names, fields, strict=True))
     if header["endianness"] != 0x04030201:
         raise InputError(f"{path}: a big-endian KTX file; pbrtool reads little-endian ones")
     fmt = next((f for f in KTX1_FORMATS.values() if f.internal == header["glInternalFormat"]), None)
     if fmt is None or header["numberOfFaces"] != 6:
         raise InputError(f"{path}: not a cube map in a format pbrtool reads "
                          f"(glInternalFormat 0x{header['glInternalFormat']:04x}, {header['numberOfFaces']} faces)")
+    count = _check_cube(path, header["pixelWidth"], header["pixelHeight"], header["pixelDepth"],
+                        header["numberOfArrayElements"], header["numberOfMipmapLevels"],
+                        "pixelWidth, pixelHeight, pixelDepth, numberOfArrayElements")
     offset = 64 + header["bytesOfKeyValueData"]
+    if offset > len(data):
+        raise InputError(f"{path}: truncated KTX file (its key/value data ends past the file)")
     cube = KtxCube(header, _parse_key_values(data[64:offset]))
-    try:
-        for k in range(max(header["numberOfMipmapLevels"], 1)):
-            (image_size,) = struct.unpack_from("<I", data, offset)
-            offset += 4
-            size = max(header["pixelWidth"] >> k, 1)
-            faces = []
-            for _ in range(6):
-                faces.append(_decode_face(data[offset : offset + image_size], size, fmt))
-                offset += image_size + (-image_size) % 4
-            cube.levels.append(np.stack(faces))
-    except (struct.error, ValueError):
-        raise InputError(f"{path}: truncated KTX file") from None
+    for k in range(count):
+        size = max(header["pixelWidth"] >> k, 1)
+        face = _face_size(fmt, size)
+        if offset + 4 + 6 * face > len(data):
+            raise InputError(f"{path}: truncated KTX file (level {k} of {count} ends past the file)")
+        (image_size,) = struct.unpack_from("<I", data, offset)
+        if image_size != face:
+            raise InputError(f"{path}: level {k}'s imageSize is {image_size} bytes, not the {face} of one "
+                             f"{size}x{size} face (KTX 1.1 section 2.17)")
+        offset += 4
+        faces = []
+        for _ in range(6):  # each face a multiple of 4 bytes already: no cubePadding
+            faces.append(_decode_face(data[offset : offset + face], size, fmt))
+            offset += face
+        cube.levels.append(np.stack(faces))
     return cube
 
 
@@ -313,18 +338,29 @@ def read_ktx2(path: Path) -> KtxCube:
         raise InputError(f"{path}: not a KTX 2 file")
     names = ("vkFormat", "typeSize", "pixelWidth", "pixelHeight", "pixelDepth", "layerCount", "faceCount",
              "levelCount", "supercompressionScheme")
-    header = dict(zip(names, struct.unpack_from("<9I", data, 12)))
+    header = dict(zip(names, struct.unpack_from("<9I", data, 12), strict=True))
     header.update(zip(("dfdByteOffset", "dfdByteLength", "kvdByteOffset", "kvdByteLength", "sgdByteOffset",
-                       "sgdByteLength"), struct.unpack_from("<4I2Q", data, 48)))
+                       "sgdByteLength"), struct.unpack_from("<4I2Q", data, 48), strict=True))
     formats = {v[0]: v[1] for v in KTX2_FORMATS.values()}
     if header["vkFormat"] not in formats or header["faceCount"] != 6 or header["supercompressionScheme"]:
-        raise InputError(f"{path}: not an uncompressed RGBA16F/RGBA32F cube map (vkFormat {header['vkFormat']})")
-    dtype = "<f2" if formats[header["vkFormat"]] == 2 else "<f4"
-    kvd = data[header["kvdByteOffset"] : header["kvdByteOffset"] + header["kvdByteLength"]]
-    cube = KtxCube(header, _parse_key_values(kvd))
-    for k in range(max(header["levelCount"], 1)):
+        raise InputError(f"{path}: not an uncompressed RGBA16F/RGBA32F cube map (vkFormat {header['vkFormat']}, "
+                         f"{header['faceCount']} faces, supercompressionScheme {header['supercompressionScheme']})")
+    count = _check_cube(path, header["pixelWidth"], header["pixelHeight"], header["pixelDepth"],
+                        header["layerCount"], header["levelCount"], "pixelWidth, pixelHeight, pixelDepth, layerCount")
+    type_size = formats[header["vkFormat"]]
+    kvd_end = header["kvdByteOffset"] + header["kvdByteLength"]
+    if 80 + 24 * count > len(data) or kvd_end > len(data):
+        raise InputError(f"{path}: truncated KTX 2 file (its level index or key/value data ends past the file)")
+    cube = KtxCube(header, _parse_key_values(data[header["kvdByteOffset"] : kvd_end]))
+    for k in range(count):
         offset, length, _ = struct.unpack_from("<3Q", data, 80 + 24 * k)
         size = max(header["pixelWidth"] >> k, 1)
-        pixels = np.frombuffer(data[offset : offset + length], dtype)
+        expected = 6 * size * size * 4 * type_size
+        if length != expected:
+            raise InputError(f"{path}: level {k} holds {length} bytes, not the {expected} of six {size}x{size} "
+                             f"RGBA faces (KTX 2.0 section 3.11)")
+        if offset + length > len(data):
+            raise InputError(f"{path}: truncated KTX 2 file (level {k} of {count} ends past the file)")
+        pixels = np.frombuffer(data, "<f2" if type_size == 2 else "<f4", 6 * size * size * 4, offset)
         cube.levels.append(pixels.reshape(6, size, size, 4).astype(np.float32))
     return cube

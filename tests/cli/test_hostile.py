@@ -401,3 +401,21 @@ def test_an_output_outside_the_scenes_folder_needs_allow_outside(tmp_path):
     assert not (tmp_path / "renders").exists()
     assert pbrtool("bake", "-q", "--allow-outside", "shots/s.json", cwd=tmp_path).returncode == 0
     assert (tmp_path / "renders" / "manifest.json").exists()
+
+
+@pytest.mark.parametrize("kind", ["ktx2", "ibl-folder"])
+def test_a_cut_engine_file_given_to_preview_is_one_line(tmp_path, kind):
+    """`preview --ibl` of a KTX 2 file or a Filament IBL folder whose KTX file was cut short: exit
+    1, one line that names the file and says it is truncated, no traceback."""
+    pbrtool("env", "sky", "--width", "32", "-o", "env.exr", cwd=tmp_path)
+    fmt = ["--format", "ktx2", "-o", "cube.ktx2"] if kind == "ktx2" else ["--format", "ktx", "-o", "sky"]
+    assert pbrtool("prefilter", "env.exr", "--size", "8", "-q", *fmt, cwd=tmp_path).returncode == 0
+    damaged = tmp_path / "cube.ktx2" if kind == "ktx2" else tmp_path / "sky" / "sky_ibl.ktx"
+    damaged.write_bytes(damaged.read_bytes()[:-10])
+    given = "cube.ktx2" if kind == "ktx2" else "sky"
+    result = pbrtool("preview", str(MATERIALS / "gold.json"), "--ibl", given, "--size", "16", "--no-png", "-q",
+                     "-o", "p.exr", cwd=tmp_path)
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("Error:") and "truncated" in lines[0]
+    assert damaged.name in lines[0] and not (tmp_path / "p.exr").exists()

@@ -151,3 +151,75 @@ def texel_center_directions(size: int) -> np.ndarray:
     c = 2.0 * (np.arange(size) + 0.5) / size - 1.0
     s, t = np.meshgrid(c, c)
     return np.stack([gl_direction(f, s, t) for f in range(6)])
+
+
+# Writing, for the tests of pbrtool's readers: files put together field by field from the same
+# specifications, so that what pbrtool reads was not made by pbrtool.
+
+def key_value_data(pairs: list[tuple[str, bytes]]) -> bytes:
+    """Key/value data (KTX 1.1 section 2.15, KTX 2.0 section 3.13): for each pair, its byte size
+    (uint32), the UTF-8 key, a NUL, the value, then NULs to the next multiple of 4."""
+    out = b""
+    for key, value in pairs:
+        pair = key.encode() + b"\0" + value
+        out += struct.pack("<I", len(pair)) + pair + bytes(3 - (len(pair) + 3) % 4)
+    return out
+
+
+def padded_rows(face: np.ndarray) -> bytes:
+    """One face's texel bytes [S, S, bytes a texel] (uint8), each row padded to a multiple of 4
+    bytes (GL_UNPACK_ALIGNMENT 4, KTX 1.1 section 2.19)."""
+    rows = face.reshape(face.shape[0], -1)
+    padding = np.zeros((rows.shape[0], 3 - (rows.shape[1] + 3) % 4), np.uint8)
+    return np.concatenate([rows, padding], axis=1).tobytes()
+
+
+def ktx1_file(words: dict, pairs: list[tuple[str, bytes]], levels: list[list[bytes]]) -> bytes:
+    """A KTX 1.1 file: the header words by name (bytesOfKeyValueData is counted here), the
+    key/value data, then each level's imageSize (one face's bytes, section 2.17) and its six
+    faces (rows already padded: cubePadding adds nothing)."""
+    kvd = key_value_data(pairs)
+    header = [len(kvd) if name == "bytesOfKeyValueData" else words[name] for name in KTX1_FIELDS]
+    data = KTX1_MAGIC + struct.pack("<13I", *header) + kvd
+    for faces in levels:
+        data += struct.pack("<I", len(faces[0])) + b"".join(faces)
+    return data
+
+
+def ktx2_file(words: dict, pairs: list[tuple[str, bytes]], levels: list[bytes], dfd: bytes) -> bytes:
+    """A KTX 2.0 file: the header (section 3.1-3.9, words by name), the index (3.10), the level
+    index (3.11), the data format descriptor and the key/value data, then the levels from the
+    smallest to the largest, each at a multiple of lcm(texel block size, 4) (3.15-3.16; the
+    block of RGBA16F is 8 bytes, of RGBA32F 16)."""
+    kvd = key_value_data(pairs)
+    block = 4 * words["typeSize"]
+    alignment = block * 4 // np.gcd(block, 4)
+    dfd_offset = 80 + 24 * len(levels)
+    kvd_offset = dfd_offset + len(dfd)
+    body, position, offsets = b"", kvd_offset + len(kvd), [0] * len(levels)
+    for k in reversed(range(len(levels))):
+        gap = -position % alignment
+        body += bytes(gap)
+        offsets[k] = position + gap
+        body += levels[k]
+        position += gap + len(levels[k])
+    names = ("vkFormat", "typeSize", "pixelWidth", "pixelHeight", "pixelDepth", "layerCount", "faceCount",
+             "levelCount", "supercompressionScheme")
+    header = struct.pack("<9I", *(words[name] for name in names))
+    index = struct.pack("<4I2Q", dfd_offset, len(dfd), kvd_offset if kvd else 0, len(kvd), 0, 0)
+    level_index = b"".join(struct.pack("<3Q", offsets[k], len(levels[k]), len(levels[k])) for k in range(len(levels)))
+    return KTX2_MAGIC + header + index + level_index + dfd + kvd + body
+
+
+def basic_dfd(bits: int) -> bytes:
+    """The data format descriptor of a linear BT.709 RGBA float format with `bits`-bit samples
+    (Khronos Data Format 1.3, section 5): dfdTotalSize, then one basic block: vendorId 0 and
+    descriptorType 0, versionNumber 2 (1.3) and its size, colorModel RGBSDA (1), primaries BT709
+    (1), transfer LINEAR (1), flags 0; a 1x1x1x1 texel block of 4 * bits / 8 bytes in plane 0;
+    then R, G, B and alpha (channel 15) samples with the FLOAT (0x80) and SIGNED (0x40)
+    qualifiers, at bit offsets 0, bits, 2 bits, 3 bits, bounds -1.0 and 1.0 (float32 bits)."""
+    samples = [((k * bits) | ((bits - 1) << 16) | ((channel | 0x80 | 0x40) << 24), 0, 0xBF800000, 0x3F800000)
+               for k, channel in enumerate((0, 1, 2, 15))]
+    block = [0, 2 | ((24 + 16 * len(samples)) << 16), 1 | (1 << 8) | (1 << 16), 0, 4 * bits // 8, 0]
+    words = block + [w for sample in samples for w in sample]
+    return struct.pack(f"<{1 + len(words)}I", 4 + 4 * len(words), *words)
