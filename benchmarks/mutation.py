@@ -42,8 +42,8 @@ MODULES = ["pbrtool/shading", "pbrtool/ibl", "pbrtool/render", "pbrtool/material
            "pbrtool/material/color.py",
            # issue 17's shared work: the processes that share every parallel loop
            "pbrtool/workers.py",
-           # issue 13's engine files: the KTX 1 and KTX 2 containers
-           "pbrtool/io/ktx.py"]
+           # issue 13's engine files: the KTX 1 and KTX 2 containers, Filament's IBL folder
+           "pbrtool/io/ktx.py", "pbrtool/io/filament_ibl.py"]
 KILLED = {1, 3}  # a test failed (mutmut's exit codes)
 TIMEOUT = {24, -24, 152, 255, 36}  # past 3x the tests' usual CPU time plus 10 s: a hang, counted as killed
 SURVIVED = {0}
@@ -163,7 +163,7 @@ MODULE_TESTS = {"pbrtool/shading": ["tests/shading", "tests/render/test_physics.
                 "pbrtool/material/gltf_mapping.py": ["tests/lint", "tests/material"],
                 "pbrtool/material/color.py": ["tests/material", "tests/lint"],
                 "pbrtool/workers.py": ["tests/test_workers.py", "tests/ibl/test_prefilter.py", "tests/render"],
-                "pbrtool/io/ktx.py": ["tests/io"]}
+                "pbrtool/io/ktx.py": ["tests/io"], "pbrtool/io/filament_ibl.py": ["tests/io"]}
 
 
 SCRATCH = ROOT / "build" / "mutation-recheck"  # rechecks run here, so a run in progress is left alone

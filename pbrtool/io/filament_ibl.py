@@ -81,7 +81,10 @@ def _parse_sh(value: bytes, where: Path) -> np.ndarray:
         raise InputError(f"{where}: its \"sh\" key is not 27 numbers") from None
     if len(numbers) != 27:
         raise InputError(f"{where}: its \"sh\" key holds {len(numbers)} numbers, not 27")
-    return np.asarray(numbers, np.float64).reshape(9, 3)
+    sh = np.asarray(numbers, np.float64).reshape(9, 3)
+    if not np.isfinite(sh).all():
+        raise InputError(f"{where}: its \"sh\" key is not 27 finite numbers")
+    return sh
 
 
 def read_filament_ibl(path: Path) -> FilamentIbl:
