@@ -129,3 +129,11 @@ def test_an_sh_key_that_is_not_27_finite_numbers_is_an_input_error(tmp_path, val
     path, _ = folder(tmp_path, [("sh", value)])
     with pytest.raises(InputError, match=f"sky_ibl.ktx: its \"sh\" key {says}"):
         read_filament_ibl(path)
+
+
+def test_writing_again_into_the_same_folder_replaces_its_files(tmp_path):
+    """A second bake into an existing folder (as cmgen -x does): the new chain, the new SH."""
+    write_filament_ibl(tmp_path / "sky", levels(4), SH, mirror=True)
+    written = write_filament_ibl(tmp_path / "sky", levels(2), -SH, mirror=False)
+    ibl = ref.read_ktx1(written[0])
+    assert len(ibl.levels) == 2 and ibl.key_values["sh"] == sh_key(-SH) and ibl.key_values["pbrtool:mirror"] == b"0\0"
