@@ -42,8 +42,9 @@ MODULES = ["pbrtool/shading", "pbrtool/ibl", "pbrtool/render", "pbrtool/material
            "pbrtool/material/color.py",
            # issue 17's shared work: the processes that share every parallel loop
            "pbrtool/workers.py",
-           # issue 13's engine files: the KTX 1 and KTX 2 containers, Filament's IBL folder
-           "pbrtool/io/ktx.py", "pbrtool/io/filament_ibl.py"]
+           # issue 13's engine files: the KTX 1 and KTX 2 containers, Filament's IBL folder; the
+           # SH and DFG table files
+           "pbrtool/io/ktx.py", "pbrtool/io/filament_ibl.py", "pbrtool/io/sh_json.py", "pbrtool/io/dfg_files.py"]
 KILLED = {1, 3}  # a test failed (mutmut's exit codes)
 TIMEOUT = {24, -24, 152, 255, 36}  # past 3x the tests' usual CPU time plus 10 s: a hang, counted as killed
 SURVIVED = {0}
@@ -163,7 +164,9 @@ MODULE_TESTS = {"pbrtool/shading": ["tests/shading", "tests/render/test_physics.
                 "pbrtool/material/gltf_mapping.py": ["tests/lint", "tests/material"],
                 "pbrtool/material/color.py": ["tests/material", "tests/lint"],
                 "pbrtool/workers.py": ["tests/test_workers.py", "tests/ibl/test_prefilter.py", "tests/render"],
-                "pbrtool/io/ktx.py": ["tests/io"], "pbrtool/io/filament_ibl.py": ["tests/io"]}
+                "pbrtool/io/ktx.py": ["tests/io"], "pbrtool/io/filament_ibl.py": ["tests/io"],
+                "pbrtool/io/sh_json.py": ["tests/io", "tests/scene"],
+                "pbrtool/io/dfg_files.py": ["tests/io", "tests/cli/test_bake_dfg.py", "tests/scene"]}
 
 
 SCRATCH = ROOT / "build" / "mutation-recheck"  # rechecks run here, so a run in progress is left alone

@@ -11,8 +11,7 @@ from pbrtool.errors import InputError
 from pbrtool.io.files import write_text_atomic
 from pbrtool.io.images import read_image, write_exr, write_png
 
-__all__ = ["write_dfg_exr", "read_dfg_exr", "write_dfg_header", "write_dfg_glsl", "write_dfg_png", "write_dfg_cmgen",
-           "read_dfg_cmgen"]
+__all__ = ["write_dfg_exr", "read_dfg_exr", "write_dfg_header", "write_dfg_glsl", "write_dfg_png", "write_dfg_cmgen"]
 
 
 def write_dfg_exr(path: Path, image: np.ndarray, attributes: Mapping[str, object], *, half: bool = False) -> None:
@@ -88,13 +87,3 @@ def write_dfg_cmgen(path: Path, image: np.ndarray, command: str) -> None:
              f"{'x, y, cloth' if count == 3 else 'x, y'}; pbrtool: texel centers)", ""]
     lines += ["    " + "".join(f"0x{b:04x}, " for b in bits[i : i + per_line]) for i in range(0, bits.size, per_line)]
     write_text_atomic(path, "\n".join(lines) + "\n")
-
-
-def read_dfg_cmgen(path: Path, channels: int = 2) -> np.ndarray:
-    """A cmgen-style .inc table (ours or cmgen's) as float32 [N, N, channels], rows in GL order."""
-    text = Path(path).read_text(encoding="ascii")
-    values = [int(token, 16) for token in text.replace(",", " ").split() if token.startswith("0x")]
-    size = int(round((len(values) / channels) ** 0.5))
-    if size * size * channels != len(values):
-        raise InputError(f"{path}: {len(values)} values do not make a square table of {channels} channels")
-    return np.asarray(values, np.uint16).view(np.float16).astype(np.float32).reshape(size, size, channels)

@@ -51,4 +51,6 @@ def read_sh_json(path: Path) -> np.ndarray:
         raise InputError(f"{path}: not an SH file written by pbrtool ({problem})") from None
     if values.shape != (9, 3):
         raise InputError(f"{path}: holds {values.shape} coefficients, not 9 x RGB")
+    if not np.isfinite(values).all():
+        raise InputError(f"{path}: holds coefficients that are not finite numbers (NaN or infinity)")
     return values
