@@ -44,7 +44,9 @@ MODULES = ["pbrtool/shading", "pbrtool/ibl", "pbrtool/render", "pbrtool/material
            "pbrtool/workers.py",
            # issue 13's engine files: the KTX 1 and KTX 2 containers, Filament's IBL folder; the
            # SH and DFG table files
-           "pbrtool/io/ktx.py", "pbrtool/io/filament_ibl.py", "pbrtool/io/sh_json.py", "pbrtool/io/dfg_files.py"]
+           "pbrtool/io/ktx.py", "pbrtool/io/filament_ibl.py", "pbrtool/io/sh_json.py", "pbrtool/io/dfg_files.py",
+           # issue 11's readers of the maps users bring
+           "pbrtool/io/environments.py"]
 KILLED = {1, 3}  # a test failed (mutmut's exit codes)
 TIMEOUT = {24, -24, 152, 255, 36}  # past 3x the tests' usual CPU time plus 10 s: a hang, counted as killed
 SURVIVED = {0}
@@ -166,7 +168,8 @@ MODULE_TESTS = {"pbrtool/shading": ["tests/shading", "tests/render/test_physics.
                 "pbrtool/workers.py": ["tests/test_workers.py", "tests/ibl/test_prefilter.py", "tests/render"],
                 "pbrtool/io/ktx.py": ["tests/io"], "pbrtool/io/filament_ibl.py": ["tests/io"],
                 "pbrtool/io/sh_json.py": ["tests/io", "tests/scene"],
-                "pbrtool/io/dfg_files.py": ["tests/io", "tests/cli/test_bake_dfg.py", "tests/scene"]}
+                "pbrtool/io/dfg_files.py": ["tests/io", "tests/cli/test_bake_dfg.py", "tests/scene"],
+                "pbrtool/io/environments.py": ["tests/io", "tests/ibl", "tests/cli/test_prefilter.py"]}
 
 
 SCRATCH = ROOT / "build" / "mutation-recheck"  # rechecks run here, so a run in progress is left alone

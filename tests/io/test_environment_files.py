@@ -1,0 +1,154 @@
+"""The environment reader's checks at their edges, on files written here by OpenImageIO directly:
+grey and two-channel maps, the memory limit to the byte, the textureformat tag against the
+shape, the smallest maps, compression noise exactly at its threshold, the notes a reader prints,
+and the half-float limit of written chains."""
+
+from __future__ import annotations
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+from pbrtool.io.environments import EnvironmentFileError, read_environment, read_environment_levels
+from pbrtool.io.environments import write_environment_levels as write_levels
+from pbrtool.io.images import ImageWriteError
+
+
+def image_file(path, pixels: np.ndarray, textureformat: str | None = None, pixel_type=oiio.FLOAT):
+    pixels = np.ascontiguousarray(pixels)
+    spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], pixel_type)
+    if textureformat is not None:
+        spec.attribute("textureformat", textureformat)
+    out = oiio.ImageOutput.create(str(path))
+    assert out.open(str(path), spec) and out.write_image(pixels) and out.close()
+    return path
+
+
+def map_of(width: int, height: int, channels: int = 3, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(0.05, 4.0, (height, width, channels)).astype(np.float32)
+
+
+def test_a_grey_map_reads_as_three_equal_channels(tmp_path):
+    grey = map_of(8, 4, channels=1)
+    env = read_environment(image_file(tmp_path / "grey.exr", grey))
+    assert env.image.shape == (4, 8, 3) and env.image.dtype == np.float32
+    assert all(np.array_equal(env.image[..., c], grey[..., 0]) for c in range(3))
+
+
+def test_a_two_channel_file_is_refused_by_name(tmp_path):
+    path = image_file(tmp_path / "two.exr", map_of(8, 4, channels=2))
+    with pytest.raises(EnvironmentFileError, match="two.exr: 2 channels; an environment is RGB, RGBA or grey"):
+        read_environment(path)
+
+
+def test_the_memory_limit_holds_to_the_byte(tmp_path):
+    """A map needs width x height x 3 float32s: 16 x 8 x 12 = 1536 bytes."""
+    path = image_file(tmp_path / "m.exr", map_of(16, 8))
+    assert read_environment(path, memory_limit=1536).image.shape == (8, 16, 3)
+    with pytest.raises(EnvironmentFileError, match="m.exr: 16x8 needs 0.0 GiB as float RGB, more than the 0.0 GiB"):
+        read_environment(path, memory_limit=1535)
+    grey = image_file(tmp_path / "g.exr", map_of(16, 8, channels=1))  # grey is read as RGB too
+    with pytest.raises(EnvironmentFileError, match="needs"):
+        read_environment(grey, memory_limit=1535)
+
+
+@pytest.mark.parametrize(("width", "height", "tag", "says"), [
+    (16, 8, "CubeFace Environment", "c.exr: a cube map is W wide and 6 W high, not 16x8"),
+    (4, 24, "LatLong Environment", "c.exr: 4x24 is not a 2:1 lat-long map"),
+    (16, 8, "Plain Texture", "c.exr: textureformat 'Plain Texture' is not an environment map"),
+    (1, 6, None, "c.exr: 1x6 is too small for an environment map"),
+    (1, 6, "CubeFace Environment", "c.exr: 1x6 is too small"),
+])
+def test_the_tag_and_the_shape_must_agree_and_not_be_too_small(tmp_path, width, height, tag, says):
+    path = image_file(tmp_path / "c.exr", map_of(width, height), tag)
+    with pytest.raises(EnvironmentFileError, match=says):
+        read_environment(path)
+
+
+@pytest.mark.parametrize(("width", "height", "tag", "layout"), [
+    (4, 24, None, "cube"), (4, 24, "CubeFace Environment", "cube"), (16, 8, None, "latlong"),
+    (16, 8, "LatLong Environment", "latlong"), (2, 1, None, "latlong"), (2, 12, None, "cube")])
+def test_the_layout_comes_from_the_tag_or_the_shape_down_to_the_smallest_maps(tmp_path, width, height, tag, layout):
+    pixels = map_of(width, height)
+    env = read_environment(image_file(tmp_path / "e.exr", pixels, tag))
+    assert env.layout == layout and np.array_equal(env.image, pixels)
+
+
+def test_a_negative_exactly_at_a_sixteenth_of_the_mean_is_noise(tmp_path):
+    """Mean radiance 1 exactly (94 values of 1, one of 2, the negative counted as 0), one value
+    -1/16: clamped and counted; a little deeper, an error that gives the mean."""
+    pixels = np.ones((4, 8, 3), np.float32)
+    pixels[0, 0, 0] = 2.0
+    pixels[1, 2, 1] = -0.0625
+    env = read_environment(image_file(tmp_path / "n.exr", pixels))
+    assert env.clamped == 1 and env.most_negative == -0.0625 and env.mean == 1.0 and env.image.min() == 0.0
+    assert env.note("n.exr") == ("n.exr: clamped 1 negative pixels to 0 (most negative -0.0625, against a mean of "
+                                 "1: compression noise)")
+    pixels[1, 2, 1] = -0.0626
+    with pytest.raises(EnvironmentFileError, match=r"n.exr: 1 negative pixels down to -0.0626 \(first at x=2, y=1\), "
+                                                   r"deeper than 1/16 of the map's mean 1, so not compression noise"):
+        read_environment(image_file(tmp_path / "n.exr", pixels))
+
+
+def test_the_mean_counts_negatives_as_zero_and_leaves_out_nan(tmp_path):
+    pixels = np.full((4, 8, 3), 0.5, np.float32)
+    pixels[0, 0] = np.nan
+    pixels[0, 1, 2] = -0.01
+    env = read_environment(image_file(tmp_path / "s.exr", pixels), sanitize=True)
+    assert env.replaced == 2  # beside a NaN pixel, the shallow negative is replaced and counted too
+    expected = (0.5 * (31 * 3 - 1)) / (31 * 3)
+    assert env.mean == pytest.approx(expected, rel=1e-6)  # a float32 mean
+
+
+def test_an_ldr_picture_reads_as_float32_linear_with_both_notes(tmp_path):
+    """sRGB 8-bit codes decoded (IEC 61966-2-1: code 128 is 0.2158605), the map's notes joined by
+    a line break: the --ldr caveat and the clamped noise."""
+    codes = np.full((4, 8, 3), 128, np.uint8)
+    env = read_environment(image_file(tmp_path / "p.png", codes, pixel_type=oiio.UINT8), ldr=True)
+    assert env.image.dtype == np.float32 and env.ldr
+    assert np.allclose(env.image, 0.21586050, atol=1e-6)
+    env.clamped, env.most_negative, env.mean = 2, -0.001, 0.5
+    assert env.note("p.png") == ("p.png: decoded from 8-bit sRGB to linear with --ldr; its dynamic range is clipped "
+                                 "to [0, 1], so lights and the sun are far too dim\n"
+                                 "p.png: clamped 2 negative pixels to 0 (most negative -0.001, against a mean of "
+                                 "0.5: compression noise)")
+
+
+def test_a_file_no_reader_knows_says_what_openimageio_said(tmp_path):
+    (tmp_path / "x.exr").write_bytes(b"this is no image at all")
+    with pytest.raises(EnvironmentFileError) as error:
+        read_environment(tmp_path / "x.exr")
+    message = str(error.value)
+    assert message.startswith(f"{tmp_path / 'x.exr'}: not a readable image (") and "unknown format" not in message
+    assert message.split("(", 1)[1].split(")")[0].strip()  # OpenImageIO's own words, not empty
+
+
+def test_a_chain_peaking_exactly_at_the_half_maximum_is_written_in_half(tmp_path):
+    level = np.ones((8, 16, 3), np.float32)
+    level[0, 0] = 65504.0
+    chain = write_levels(tmp_path / "h.exr", [level], "latlong", half=True)
+    assert max(float(c.max()) for c in chain) == 65504.0
+    (first,) = read_environment_levels(tmp_path / "h.exr", {0}, 1)
+    assert first.dtype == np.float32 and first[0, 0, 0] == 65504.0
+
+
+def test_the_half_overflow_counts_texels_not_values(tmp_path):
+    """Two texels over 65504 in level 0 (one in all three channels), and the mip levels below
+    hold box-filtered copies: level 1 averages them into one texel of 16513.5 (under)."""
+    level = np.ones((4, 8, 3), np.float32)
+    level[0, 0] = 66000.0
+    level[3, 7, 1] = 70000.0
+    with pytest.raises(ImageWriteError, match=r"h.exr: 2 texels exceed the half-float maximum 65504 \(peak 7e\+04\)"):
+        write_levels(tmp_path / "h.exr", [level], "latlong", half=True)
+
+
+def test_an_output_level_with_nan_names_the_file(tmp_path):
+    level = np.ones((4, 8, 3), np.float32)
+    level[1, 1, 1] = np.nan
+    with pytest.raises(ImageWriteError, match="bad.exr"):
+        write_levels(tmp_path / "bad.exr", [level], "latlong")
+
+
+def test_a_map_of_nothing_but_nan_sanitizes_to_black_with_a_mean_of_zero(tmp_path):
+    env = read_environment(image_file(tmp_path / "z.exr", np.full((4, 8, 3), np.nan, np.float32)), sanitize=True)
+    assert env.replaced == 32 and env.mean == 0.0 and not env.image.any()
