@@ -152,3 +152,45 @@ def test_an_output_level_with_nan_names_the_file(tmp_path):
 def test_a_map_of_nothing_but_nan_sanitizes_to_black_with_a_mean_of_zero(tmp_path):
     env = read_environment(image_file(tmp_path / "z.exr", np.full((4, 8, 3), np.nan, np.float32)), sanitize=True)
     assert env.replaced == 32 and env.mean == 0.0 and not env.image.any()
+
+
+def test_written_chains_are_zip_compressed_rgb_with_no_timestamp(tmp_path):
+    """Channel names R, G, B on every level, zip compression, and an empty DateTime (a bake of
+    the same map gives the same bytes whenever it runs)."""
+    write_levels(tmp_path / "w.exr", [map_of(16, 8)], "latlong")
+    source = oiio.ImageInput.open(str(tmp_path / "w.exr"))
+    level = 0
+    while source.seek_subimage(0, level):
+        spec = source.spec()
+        assert tuple(spec.channelnames) == ("R", "G", "B")
+        assert spec.get_string_attribute("compression") == "zip"
+        assert spec.get_string_attribute("DateTime") == ""
+        assert spec.get_string_attribute("textureformat") == "LatLong Environment"
+        level += 1
+    source.close()
+    assert level == 5  # 16x8, 8x4, 4x2, 2x1, 1x1
+
+
+def test_the_half_overflow_leaves_out_texels_exactly_at_the_maximum(tmp_path):
+    level = np.ones((4, 8, 3), np.float32)
+    level[0, 0] = 66000.0
+    level[2, 2, 0] = 65504.0
+    with pytest.raises(ImageWriteError, match="h.exr: 1 texels exceed"):
+        write_levels(tmp_path / "h.exr", [level], "latlong", half=True)
+
+
+@pytest.mark.parametrize("half", [False, True])
+def test_the_room_asked_for_is_at_least_what_the_file_takes(tmp_path, monkeypatch, half):
+    """Random texels do not compress: the file is about as large as its raw pixels, and the room
+    checked for before writing (pbrtool.io.files.ensure_room) must cover it, in float and half."""
+    import pbrtool.io.environments as environments
+
+    asked = []
+    monkeypatch.setattr(environments, "ensure_room", lambda path, size: asked.append(size))
+    pixels = np.random.default_rng(9).uniform(0.0, 60000.0, (96, 192, 3)).astype(np.float32)
+    chain = write_levels(tmp_path / "r.exr", [pixels], "latlong", half=half, tile=32)
+    written = (tmp_path / "r.exr").stat().st_size
+    raw = sum(level.size for level in chain) * (2 if half else 4)
+    assert len(asked) == 1 and written > 0.8 * raw  # hardly compressible, as meant
+    assert asked[0] >= written
+    assert asked[0] <= 1.05 * raw + (256 << 10) + 16 * 64  # and not a multiple of it: pixels, tiles, header
