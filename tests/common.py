@@ -93,15 +93,18 @@ def latlong_directions(width: int, height: int) -> np.ndarray:
     return np.stack([np.sin(lon) * np.cos(lat), np.sin(lat), np.cos(lon) * np.cos(lat)], -1)
 
 
-def write_raw_exr(path: Path, image: np.ndarray, channels=None) -> Path:
+def write_raw_exr(path: Path, image: np.ndarray, channels=None, attributes: dict[str, str] | None = None) -> Path:
     """A float32 OpenEXR written with OpenImageIO directly, NaN and infinity included (pbrtool's own
-    writer refuses them): for inputs as a broken renderer or capture leaves them."""
+    writer refuses them): for inputs as a broken renderer or capture leaves them. `attributes`:
+    string header attributes (a textureformat tag, a pbrtool:table name)."""
     import OpenImageIO as oiio
 
     image = np.ascontiguousarray(image, np.float32)
     spec = oiio.ImageSpec(image.shape[1], image.shape[0], image.shape[2], oiio.FLOAT)
     if channels is not None:
         spec.channelnames = tuple(channels)
+    for name, value in (attributes or {}).items():
+        spec.attribute(name, value)
     output = oiio.ImageOutput.create(str(path))
     assert output.open(str(path), spec) and output.write_image(image), oiio.geterror()
     output.close()

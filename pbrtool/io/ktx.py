@@ -210,10 +210,10 @@ def _face_size(fmt: _Ktx1Format, size: int) -> int:
     return (row + (-row) % 4) * size
 
 
-def _decode_face(data: bytes, size: int, fmt: _Ktx1Format) -> np.ndarray:
-    row = size * fmt.texel_bytes
-    stride = row + (-row) % 4
-    rows = np.frombuffer(data, np.uint8)[: stride * size].reshape(size, stride)[:, :row]
+def _decode_face(data: bytes, offset: int, size: int, fmt: _Ktx1Format) -> np.ndarray:
+    """The face of `size` texels a side at `offset` (its rows padded as _face_size says)."""
+    stride = _face_size(fmt, size) // size
+    rows = np.frombuffer(data, np.uint8, stride * size, offset).reshape(size, stride)[:, : size * fmt.texel_bytes]
     if fmt.internal == GL_R11F_G11F_B10F:
         return decode_r11g11b10f(np.ascontiguousarray(rows).view("<u4").reshape(size, size))
     dtype = "<f2" if fmt.type_size == 2 else "<f4"
@@ -278,7 +278,7 @@ def read_ktx1(path: Path) -> KtxCube:
         offset += 4
         faces = []
         for _ in range(6):  # each face a multiple of 4 bytes already: no cubePadding
-            faces.append(_decode_face(data[offset : offset + face], size, fmt))
+            faces.append(_decode_face(data, offset, size, fmt))
             offset += face
         cube.levels.append(np.stack(faces))
     return cube

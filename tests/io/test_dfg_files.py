@@ -20,6 +20,7 @@ from pbrtool.io.dfg_files import (
     write_dfg_header,
     write_dfg_png,
 )
+from tests.common import write_raw_exr
 
 ATTRIBUTES = {"pbrtool:table": "dfg", "pbrtool:layout": "rows: roughness"}
 # a C floating constant with the f suffix: a fraction or an exponent (C11 section 6.4.4.2)
@@ -119,11 +120,7 @@ def test_the_picture_is_the_values_times_255_clipped(tmp_path, channels):
 
 
 def exr(path, image: np.ndarray, table_name: str | None = "dfg") -> None:
-    spec = oiio.ImageSpec(image.shape[1], image.shape[0], image.shape[2], oiio.FLOAT)
-    if table_name is not None:
-        spec.attribute("pbrtool:table", table_name)
-    out = oiio.ImageOutput.create(str(path))
-    assert out.open(str(path), spec) and out.write_image(image.astype(np.float32)) and out.close()
+    write_raw_exr(path, image, attributes=None if table_name is None else {"pbrtool:table": table_name})
 
 
 def test_a_table_reads_back_as_float64(tmp_path):

@@ -12,16 +12,13 @@ import pytest
 from pbrtool.io.environments import EnvironmentFileError, read_environment, read_environment_levels
 from pbrtool.io.environments import write_environment_levels as write_levels
 from pbrtool.io.images import ImageWriteError
+from tests.common import write_raw_exr
+from tests.gltf_files import png_bytes
 
 
-def image_file(path, pixels: np.ndarray, textureformat: str | None = None, pixel_type=oiio.FLOAT):
-    pixels = np.ascontiguousarray(pixels)
-    spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], pixel_type)
-    if textureformat is not None:
-        spec.attribute("textureformat", textureformat)
-    out = oiio.ImageOutput.create(str(path))
-    assert out.open(str(path), spec) and out.write_image(pixels) and out.close()
-    return path
+def image_file(path, pixels: np.ndarray, textureformat: str | None = None):
+    """The map as a float32 OpenEXR (tests.common.write_raw_exr), tagged if asked."""
+    return write_raw_exr(path, pixels, attributes=None if textureformat is None else {"textureformat": textureformat})
 
 
 def map_of(width: int, height: int, channels: int = 3, seed: int = 0) -> np.ndarray:
@@ -104,7 +101,8 @@ def test_an_ldr_picture_reads_as_float32_linear_with_both_notes(tmp_path):
     """sRGB 8-bit codes decoded (IEC 61966-2-1: code 128 is 0.2158605), the map's notes joined by
     a line break: the --ldr caveat and the clamped noise."""
     codes = np.full((4, 8, 3), 128, np.uint8)
-    env = read_environment(image_file(tmp_path / "p.png", codes, pixel_type=oiio.UINT8), ldr=True)
+    png_bytes(codes, tmp_path, "p.png")
+    env = read_environment(tmp_path / "p.png", ldr=True)
     assert env.image.dtype == np.float32 and env.ldr
     assert np.allclose(env.image, 0.21586050, atol=1e-6)
     env.clamped, env.most_negative, env.mean = 2, -0.001, 0.5
