@@ -258,9 +258,12 @@ def write_environment_levels(
                     "pass --clamp to clamp them, or drop --half: float32 output holds a sun"
                 )
             chain = [np.minimum(level, HALF_MAX) for level in chain]
+    # the largest the file can be (OpenEXR file layout: pixels a tile does not shrink are stored
+    # raw): each tile's pixels, its 20-byte chunk header (tile x, y, level x, y, data size) and
+    # its 8-byte entry in the offset table, plus room for the header
     bytes_per_value = 2 if half else 4
     tiles = sum(-(-level.shape[0] // tile) * -(-level.shape[1] // tile) for level in chain)
-    ensure_room(path, sum(level[..., :3].size for level in chain) * bytes_per_value + 16 * tiles + HEADER_ROOM)
+    ensure_room(path, sum(level.size for level in chain) * bytes_per_value + 28 * tiles + HEADER_ROOM)
     try:
         with atomic_path(path) as temporary:
             output = oiio.ImageOutput.create(str(temporary))

@@ -29,11 +29,13 @@ def colormap(t: NDArray) -> NDArray:
 
 def nice_maximum(values: NDArray) -> float:
     """A round upper end for the scale: the 99th percentile of the values, rounded up to 1, 2 or
-    5 times a power of ten (at least the smallest positive float)."""
+    5 times a power of ten (at least the smallest positive float); NaN and infinities are left
+    out, and where the percentile is 0 the largest value stands for it (1 where that is 0 too)."""
     values = np.asarray(values, np.float64)
+    values = values[np.isfinite(values)]
     top = float(np.percentile(values, 99)) if values.size else 0.0
-    if not np.isfinite(top) or top <= 0:
-        top = float(values.max()) if values.size and np.isfinite(values.max()) and values.max() > 0 else 1.0
+    if top <= 0:
+        top = float(values.max()) if values.size and values.max() > 0 else 1.0
     power = 10.0 ** np.floor(np.log10(top))
     return float(next(m * power for m in (1, 2, 5, 10) if m * power >= top))
 

@@ -1,7 +1,8 @@
 """The environment reader's checks at their edges, on files written here by OpenImageIO directly:
 grey and two-channel maps, the memory limit to the byte, the textureformat tag against the
-shape, the smallest maps, compression noise exactly at its threshold, the notes a reader prints,
-and the half-float limit of written chains."""
+shape, the smallest maps, compression noise exactly at its threshold, the notes a reader prints;
+and of the writer, the half-float limit, the mip chain against OpenEXR's rounding, the disk room
+asked for against the file layout's worst case, and a refusing OpenImageIO writer."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from pbrtool.io.environments import EnvironmentFileError, read_environment, read_environment_levels
+from pbrtool.io.environments import EnvironmentFileError, full_chain, read_environment, read_environment_levels
 from pbrtool.io.environments import write_environment_levels as write_levels
 from pbrtool.io.images import ImageWriteError
 from tests.common import write_raw_exr
@@ -118,7 +119,9 @@ def test_a_file_no_reader_knows_says_what_openimageio_said(tmp_path):
         read_environment(tmp_path / "x.exr")
     message = str(error.value)
     assert message.startswith(f"{tmp_path / 'x.exr'}: not a readable image (") and "unknown format" not in message
-    assert message.split("(", 1)[1].split(")")[0].strip()  # OpenImageIO's own words, not empty
+    reason = message.split("(", 1)[1].rsplit(")", 1)[0]
+    assert oiio.ImageInput.open(str(tmp_path / "x.exr")) is None
+    assert reason == oiio.geterror().strip()  # OpenImageIO's own words for the same file
 
 
 def test_a_chain_peaking_exactly_at_the_half_maximum_is_written_in_half(tmp_path):
@@ -177,18 +180,94 @@ def test_the_half_overflow_leaves_out_texels_exactly_at_the_maximum(tmp_path):
         write_levels(tmp_path / "h.exr", [level], "latlong", half=True)
 
 
+def incompressible(height: int, width: int, seed: int = 9) -> np.ndarray:
+    """Finite float32 texels of random bits (sign and top exponent bit cleared): zip cannot shrink
+    them, so OpenEXR stores every tile raw, the largest a file of these levels can be."""
+    bits = np.random.default_rng(seed).integers(0, 2**32, (height, width, 3), dtype=np.uint64).astype(np.uint32)
+    return (bits & np.uint32(0x3FFFFFFF)).view(np.float32)
+
+
+def exr_header_length(data: bytes) -> int:
+    """Bytes before the offset tables (OpenEXR file layout): magic number and version (8), then
+    attributes (name, type, int32 size, value) up to an empty name."""
+    position = 8
+    while data[position] != 0:
+        name_end = data.index(b"\0", position)
+        type_end = data.index(b"\0", name_end + 1)
+        size = int.from_bytes(data[type_end + 1: type_end + 5], "little")
+        position = type_end + 5 + size
+    return position + 1
+
+
+def shapes_down_to_one(height: int, width: int) -> list[tuple[int, int]]:
+    """OpenEXR's mip levels, rounding down: level l is max(1, floor(side / 2^l)), until 1 x 1."""
+    count = int(np.floor(np.log2(max(height, width)))) + 1
+    return [(max(1, height >> level), max(1, width >> level)) for level in range(count)]
+
+
 @pytest.mark.parametrize("half", [False, True])
-def test_the_room_asked_for_is_at_least_what_the_file_takes(tmp_path, monkeypatch, half):
-    """Random texels do not compress: the file is about as large as its raw pixels, and the room
-    checked for before writing (pbrtool.io.files.ensure_room) must cover it, in float and half."""
+@pytest.mark.parametrize("layout, height, width, tile", [("latlong", 96, 192, 32), ("cube", 120, 20, 8)])
+def test_the_room_asked_for_is_the_largest_file_the_levels_can_make(tmp_path, monkeypatch, half, layout, height,
+                                                                     width, tile):
+    """Before writing, the room checked for (pbrtool.io.files.ensure_room) is the OpenEXR layout's
+    worst case, every tile stored raw with its 20-byte chunk header and 8-byte offset, plus a fixed
+    allowance for the header; a file of incompressible texels is exactly that worst case, header
+    aside, and fits."""
     import pbrtool.io.environments as environments
+    from pbrtool.io.images import HEADER_ROOM
 
     asked = []
     monkeypatch.setattr(environments, "ensure_room", lambda path, size: asked.append(size))
-    pixels = np.random.default_rng(9).uniform(0.0, 60000.0, (96, 192, 3)).astype(np.float32)
-    chain = write_levels(tmp_path / "r.exr", [pixels], "latlong", half=half, tile=32)
-    written = (tmp_path / "r.exr").stat().st_size
-    raw = sum(level.size for level in chain) * (2 if half else 4)
-    assert len(asked) == 1 and written > 0.8 * raw  # hardly compressible, as meant
-    assert asked[0] >= written
-    assert asked[0] <= 1.05 * raw + (256 << 10) + 16 * 64  # and not a multiple of it: pixels, tiles, header
+    pixels = incompressible(height, width)
+    if half:
+        pixels = np.minimum(pixels, 60000.0)
+    write_levels(tmp_path / "r.exr", [pixels], layout, half=half, tile=tile)
+    shapes = shapes_down_to_one(height, width)
+    tiles = sum(-(-h // tile) * -(-w // tile) for h, w in shapes)
+    raw = sum(h * w * 3 for h, w in shapes) * (2 if half else 4)
+    data = (tmp_path / "r.exr").read_bytes()
+    header = exr_header_length(data)
+    assert len(data) <= header + 28 * tiles + raw
+    if not half:  # half floats of random bits keep some redundancy that zip finds
+        assert len(data) == header + 28 * tiles + raw
+    assert header < HEADER_ROOM
+    assert asked == [raw + 28 * tiles + HEADER_ROOM]
+
+
+@pytest.mark.parametrize("height, width", [(2, 1), (1, 2), (8, 2), (5, 3), (3, 5), (12, 2), (1, 1), (7, 16)])
+def test_the_chain_goes_down_to_one_texel_as_openexr_rounds(height, width):
+    """Every level OpenEXR's round-down mip-mapping makes, each side halved and floored (1 stays
+    1), in float32 whatever the input's type, and the first level the input itself."""
+    source = np.random.default_rng(4).random((height, width, 3))
+    chain = full_chain([source])
+    assert [level.shape[:2] for level in chain] == shapes_down_to_one(height, width)
+    assert all(level.dtype == np.float32 for level in chain)
+    assert np.array_equal(chain[0], source.astype(np.float32))
+    if len(chain) > 1:  # the next level by brute force: each texel the mean of the 2x2 (or 2x1) under it
+        h, w = chain[1].shape[:2]
+        fy, fx = (2 if height > 1 else 1), (2 if width > 1 else 1)
+        first = chain[0].astype(np.float64)
+        expected = np.array([[first[y * fy: y * fy + fy, x * fx: x * fx + fx].mean(axis=(0, 1)) for x in range(w)]
+                             for y in range(h)])
+        assert np.allclose(chain[1], expected, rtol=1e-6)
+
+
+def test_a_writer_that_fails_says_what_openimageio_said(tmp_path, monkeypatch):
+    """Where OpenImageIO's writer refuses a level, the error names the file and gives the writer's
+    own message, and nothing is left behind."""
+
+    class Refusing:
+        def open(self, *args):
+            return False
+
+        def geterror(self):
+            return "the disk said no"
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(oiio.ImageOutput, "create", staticmethod(lambda name: Refusing()))
+    with pytest.raises(ImageWriteError) as error:
+        write_levels(tmp_path / "w.exr", [map_of(8, 4)], "latlong")
+    assert str(error.value) == f"{tmp_path / 'w.exr'}: cannot write: the disk said no"
+    assert list(tmp_path.iterdir()) == []

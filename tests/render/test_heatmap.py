@@ -42,6 +42,9 @@ def test_the_colour_bar_samples_the_map_at_its_columns_centres():
     (np.append(np.zeros(1000), [0.03] * 5), 0.05),  # the 99th percentile is 0: the largest value instead
     (np.zeros(10), 1.0), (np.array([]), 1.0), (np.array([0.0, np.inf]), 1.0),
     (np.full(100, 7.0), 10.0), (np.full(100, 2e-3), 2e-3), (np.full(100, 1.0), 1.0),
+    # NaN and infinity are no values: the 99th percentile of the finite ones (0.3663 of 0 .. 0.37)
+    (np.append(np.linspace(0, 0.37, 100), [np.inf, np.nan]), 0.5), (np.array([np.nan, np.inf]), 1.0),
+    (np.array([0.0, 0.0, 3.0, np.nan]), 5.0),
 ])
 def test_the_scale_ends_at_a_round_number_above_the_99th_percentile(values, top):
     assert nice_maximum(values) == pytest.approx(top, rel=1e-12)
