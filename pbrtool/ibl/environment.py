@@ -9,7 +9,7 @@ sums are float64.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -194,10 +194,19 @@ def _cube_cell_directions(size: int, samples: int, face: int) -> NDArray:
     return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
-def resample_to_cube(environment: Environment, size: int) -> NDArray:
+FaceRunner = Callable[[Callable[[int], NDArray]], Sequence[NDArray]]
+
+
+def faces_in_order(work: Callable[[int], NDArray]) -> list[NDArray]:
+    """work(face) for the six faces, one after the other (the default FaceRunner: any other, such
+    as two threads sharing the faces, must return the same six results in face order)."""
+    return [work(face) for face in range(6)]
+
+
+def resample_to_cube(environment: Environment, size: int, each_face: FaceRunner = faces_in_order) -> NDArray:
     """An internal cube [6, S, S, 3] (float32) whose texels average the environment over their
     cells: by summing source texels into cells where the source is at least twice as fine, and by
-    supersampled bilinear lookups where it is not."""
+    supersampled bilinear lookups where it is not (each face alone, by `each_face`)."""
     source_texel = 4.0 * np.pi / environment.texel_count
     cube_texel = 4.0 * np.pi / (6.0 * size * size)
     channels = environment.image.shape[-1]
@@ -215,9 +224,10 @@ def resample_to_cube(environment: Environment, size: int) -> NDArray:
         return result.reshape(6, size, size, channels).astype(np.float32)
     # the source is at most twice as fine: 2 x 2 to 4 x 4 bilinear samples spread over each cell
     samples = int(np.clip(np.ceil(1.5 * np.sqrt(cube_texel / source_texel)), 2, 4))
-    out = np.empty((6, size, size, channels), np.float32)
-    for face in range(6):
-        d = _cube_cell_directions(size, samples, face)
-        out[face] = environment.lookup(d.reshape(-1, 3)).reshape(size, size, samples * samples, channels).mean(axis=2)
-    return out
+
+    def face_mean(face: int) -> NDArray:
+        d = _cube_cell_directions(size, samples, face).reshape(-1, 3)
+        return environment.lookup(d).reshape(size, size, samples * samples, channels).mean(axis=2).astype(np.float32)
+
+    return np.stack(each_face(face_mean))
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.environment import Environment, FaceRunner, faces_in_order
 
 __all__ = ["face_directions", "texel_index", "area_average", "area_chunks", "area_part", "sums_texels", "lookup",
            "MIRROR_X"]
@@ -100,12 +100,13 @@ def area_part(environment: Environment, size: int, mirror: bool, rows: slice) ->
 
 
 def area_average(environment: Environment, size: int, mirror: bool = True, samples: int | None = None,
-                 parts=None) -> NDArray:
+                 parts=None, each_face: FaceRunner = faces_in_order) -> NDArray:
     """Faces [6, S, S, 3] (float32) whose texels are the environment's mean over their cells:
     source texels summed into cells, weighted by solid angle, where the source is at least twice
     as fine (sums_texels; `parts`: area_part of each of area_chunks, in order, if computed
     elsewhere); supersampled lookups elsewhere, samples^2 per texel (default: 2 x 2 to 4 x 4,
-    about 1.5 lookups across each source texel, as resample_to_cube)."""
+    about 1.5 lookups across each source texel, as resample_to_cube; each face alone, by
+    `each_face`)."""
     channels = environment.image.shape[-1]
     cells = 6 * size * size
     if sums_texels(environment, size):
@@ -125,8 +126,8 @@ def area_average(environment: Environment, size: int, mirror: bool = True, sampl
         samples = int(np.clip(np.ceil(1.5 * np.sqrt(environment.texel_count / cells)), 2, 4))
     offsets = ((np.arange(samples) + 0.5) / samples - 0.5) * (2.0 / size)
     centers = 2.0 * (np.arange(size) + 0.5) / size - 1.0
-    out = np.empty((6, size, size, channels), np.float32)
-    for face in range(6):
+
+    def face_mean(face: int) -> NDArray:
         total = np.zeros((size, size, channels))
         for ds in offsets:
             for dt in offsets:
@@ -135,8 +136,9 @@ def area_average(environment: Environment, size: int, mirror: bool = True, sampl
                 d /= np.linalg.norm(d, axis=-1, keepdims=True)
                 d = d if mirror else d * MIRROR_X
                 total += environment.lookup(d.reshape(-1, 3)).reshape(size, size, channels)
-        out[face] = total / samples**2
-    return out
+        return (total / samples**2).astype(np.float32)
+
+    return np.stack(each_face(face_mean))
 
 
 def lookup(faces: NDArray, directions: NDArray, mirror: bool = True) -> NDArray:

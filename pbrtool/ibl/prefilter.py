@@ -35,7 +35,7 @@ from pbrtool.ibl.convolution import (
     prepare_many,
     source_face,
 )
-from pbrtool.ibl.environment import Environment, resample_to_cube
+from pbrtool.ibl.environment import Environment, FaceRunner, faces_in_order, resample_to_cube
 from pbrtool.ibl.gpu_cube import area_average, area_chunks, area_part, face_directions, sums_texels
 from pbrtool.ibl.irradiance import sh_irradiance
 from pbrtool.ibl.levels import levels_read, lod_for  # noqa: F401  (re-exported)
@@ -131,13 +131,15 @@ def _level_directions(layout: str, w: int, mirror: bool) -> tuple[tuple[int, ...
     return (2 * w, 4 * w), d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
-def _mirror_level(environment: Environment, layout: str, w: int, d: NDArray, shape, mirror: bool):
-    """Level 0: the environment itself, averaged over each output texel's cell."""
+def _mirror_level(environment: Environment, layout: str, w: int, d: NDArray, shape, mirror: bool,
+                  each_face: FaceRunner = faces_in_order):
+    """Level 0: the environment itself, averaged over each output texel's cell (where that takes
+    supersampled lookups, face by face through `each_face`)."""
     if layout == "gpu":
-        return area_average(environment, w, mirror)
+        return area_average(environment, w, mirror, each_face=each_face)
     if layout == "cube":
-        return resample_to_cube(environment, w)
-    return envmap.cube_lookup(resample_to_cube(environment, w), d).reshape(*shape, 3).astype(np.float32)
+        return resample_to_cube(environment, w, each_face)
+    return envmap.cube_lookup(resample_to_cube(environment, w, each_face), d).reshape(*shape, 3).astype(np.float32)
 
 
 # maps with more texels have them summed in pieces by the workers; below it, moving the pieces'
@@ -151,14 +153,63 @@ def _area_task(arguments: tuple[int, bool, slice]):
     return area_part(shared(), size, mirror, rows)
 
 
-def _level_zero(environment: Environment, layout: str, face: int, mirror: bool) -> NDArray:
+def _level_zero(environment: Environment, layout: str, face: int, mirror: bool,
+                each_face: FaceRunner = faces_in_order) -> NDArray:
     shape, d = _level_directions(layout, face, mirror)
-    return _mirror_level(environment, layout, face, d, shape, mirror)
+    return _mirror_level(environment, layout, face, d, shape, mirror, each_face)
 
 
 def _mirror_task(arguments: tuple[str, int, bool]) -> NDArray:
     """Level 0, in a worker of a sharing_pool forked with the environment."""
     return _level_zero(shared(), *arguments)
+
+
+class _SharedFaces:
+    """A FaceRunner for two threads: the six faces of a supersampled level 0, taken one at a time
+    by the thread that makes level 0 and, once its plan is done, by the planning thread (help);
+    put back in face order, so the level is the same to the byte whoever made which face. An
+    error in either thread's face stops both: the other takes no more faces."""
+
+    def __init__(self, condition):
+        self._changed = condition
+        self._work: Callable[[int], NDArray] | None = None
+        self._next = 0
+        self._made: dict[int, NDArray] = {}
+        self._error: BaseException | None = None
+
+    def __call__(self, work: Callable[[int], NDArray]) -> list[NDArray]:
+        """The level-0 thread's run: every face, with the planning thread's help once it comes."""
+        with self._changed:
+            self._work = work
+        self._take()
+        with self._changed:
+            while len(self._made) < 6 and self._error is None:
+                self._changed.wait()  # for a face the planning thread is making
+            if self._error is not None:
+                raise self._error
+            return [self._made[face] for face in range(6)]
+
+    def help(self) -> None:
+        """The planning thread, its plan done: the faces not yet taken, if level 0 has any."""
+        self._take()
+
+    def _take(self) -> None:
+        while True:
+            with self._changed:
+                if self._work is None or self._error is not None or self._next >= 6:
+                    return
+                face, work = self._next, self._work
+                self._next += 1
+            try:
+                result = work(face)
+            except BaseException as error:
+                with self._changed:
+                    self._error = error
+                    self._changed.notify_all()
+                raise
+            with self._changed:
+                self._made[face] = result
+                self._changed.notify_all()
 
 
 def _plan_beside_a_thread(environment: Environment, plan: Callable[[], None], zero: bool, sh: bool, layout: str,
@@ -167,14 +218,17 @@ def _plan_beside_a_thread(environment: Environment, plan: Callable[[], None], ze
     go of the interpreter's lock in their array passes, so the two run on two cores without a
     fork, whose copy-on-write page faults slowed this process's sums (measured on KernerEnv at
     2048 x 1024: 0.34-0.38 s for the pair against 0.41-0.44 s with a forked worker, 0.49-0.56 s
-    one after the other); (level 0, SH), None where not made here."""
+    one after the other). Where level 0 takes supersampled lookups (faces as fine as the map's
+    texels: 512 from 2048 x 1024, three times the plan's time), this thread makes its remaining
+    faces too once the plan is done (_SharedFaces). (level 0, SH), None where not made here."""
     import threading  # noqa: PLC0415 - only where jobs > 1
 
     made: dict[str, object] = {}
+    faces = _SharedFaces(threading.Condition())
 
     def beside() -> None:
         try:
-            made["level"] = _level_zero(environment, layout, face, mirror) if zero else None
+            made["level"] = _level_zero(environment, layout, face, mirror, faces) if zero else None
             made["sh"] = sh_irradiance(environment) if sh else None
         except BaseException as error:  # noqa: BLE001 - raised by the caller's thread
             made["error"] = error
@@ -183,6 +237,7 @@ def _plan_beside_a_thread(environment: Environment, plan: Callable[[], None], ze
     thread.start()
     try:
         plan()
+        faces.help()
     finally:  # (an interrupted plan waits for the thread: a few tenths of a second at most)
         thread.join()
     if "error" in made:

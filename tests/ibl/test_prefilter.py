@@ -374,6 +374,105 @@ def test_every_layout_and_a_subset_of_levels_the_same_with_one_or_two_workers(mo
         assert calls[1] == calls[2] == [1] * 4  # a report a level, asked for or not
 
 
+def share_faces(work, *, main_first: bool = False, fails_on_main: bool = False):
+    """prefilter._SharedFaces between a level-0 thread and this one: the thread starts the faces,
+    this one helps. With `main_first`, the thread's first face waits until this thread has made
+    one (so both make faces whatever the timing). (the thread's result or error, who made each
+    face: True for this thread, the error help raised)."""
+    import threading
+
+    faces = prefilter._SharedFaces(threading.Condition())
+    started, helped, made, out = threading.Event(), threading.Event(), {}, {}
+
+    def noted(face):
+        here = threading.current_thread() is threading.main_thread()
+        if not here and main_first and face == 0:
+            started.set()
+            assert helped.wait(10)
+        if here and fails_on_main:
+            helped.set()
+            raise ValueError("face failed")
+        result = work(face)
+        made[face] = here
+        if here:
+            helped.set()
+        return result
+
+    def level() -> None:
+        try:
+            out["faces"] = faces(noted)
+        except ValueError as error:
+            out["error"] = error
+        started.set()
+
+    thread = threading.Thread(target=level)
+    thread.start()
+    assert started.wait(10)
+    raised = None
+    try:
+        faces.help()
+    except ValueError as error:
+        raised = error
+    thread.join(10)
+    assert not thread.is_alive()
+    return out.get("faces", out.get("error")), made, raised
+
+
+def test_two_threads_share_level_zeros_faces_and_give_them_back_in_order():
+    """Whoever makes which face, the six come back in face order; a face is made once."""
+    work = lambda face: np.full(3, float(face))
+    faces, made, raised = share_faces(work, main_first=True)
+    assert raised is None and sorted(made) == list(range(6))
+    assert [float(f[0]) for f in faces] == [0, 1, 2, 3, 4, 5]
+    assert made[0] is False and made[1] is True  # the thread's first face, this thread's first help
+    alone, made, _ = share_faces(work)  # help may come after the thread has made them all
+    assert [float(f[0]) for f in alone] == [0, 1, 2, 3, 4, 5] and sorted(made) == list(range(6))
+
+
+def test_an_error_in_a_helped_face_reaches_both_threads_without_a_hang():
+    faces, made, raised = share_faces(lambda face: np.zeros(1), main_first=True, fails_on_main=True)
+    assert isinstance(raised, ValueError) and faces is raised  # the same error, in the level-0 thread too
+    assert made == {0: False}  # the thread took no face after the error
+
+
+def test_help_with_no_faces_to_share_returns_at_once():
+    """Level 0 summed from texels (no faces to share) or not begun: help takes nothing."""
+    import threading
+
+    prefilter._SharedFaces(threading.Condition()).help()
+
+
+@pytest.mark.parametrize("layout", ["gpu", pytest.param("cube", marks=pytest.mark.slow),
+                                    pytest.param("latlong", marks=pytest.mark.slow)])
+def test_with_two_jobs_the_planning_thread_helps_with_a_supersampled_level_zero(monkeypatch, layout):
+    """Faces as fine as the map's texels (64 from StageEnvLatLong's 256 x 128) take supersampled
+    lookups: at --jobs 2 the planning thread makes some of level 0's faces once its plan is done
+    (each face slowed by 0.2 s, longer than the plan), and the levels are those of one thread to
+    the byte."""
+    import threading
+    import time
+
+    from pbrtool.ibl import gpu_cube
+
+    environment, _ = read_source(DATA / "StageEnvLatLong.exr")
+    assert not gpu_cube.sums_texels(environment, 64)
+    one = prefilter.prefilter_levels(environment, 64, 3, layout=layout, jobs=1)
+    by_main = []
+    real = prefilter._SharedFaces.__call__
+
+    def slowed(self, work):
+        def face(index):
+            time.sleep(0.2)
+            by_main.append(threading.current_thread() is threading.main_thread())
+            return work(index)
+        return real(self, face)
+
+    monkeypatch.setattr(prefilter._SharedFaces, "__call__", slowed)
+    two = prefilter.prefilter_levels(environment, 64, 3, layout=layout, jobs=2)
+    assert len(by_main) == 6 and True in by_main and False in by_main
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(one.levels, two.levels, strict=True))
+
+
 @pytest.mark.parametrize("layout", ["cube", "latlong", "gpu"])
 def test_prefilter_directions_at_a_levels_texels_are_that_level(layout):
     """What the accuracy benchmark measures, prefilter_directions at any directions for a level's
