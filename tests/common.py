@@ -93,6 +93,17 @@ def latlong_directions(width: int, height: int) -> np.ndarray:
     return np.stack([np.sin(lon) * np.cos(lat), np.sin(lat), np.cos(lon) * np.cos(lat)], -1)
 
 
+def refused(read, path: Path, content: bytes | str, says: str, error: type[BaseException]) -> BaseException:
+    """Write `content` (bytes or text) to `path` and check that read(path) raises `error` whose
+    message matches `says` and starts with the path (a user's one-line error names the file)."""
+    path = Path(path)
+    path.write_bytes(content) if isinstance(content, bytes) else path.write_text(content)
+    with pytest.raises(error, match=says) as raised:
+        read(path)
+    assert str(raised.value).startswith(f"{path}: ")
+    return raised.value
+
+
 def write_raw_exr(path: Path, image: np.ndarray, channels=None, attributes: dict[str, str] | None = None) -> Path:
     """A float32 OpenEXR written with OpenImageIO directly, NaN and infinity included (pbrtool's own
     writer refuses them): for inputs as a broken renderer or capture leaves them. `attributes`:

@@ -28,6 +28,7 @@ from pbrtool.io.ktx import (
     write_ktx1,
     write_ktx2,
 )
+from tests.common import refused
 from tests.io import ktx_reference as ref
 
 # OpenGL enums (glcorearb.h), written here from the header
@@ -311,10 +312,7 @@ def ktx2_bytes(levels: list[bytes] | None = None, **changes) -> bytes:
 ], ids=["identifier", "short", "big-endian", "one-face", "format", "not-square", "3d", "array", "empty",
         "levels", "levels-2^32-1", "image-size"])
 def test_ktx1_reader_refuses_what_it_cannot_read(tmp_path, data, says):
-    (tmp_path / "c.ktx").write_bytes(data)
-    with pytest.raises(InputError, match=says) as error:
-        read_ktx1(tmp_path / "c.ktx")
-    assert str(error.value).startswith(f"{tmp_path / 'c.ktx'}: ")
+    refused(read_ktx1, tmp_path / "c.ktx", data, says, InputError)
 
 
 @pytest.mark.parametrize("size", [1 << 12, 2**32 - 16], ids=["past-the-end", "2^32-16"])
@@ -343,10 +341,7 @@ def test_ktx1_reader_refuses_key_value_data_past_the_file(tmp_path, size):
 ], ids=["identifier", "short", "format", "one-face", "supercompressed", "not-square", "3d", "array", "levels",
         "levels-2^32-1", "level-length"])
 def test_ktx2_reader_refuses_what_it_cannot_read(tmp_path, data, says):
-    (tmp_path / "c.ktx2").write_bytes(data)
-    with pytest.raises(InputError, match=says) as error:
-        read_ktx2(tmp_path / "c.ktx2")
-    assert str(error.value).startswith(f"{tmp_path / 'c.ktx2'}: ")
+    refused(read_ktx2, tmp_path / "c.ktx2", data, says, InputError)
 
 
 def test_ktx2_reader_refuses_a_level_or_key_values_past_the_file(tmp_path):

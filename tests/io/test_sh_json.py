@@ -11,6 +11,7 @@ import pytest
 from pbrtool import __version__
 from pbrtool.errors import InputError
 from pbrtool.io.sh_json import read_sh_json, sh_document, write_sh_json
+from tests.common import refused
 
 # Ramamoorthi and Hanrahan 2001's order: band l, then m from -l to l
 ORDER = [(0, 0), (1, -1), (1, 0), (1, 1), (2, -2), (2, -1), (2, 0), (2, 1), (2, 2)]
@@ -53,10 +54,7 @@ def test_a_written_file_reads_back_to_9_decimals(tmp_path):
     (json.dumps({"coefficients": [[1, 2, 3]] * 8 + [[float("inf"), 2, 3]]}), "not finite numbers"),
 ])
 def test_a_file_that_is_not_nine_rgb_coefficients_is_refused(tmp_path, text, says):
-    (tmp_path / "sh.json").write_text(text)
-    with pytest.raises(InputError, match=says) as error:
-        read_sh_json(tmp_path / "sh.json")
-    assert str(error.value).startswith(f"{tmp_path / 'sh.json'}: ")
+    refused(read_sh_json, tmp_path / "sh.json", text, says, InputError)
 
 
 def test_a_missing_or_undecodable_file_is_refused(tmp_path):
