@@ -266,7 +266,8 @@ def write_environment_levels(
     ensure_room(path, sum(level.size for level in chain) * bytes_per_value + 28 * tiles + HEADER_ROOM)
     try:
         with atomic_path(path) as temporary:
-            output = oiio.ImageOutput.create(str(temporary))
+            # by format, not by the name's extension: an output named without ".exr" is OpenEXR too
+            output = oiio.ImageOutput.create("openexr")
             if output is None:
                 raise ImageWriteError(f"{path}: cannot create an OpenEXR writer ({oiio_error()})")
             for index, level in enumerate(chain):

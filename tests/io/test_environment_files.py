@@ -252,6 +252,17 @@ def test_the_chain_goes_down_to_one_texel_as_openexr_rounds(height, width):
         assert np.allclose(chain[1], expected, rtol=1e-6)
 
 
+def test_a_chain_named_without_an_extension_is_written_as_openexr(tmp_path):
+    """The writer picks OpenEXR itself, not from the name: `-o sky_ibl` with --format exr (its
+    temporary name had no extension, and OpenImageIO found no writer for it)."""
+    levels = write_levels(tmp_path / "sky_ibl", [map_of(16, 8)], "latlong")
+    source = oiio.ImageInput.open(str(tmp_path / "sky_ibl"))
+    assert source is not None and source.format_name() == "openexr"
+    assert np.array_equal(np.asarray(source.read_image(0, 0, 0, 3, oiio.FLOAT)), levels[0])
+    source.close()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sky_ibl"]
+
+
 def test_a_writer_that_fails_says_what_openimageio_said(tmp_path, monkeypatch):
     """Where OpenImageIO's writer refuses a level, the error names the file and gives the writer's
     own message, and nothing is left behind."""
