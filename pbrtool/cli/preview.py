@@ -134,6 +134,8 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
     show_default=True,
     help="Diffuse model: Lambert, or Burley's (Disney) with retro-reflection.",
 )
+@click.option("--target", type=click.Choice(["desktop", "mobile"]), default="desktop", show_default=True,
+              help="The renderer's roughness clamp: desktop 0.045, mobile 0.089 (Filament on Android, iOS and the web).")
 @quiet_option
 @json_option
 def preview(
@@ -164,6 +166,7 @@ def preview(
     iso,
     no_energy_compensation,
     diffuse,
+    target,
     quiet, as_json):
     """Render material spheres under an environment, to a linear EXR and a tone-mapped PNG.
 
@@ -201,6 +204,7 @@ def preview(
         camera=_camera(aperture, shutter, iso),
         energy_compensation=not no_energy_compensation,
         diffuse=diffuse,
+        target=target,
         jobs=jobs or usable_cores(),
         output=output,
         png=png,

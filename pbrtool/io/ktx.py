@@ -8,9 +8,16 @@ numberOfArrayElements, numberOfFaces, numberOfMipmapLevels, bytesOfKeyValueData 
 key/value pairs, each `keyAndValueByteSize` then the NUL-terminated key and the value, padded to
 4 bytes (2.15-2.16); then per mip level `imageSize` (the bytes of one face, for a cube map that is
 not an array) and the six faces, each row padded to 4 bytes (GL_UNPACK_ALIGNMENT 4) and each face
-padded to 4 bytes (cubePadding, 2.17-2.20). For packed formats glType is the packed type and
-glFormat / glBaseInternalFormat the unsized format (2.2-2.6: GL_R11F_G11F_B10F is written with
-glType GL_UNSIGNED_INT_10F_11F_11F_REV and GL_RGB).
+padded to 4 bytes (cubePadding, 2.17-2.20). glFormat and glBaseInternalFormat are the unsized
+format (GL_RGB, GL_RGBA).
+
+One departure from the text, for the reader users run: KTX 1.1 (2.2-2.3) asks packed
+GL_R11F_G11F_B10F to be written with glType GL_UNSIGNED_INT_10F_11F_11F_REV (0x8C3B) and
+glTypeSize 4. Filament's reader (libs/ktxreader Ktx1Reader, toPixelDataType) knows that pixel
+type only as 0x8C3A in glType, what cmgen writes, and a file with 0x8C3B aborts the engine when
+the cube is uploaded (Texture::setImage: "internal format=29 and {format=4, type=15} is not
+supported"). So glType is 0x8C3A and glTypeSize 1, as cmgen writes them; the texels are the same,
+and readers that follow glInternalFormat (this module's, OpenGL's) read them as before.
 
 KTX 2.0 (Khronos, "KTX File Format Specification", version 2.0): section 3 "File Structure":
 identifier, vkFormat, typeSize, pixelWidth, pixelHeight, pixelDepth, layerCount, faceCount,
@@ -46,7 +53,7 @@ KTX2_IDENTIFIER = b"\xabKTX 20\xbb\r\n\x1a\n"
 
 # OpenGL enums (glcorearb.h)
 GL_RGB, GL_RGBA = 0x1907, 0x1908
-GL_FLOAT, GL_HALF_FLOAT, GL_UNSIGNED_INT_10F_11F_11F_REV = 0x1406, 0x140B, 0x8C3B
+GL_FLOAT, GL_HALF_FLOAT = 0x1406, 0x140B
 GL_R11F_G11F_B10F, GL_RGB16F, GL_RGBA16F, GL_RGB32F, GL_RGBA32F = 0x8C3A, 0x881B, 0x881A, 0x8815, 0x8814
 
 
@@ -61,7 +68,8 @@ class _Ktx1Format:
 
 
 KTX1_FORMATS = {
-    "r11f_g11f_b10f": _Ktx1Format(GL_UNSIGNED_INT_10F_11F_11F_REV, 4, GL_RGB, GL_R11F_G11F_B10F, 3, 4),
+    # glType and glTypeSize as Filament's reader takes them (see above), not KTX 1.1's 0x8C3B and 4
+    "r11f_g11f_b10f": _Ktx1Format(GL_R11F_G11F_B10F, 1, GL_RGB, GL_R11F_G11F_B10F, 3, 4),
     "rgb16f": _Ktx1Format(GL_HALF_FLOAT, 2, GL_RGB, GL_RGB16F, 3, 6),
     "rgba16f": _Ktx1Format(GL_HALF_FLOAT, 2, GL_RGBA, GL_RGBA16F, 4, 8),
     "rgb32f": _Ktx1Format(GL_FLOAT, 4, GL_RGB, GL_RGB32F, 3, 12),

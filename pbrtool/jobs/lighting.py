@@ -4,6 +4,7 @@ prefiltered for a preview, or read from a prefiltered file (`--ibl`)."""
 from __future__ import annotations
 
 import difflib
+import functools
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -70,17 +71,10 @@ def prefilter_for_preview(environment: Environment, cell: int, materials: list[M
     return IblLighting(result.levels, result.roughness, sh_irradiance(environment))
 
 
-def _engine_levels(faces: list[np.ndarray], wanted: set[int], mirror: bool, scale: float) -> list:
-    """GPU faces (texel centers) resampled to the renderer's edge-sampled internal cubes."""
-    levels = []
-    for k, level in enumerate(faces):
-        if k not in wanted:
-            levels.append(None)
-            continue
-        w = level.shape[1]
-        cube = gpu_cube.lookup(level[..., :3], envmap.unit_cube_directions(w), mirror).reshape(6, w, w, 3)
-        levels.append((cube * scale).astype(np.float32))
-    return levels
+def _engine_levels(faces: list[np.ndarray], wanted: set[int], scale: float) -> list:
+    """The GPU faces (texel centers) that are read, RGB, times `scale`; None for the others."""
+    return [(level[..., :3] * np.float32(scale)).astype(np.float32) if k in wanted else None
+            for k, level in enumerate(faces)]
 
 
 def _read_engine_ibl(path: Path, materials: list[Material], scale: float) -> IblLighting:
@@ -98,13 +92,18 @@ def _read_engine_ibl(path: Path, materials: list[Material], scale: float) -> Ibl
         faces, prescaled, mirror = folder.levels, folder.sh, folder.mirror
     count = len(faces)
     wanted = {0} | (needed_levels(materials, count) if materials else set(range(count)))
-    levels = _engine_levels(faces, wanted, mirror, scale)
+    levels = _engine_levels(faces, wanted, scale)
+    # the environment itself as an internal cube, for the background and the reference half of --compare
+    w = levels[0].shape[1]
+    background = gpu_cube.lookup(levels[0], envmap.unit_cube_directions(w), mirror).reshape(6, w, w, 3)
     if prescaled is not None:
         coefficients = from_shader(prescaled)
         sh = (coefficients if mirror else mirror_x(coefficients)) * scale
     else:
-        sh = sh_irradiance(Environment("cube", levels[0]))
-    return IblLighting(levels, level_roughness(count), sh)
+        sh = sh_irradiance(Environment("cube", background))
+    # the specular levels are read as the engine reads them: bilinear at texel centers, no resampling
+    return IblLighting(levels, level_roughness(count), sh, functools.partial(gpu_cube.lookup, mirror=mirror),
+                       background.astype(np.float32))
 
 
 def read_ibl(path: Path, materials: list[Material] = (), scale: float = 1.0) -> IblLighting:

@@ -23,7 +23,7 @@ from pbrtool.io.images import draw_text, use_threads, write_exr, write_png
 from pbrtool.jobs.lighting import load_environment, prefilter_for_preview, read_ibl
 from pbrtool.jobs.progress import Progress, stage
 from pbrtool.jobs.textures import load_sphere_sources, read_material_file
-from pbrtool.material.derived import shading_inputs, uses_cloth_dfg
+from pbrtool.material.derived import ROUGHNESS_CLAMP, shading_inputs, uses_cloth_dfg
 from pbrtool.material.loading import MaterialError, load_material
 from pbrtool.material.schema import Material
 from pbrtool.render.heatmap import colour_bar, heatmap, nice_maximum
@@ -44,6 +44,11 @@ NEUTRAL = {"name": "neutral", "baseColor": [0.8, 0.8, 0.8]}
 RADIANCE_UNITS = "scene-referred radiance, cd/m^2 (nits), linear Rec.709"
 DFG_PREVIEW_SIZE = 64  # the DFG table a preview bakes (rows on demand)
 DFG_PREVIEW_QUALITY = DfgQuality("quadrature", 256)
+# The fast mode reads the DFG term as Filament's shader reads its built-in table: 128 x 128, made by
+# cmgen, whose row j holds perceptual roughness (j + 1.5)/N where the bilinear lookup expects
+# (j + 0.5)/N (pbrtool bake-dfg --format cmgen measures this), so the engine shows DFG(r + 1/128).
+ENGINE_DFG_SIZE = 128
+ENGINE_DFG_ROW_SHIFT = 1.0
 MAX_COLUMNS = 8  # a contact sheet of many materials wraps into rows of at most this many
 LABEL_MIN_CELL = 64  # spheres smaller than this (pixels) are not labelled
 COMPARE_NOISE_RATIO = 1.0 / 3.0  # --compare: the reference's noise RMS at most this share of the RMSE
@@ -75,6 +80,7 @@ class PreviewOptions:
     camera: tuple[float, float, float] | None = None  # aperture, shutter (s), ISO
     energy_compensation: bool = True
     diffuse: str = "lambert"
+    target: str = "desktop"  # the renderer's roughness clamp: "desktop" 0.045, "mobile" 0.089 (Filament's web build)
     jobs: int = 1  # reference mode: worker processes (the same bytes for any count)
     output: Path | None = Path("preview.exr")  # None: render only
     png: Path | None = None  # None: the output name with .png
@@ -249,7 +255,7 @@ def write_preview(output: Path, image: PreviewImage, ev100: float, attributes: d
 
 def _environment(options: PreviewOptions, prebaked: IblLighting | None) -> Environment:
     if options.env is None and prebaked is not None:
-        return Environment("cube", prebaked.levels[0])
+        return Environment("cube", prebaked.environment_cube())
     return Environment("latlong", load_environment(options.env or "studio", options.env_scale))
 
 
@@ -273,20 +279,24 @@ def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int
     lighting = None
     if "fast" in modes:
         lighting = prebaked if prebaked is not None else prefilter_for_preview(environment, options.size, planned)
-    dfg = DfgTable.on_demand(DFG_PREVIEW_SIZE, cloth=any(uses_cloth_dfg(m) for m in spheres),
-                             quality=DFG_PREVIEW_QUALITY)
-    inputs = [shading_inputs(m) for m in spheres]
+    cloth = any(uses_cloth_dfg(m) for m in spheres)
+    dfg = DfgTable.on_demand(DFG_PREVIEW_SIZE, cloth=cloth, quality=DFG_PREVIEW_QUALITY)
+    engine_dfg = DfgTable.on_demand(ENGINE_DFG_SIZE, cloth=cloth, quality=DFG_PREVIEW_QUALITY,
+                                    row_shift=ENGINE_DFG_ROW_SHIFT)
+    clamp = ROUGHNESS_CLAMP[options.target]
+    inputs = [shading_inputs(m, clamp) for m in spheres]
     sun: Sun | None = None
     if options.sun is not None:
         sun = make_sun(options.sun, options.sun_lux, options.sun_kelvin)
     settings = PreviewSettings(cell=options.size, columns=columns, fov_deg=options.fov, mode=options.mode,
                                spp=options.spp, seed=options.seed, energy_compensation=options.energy_compensation,
-                               diffuse_model=options.diffuse, sun=sun, alpha=options.alpha, jobs=options.jobs)
+                               diffuse_model=options.diffuse, sun=sun, alpha=options.alpha, jobs=options.jobs,
+                               roughness_clamp=clamp)
     images = {}
     for current in modes:
         settings.mode = current
         with stage(progress, current, options.size * len(inputs)) as advance:  # rows of the cells
-            images[current] = render_preview(inputs, settings, environment, dfg,
+            images[current] = render_preview(inputs, settings, environment, engine_dfg if current == "fast" else dfg,
                                              lighting if current == "fast" else None, progress=advance,
                                              textured=textured)
     if options.compare:

@@ -21,6 +21,7 @@ dispersion, ...) are listed, so that lint can say they were not checked.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from pbrtool.material.derived import f0_to_ior, f0_to_reflectance, ior_to_f0, reflectance_to_f0
@@ -211,6 +212,19 @@ def map_materials(document: dict) -> list[GltfMaterial]:
     return out
 
 
+def gltf_ior(material: Material) -> float | None:
+    """The KHR_materials_ior value of a material (`ior`, or reflectance's f0 = 0.16 r^2 as an IOR,
+    gltfio's f0 = ((ior - 1)/(ior + 1))^2), or None where it is glTF's default 1.5 (f0 4 %).
+    Reflectance 0.5 is f0 0.04 exactly, whose IOR rounds to 1.4999999999999998: that is 1.5."""
+    if material.ior is not None:
+        ior = material.ior
+    elif material.is_set("reflectance"):
+        ior = f0_to_ior(reflectance_to_f0(material.reflectance))  # r <= 1 keeps f0 < 1
+    else:
+        return None
+    return None if math.isclose(ior, 1.5, rel_tol=1e-12) else ior
+
+
 def to_gltf_material(material: Material, textures: dict[str, int]) -> tuple[dict, list[str]]:
     """A glTF material object (and its extensionsUsed) for a pbrtool material; `textures` maps
     pbrtool texture properties to glTF texture indices. Inverse of the mapping above for every
@@ -223,11 +237,14 @@ def to_gltf_material(material: Material, textures: dict[str, int]) -> tuple[dict
     extensions: dict = {}
     if material.shadingModel == "unlit":
         extensions["KHR_materials_unlit"] = {}
-    if material.ior is not None:
-        extensions["KHR_materials_ior"] = {"ior": material.ior}
-    elif material.is_set("reflectance"):
-        # f0 = 0.16 r^2 expressed as an IOR (gltfio's f0 = ((ior - 1)/(ior + 1))^2); r <= 1 keeps f0 < 1
-        extensions["KHR_materials_ior"] = {"ior": f0_to_ior(reflectance_to_f0(material.reflectance))}
+    ior = gltf_ior(material)
+    if ior is not None:
+        extensions["KHR_materials_ior"] = {"ior": ior}
+        # gltfio's ubershaders take KHR_materials_ior only in the materials made for
+        # KHR_materials_specular: with the ior alone, Filament falls back to a material with no
+        # specular at all (tests/engine). The specular extension at its defaults (factor 1,
+        # colour white) changes nothing in glTF's model, so every other viewer reads the same.
+        extensions["KHR_materials_specular"] = {}
     if material.clearCoat > 0 or material.is_set("clearCoat"):
         extensions["KHR_materials_clearcoat"] = {"clearcoatFactor": material.clearCoat,
                                                  "clearcoatRoughnessFactor": material.clearCoatRoughness}

@@ -39,13 +39,15 @@ class DfgTable:
     table: NDArray
     baked: NDArray | None = None  # [N] bool: rows filled so far (None: all)
     quality: DfgQuality | None = None
+    row_shift: float = 0.0  # texels the lookup's roughness is moved by (an engine table's rows, off center)
 
     @classmethod
-    def on_demand(cls, size: int, *, cloth: bool, quality: DfgQuality) -> DfgTable:
-        return cls(np.zeros((size, size, 3 if cloth else 2)), np.zeros(size, bool), quality)
+    def on_demand(cls, size: int, *, cloth: bool, quality: DfgQuality, row_shift: float = 0.0) -> DfgTable:
+        return cls(np.zeros((size, size, 3 if cloth else 2)), np.zeros(size, bool), quality, row_shift)
 
     def lookup(self, n_dot_v: NDArray, roughness: float) -> NDArray:
         size = self.table.shape[0]
+        roughness = roughness + self.row_shift / size
         x = np.asarray(n_dot_v, np.float64) * size - 0.5
         y = np.full_like(x, roughness * size - 0.5)
         if self.baked is not None:

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 from pbrtool.colour_science import colour, importing
 from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment
-from pbrtool.material.derived import ShadingInputs, shading_inputs
+from pbrtool.material.derived import ROUGHNESS_CLAMP, ShadingInputs, shading_inputs
 from pbrtool.material.schema import Material
 from pbrtool.render.camera import intersect_unit_sphere, primary_rays
 from pbrtool.render.model import DfgTable, SurfaceModel
@@ -42,6 +42,7 @@ class PreviewSettings:
     sun: Sun | None = None
     alpha: bool = False
     jobs: int = 1  # reference mode: worker processes
+    roughness_clamp: float = ROUGHNESS_CLAMP["desktop"]  # the renderer's smallest perceptual roughness
 
 
 @dataclass
@@ -97,8 +98,8 @@ def _shade_textured(material: Material, textures: SphereTextures, hits, settings
     count = len(uv)
     out = np.zeros((count, 3))
     error = np.zeros((count, 3)) if settings.mode == "reference" else None
-    for group in texel_groups(material, textures, uv):
-        model = SurfaceModel(shading_inputs(group.material), dfg, settings.energy_compensation,
+    for group in texel_groups(material, textures, uv, settings.roughness_clamp):
+        model = SurfaceModel(shading_inputs(group.material, settings.roughness_clamp), dfg, settings.energy_compensation,
                              settings.diffuse_model, f0_px=group.f0, diffuse_px=group.diffuse)
         pixels = _Pixels(normals[group.rows], hits.view[group.rows])
         step = int(round(group.material.roughness * 1000))

@@ -12,7 +12,8 @@ Float64 arithmetic over pixel arrays.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,20 +29,29 @@ __all__ = ["IblLighting", "shade_split_sum", "bent_reflection"]
 
 @dataclass
 class IblLighting:
-    """Prefiltered levels (internal cubes, level k at roughness r_k) and SH irradiance [9, 3]."""
+    """Prefiltered levels (level k at roughness r_k) and SH irradiance [9, 3]. The levels are
+    pbrtool's internal cubes (edge-sampled, read with envmap.cube_lookup), or an engine file's
+    GPU faces read as a GPU reads them (`lookup` = gpu_cube.lookup, with `background` the level 0
+    resampled to an internal cube for the environment behind the spheres)."""
 
     levels: list[NDArray]
     roughness: NDArray
     sh_coefficients: NDArray
+    lookup: Callable[[NDArray, NDArray], NDArray] = envmap.cube_lookup
+    background: NDArray | None = field(default=None)
+
+    def environment_cube(self) -> NDArray:
+        """Level 0 as an internal (edge-sampled) cube: the environment itself."""
+        return self.levels[0] if self.background is None else self.background
 
     def prefiltered(self, directions: NDArray, perceptual_roughness: float) -> NDArray:
         """Trilinear lookup at lod = (L-1) r (2 - r) (Filament's mapping; level k holds r_k)."""
         last = len(self.levels) - 1
         lod = lod_for(perceptual_roughness, len(self.levels))
         low = int(np.floor(lod))
-        value = envmap.cube_lookup(self.levels[low], directions).astype(np.float64)
+        value = self.lookup(self.levels[low], directions).astype(np.float64)
         if lod > low and low < last:  # both levels exist: levels_read() asked for them
-            value += (lod - low) * (envmap.cube_lookup(self.levels[low + 1], directions) - value)
+            value += (lod - low) * (self.lookup(self.levels[low + 1], directions) - value)
         return value
 
     def irradiance(self, normals: NDArray) -> NDArray:
@@ -50,6 +60,14 @@ class IblLighting:
 
 def _reflect(v: NDArray, n: NDArray) -> NDArray:
     return 2.0 * vectors.dot(v, n, keepdims=True) * n - v
+
+
+def dominant_direction(r: NDArray, n: NDArray, alpha: float) -> NDArray:
+    """Filament's specular dominant direction, mix(r, n, alpha^2) (shaders light_indirect.fs
+    getSpecularDominantDirection; Lagarde and de Rousiers 2014, "Moving Frostbite to PBR", 4.9.3):
+    the reflection bent towards the normal as the lobe widens. Not normalized; a cube lookup
+    needs none."""
+    return r + (alpha * alpha) * (n - r)
 
 
 def bent_reflection(model: SurfaceModel, n: NDArray, v: NDArray) -> NDArray:
@@ -80,7 +98,7 @@ def shade_split_sum(model: SurfaceModel, n: NDArray, v: NDArray, ibl: IblLightin
     e, ec = model.albedo_terms(n_dot_v)
     base = np.zeros_like(out)
     if "specular" in model.lobes:
-        base += e * ec * ibl.prefiltered(r, s.perceptual_roughness)
+        base += e * ec * ibl.prefiltered(dominant_direction(r, n, s.alpha), s.perceptual_roughness)
     if "diffuse" in model.lobes:
         base += (1.0 - e) * model.diffuse_color * ibl.irradiance(n)
     if "sheen" in model.lobes:

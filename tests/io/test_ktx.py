@@ -77,10 +77,10 @@ def test_ktx1_r11f_header_and_every_texel(tmp_path):
     write_ktx1(tmp_path / "c.ktx", levels, "r11f_g11f_b10f", {"sh": b"1 2 3\n\0", "other": b"x\0"})
     ktx = ref.read_ktx1(tmp_path / "c.ktx")
     h = ktx.header
-    # KTX 1.1 section 2: packed R11F_G11F_B10F is glType UNSIGNED_INT_10F_11F_11F_REV, glFormat and
-    # glBaseInternalFormat RGB, glTypeSize 4 (the packed word)
+    # glFormat and glBaseInternalFormat RGB (KTX 1.1 section 2); glType the sized 0x8C3A with glTypeSize 1,
+    # as cmgen writes it and Filament's reader needs it, where KTX 1.1 asks 0x8C3B (the packed type) and 4
     assert (h["endianness"], h["glType"], h["glTypeSize"], h["glFormat"], h["glInternalFormat"],
-            h["glBaseInternalFormat"]) == (0x04030201, 0x8C3B, 4, 0x1907, 0x8C3A, 0x1907)
+            h["glBaseInternalFormat"]) == (0x04030201, 0x8C3A, 1, 0x1907, 0x8C3A, 0x1907)
     assert (h["pixelWidth"], h["pixelHeight"], h["pixelDepth"], h["numberOfArrayElements"], h["numberOfFaces"],
             h["numberOfMipmapLevels"]) == (16, 16, 0, 0, 6, 5)
     assert ktx.key_values == {"sh": b"1 2 3\n\0", "other": b"x\0"}

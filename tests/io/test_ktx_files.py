@@ -33,10 +33,13 @@ from tests.io import ktx_reference as ref
 
 # OpenGL enums (glcorearb.h), written here from the header
 GL_RGB, GL_RGBA = 0x1907, 0x1908
-GL_FLOAT, GL_HALF_FLOAT, GL_UNSIGNED_INT_10F_11F_11F_REV = 0x1406, 0x140B, 0x8C3B
+GL_FLOAT, GL_HALF_FLOAT = 0x1406, 0x140B
 GL_R11F_G11F_B10F, GL_RGB16F, GL_RGBA16F, GL_RGB32F, GL_RGBA8 = 0x8C3A, 0x881B, 0x881A, 0x8815, 0x8058
-# pbrtool's name: glType, glTypeSize, glFormat (= glBaseInternalFormat), glInternalFormat (KTX 1.1 section 2)
-KTX1 = {"r11f_g11f_b10f": (GL_UNSIGNED_INT_10F_11F_11F_REV, 4, GL_RGB, GL_R11F_G11F_B10F),
+# pbrtool's name: glType, glTypeSize, glFormat (= glBaseInternalFormat), glInternalFormat (KTX 1.1 section 2).
+# R11F_G11F_B10F departs from KTX 1.1 (glType UNSIGNED_INT_10F_11F_11F_REV 0x8C3B, glTypeSize 4): glType is
+# the sized format with glTypeSize 1, as cmgen writes it, the only form Filament's Ktx1Reader uploads
+# (tests/engine shows the other abort the engine)
+KTX1 = {"r11f_g11f_b10f": (GL_R11F_G11F_B10F, 1, GL_RGB, GL_R11F_G11F_B10F),
         "rgb16f": (GL_HALF_FLOAT, 2, GL_RGB, GL_RGB16F),
         "rgba16f": (GL_HALF_FLOAT, 2, GL_RGBA, GL_RGBA16F),
         "rgb32f": (GL_FLOAT, 4, GL_RGB, GL_RGB32F)}
