@@ -135,7 +135,7 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
     help="Diffuse model: Lambert, or Burley's (Disney) with retro-reflection.",
 )
 @click.option("--target", type=click.Choice(["desktop", "mobile"]), default="desktop", show_default=True,
-              help="The renderer's roughness clamp: desktop 0.045, mobile 0.089 (Filament on Android, iOS and the web).")
+              help="The renderer's roughness clamp: desktop 0.045, mobile 0.089 (Filament on Android, iOS, web).")
 @quiet_option
 @json_option
 def preview(

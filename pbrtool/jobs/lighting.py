@@ -4,7 +4,6 @@ prefiltered for a preview, or read from a prefiltered file (`--ibl`)."""
 from __future__ import annotations
 
 import difflib
-import functools
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -21,7 +20,7 @@ from pbrtool.io.prefiltered import read_prefiltered, read_prefiltered_header
 from pbrtool.material.derived import environment_lobes
 from pbrtool.material.schema import Material
 from pbrtool.render.split_sum import IblLighting
-from pbrtool.shading.sh import from_shader, mirror_x
+from pbrtool.shading.sh import from_shader
 
 __all__ = ["is_preset", "load_environment", "needed_levels", "prefilter_for_preview", "read_ibl",
            "PREVIEW_IBL_FACE"]
@@ -78,32 +77,30 @@ def _engine_levels(faces: list[np.ndarray], wanted: set[int], scale: float) -> l
 
 
 def _read_engine_ibl(path: Path, materials: list[Material], scale: float) -> IblLighting:
-    """Split-sum lighting from a Filament IBL folder (or its _ibl.ktx) or a KTX2 cube map."""
+    """Split-sum lighting from a Filament IBL folder (or its _ibl.ktx) or a KTX2 cube map, read as
+    the engine reads it: faces in the GPU's frame, whether or not they were written mirrored (a
+    --no-mirror folder shows its map flipped in x, in the engine and here), the SH as stored."""
     from pbrtool.ibl.prefilter import level_roughness  # noqa: PLC0415 - lazy, as the readers
     from pbrtool.io.filament_ibl import read_filament_ibl  # noqa: PLC0415 - only for engine files
     from pbrtool.io.ktx import read_ktx2  # noqa: PLC0415
 
     if path.suffix.lower() == ".ktx2":
-        cube = read_ktx2(path)
-        faces, prescaled = cube.levels, None
-        mirror = cube.key_values.get("pbrtool:mirror", b"1").rstrip(b"\0") != b"0"
+        faces, prescaled = read_ktx2(path).levels, None
     else:
         folder = read_filament_ibl(path)
-        faces, prescaled, mirror = folder.levels, folder.sh, folder.mirror
+        faces, prescaled = folder.levels, folder.sh
     count = len(faces)
     wanted = {0} | (needed_levels(materials, count) if materials else set(range(count)))
     levels = _engine_levels(faces, wanted, scale)
     # the environment itself as an internal cube, for the background and the reference half of --compare
     w = levels[0].shape[1]
-    background = gpu_cube.lookup(levels[0], envmap.unit_cube_directions(w), mirror).reshape(6, w, w, 3)
+    background = gpu_cube.lookup(levels[0], envmap.unit_cube_directions(w)).reshape(6, w, w, 3)
     if prescaled is not None:
-        coefficients = from_shader(prescaled)
-        sh = (coefficients if mirror else mirror_x(coefficients)) * scale
+        sh = from_shader(prescaled) * scale
     else:
         sh = sh_irradiance(Environment("cube", background))
     # the specular levels are read as the engine reads them: bilinear at texel centers, no resampling
-    return IblLighting(levels, level_roughness(count), sh, functools.partial(gpu_cube.lookup, mirror=mirror),
-                       background.astype(np.float32))
+    return IblLighting(levels, level_roughness(count), sh, gpu_cube.lookup, background.astype(np.float32))
 
 
 def read_ibl(path: Path, materials: list[Material] = (), scale: float = 1.0) -> IblLighting:

@@ -29,7 +29,7 @@ from pbrtool.material.schema import Material
 from pbrtool.render.heatmap import colour_bar, heatmap, nice_maximum
 from pbrtool.render.model import DfgTable
 from pbrtool.render.preview import PreviewImage, PreviewSettings, error_metrics, render_preview
-from pbrtool.render.split_sum import IblLighting
+from pbrtool.render.split_sum import IblLighting, filtered_roughness
 from pbrtool.render.sun import Sun, make_sun
 from pbrtool.render.tonemap import ev100_from_camera, exposure_from_ev100, metered_ev100, to_srgb8
 from pbrtool.shading.sh import evaluate as sh_evaluate
@@ -80,6 +80,7 @@ class PreviewOptions:
     camera: tuple[float, float, float] | None = None  # aperture, shutter (s), ISO
     energy_compensation: bool = True
     diffuse: str = "lambert"
+    specular_aa: bool = True  # fast mode: the engine's geometric specular anti-aliasing
     target: str = "desktop"  # the renderer's roughness clamp: "desktop" 0.045, "mobile" 0.089 (Filament's web build)
     jobs: int = 1  # reference mode: worker processes (the same bytes for any count)
     output: Path | None = Path("preview.exr")  # None: render only
@@ -273,6 +274,8 @@ def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int
     # the prefiltered levels every roughness of the textures reads, too
     planned = spheres + [material.with_changes(roughness=r) for material, textures in textured.values()
                          for r in textures.roughness_values(material)]
+    if options.specular_aa and "fast" in (options.mode, "fast" if options.compare else None):
+        planned += _widened(planned)
     prebaked = read_ibl(options.ibl, planned, options.env_scale) if options.ibl is not None else None
     environment = _environment(options, prebaked)
     modes = ["fast", "reference"] if options.compare else [options.mode]
@@ -285,25 +288,38 @@ def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int
                                     row_shift=ENGINE_DFG_ROW_SHIFT)
     clamp = ROUGHNESS_CLAMP[options.target]
     inputs = [shading_inputs(m, clamp) for m in spheres]
+    raw_roughness = [(m.roughness, m.clearCoatRoughness) for m in spheres]
     sun: Sun | None = None
     if options.sun is not None:
         sun = make_sun(options.sun, options.sun_lux, options.sun_kelvin)
     settings = PreviewSettings(cell=options.size, columns=columns, fov_deg=options.fov, mode=options.mode,
                                spp=options.spp, seed=options.seed, energy_compensation=options.energy_compensation,
                                diffuse_model=options.diffuse, sun=sun, alpha=options.alpha, jobs=options.jobs,
-                               roughness_clamp=clamp)
+                               roughness_clamp=clamp, specular_aa=options.specular_aa)
     images = {}
     for current in modes:
         settings.mode = current
         with stage(progress, current, options.size * len(inputs)) as advance:  # rows of the cells
             images[current] = render_preview(inputs, settings, environment, engine_dfg if current == "fast" else dfg,
                                              lighting if current == "fast" else None, progress=advance,
-                                             textured=textured)
+                                             textured=textured, roughness=raw_roughness)
     if options.compare:
         images["reference"], settings.spp = _refine_reference(images, inputs, settings, environment, dfg, progress,
                                                               textured)
     sh = lighting.sh_coefficients if lighting is not None else sh_irradiance(environment)
     return images, settings.spp, sh, sun
+
+
+def _widened(materials: list[Material]) -> list[Material]:
+    """Materials at the roughnesses (specular and clear coat) the engine's anti-aliasing can widen
+    these to, every 0.05 up to its limit: the prefiltered levels the fast mode may read."""
+    out = []
+    for m in materials:
+        low = min(m.roughness, m.clearCoatRoughness)
+        high = float(filtered_roughness(max(m.roughness, m.clearCoatRoughness), 1.0))  # the largest kernel
+        out += [m.with_changes(roughness=float(r), clearCoatRoughness=float(r))
+                for r in np.append(np.arange(low, high, 0.05), high) if r <= 1.0]
+    return out
 
 
 def _noise_and_error(images: dict[str, PreviewImage]) -> tuple[float, float]:

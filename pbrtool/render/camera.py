@@ -17,16 +17,17 @@ from numpy.typing import NDArray
 
 from pbrtool.shading import vectors
 
-__all__ = ["SphereHits", "primary_rays", "intersect_unit_sphere", "HALF_EXTENT"]
+__all__ = ["SphereHits", "primary_rays", "intersect_unit_sphere", "normal_variation", "HALF_EXTENT"]
 
 HALF_EXTENT = 1.05
 
 
 def primary_rays(width: int, height: int, fov_deg: float | None = None,
-                 rows: slice = slice(None)) -> tuple[NDArray, NDArray]:
-    """Ray origins and unit directions [H, W, 3] for one cell (or its `rows`)."""
-    i = (np.arange(width) + 0.5) / width
-    j = (np.arange(height)[rows] + 0.5) / height
+                 rows: slice = slice(None), shift: tuple[float, float] = (0.0, 0.0)) -> tuple[NDArray, NDArray]:
+    """Ray origins and unit directions [H, W, 3] for one cell (or its `rows`), through the pixel
+    centers (moved by `shift` pixels right and down)."""
+    i = (np.arange(width) + 0.5 + shift[0]) / width
+    j = (np.arange(height)[rows] + 0.5 + shift[1]) / height
     x = -HALF_EXTENT + 2 * HALF_EXTENT * i[None, :]
     y = HALF_EXTENT - 2 * HALF_EXTENT * j[:, None]
     x, y = np.broadcast_arrays(x, y)
@@ -50,6 +51,7 @@ class SphereHits:
     normal: NDArray  # [n, 3] at hit pixels
     view: NDArray  # [n, 3] unit vector towards the camera
     background: NDArray  # [H, W, 3] ray directions (for the environment behind)
+    variation: NDArray | None = None  # [n] normal_variation at hit pixels (the fast mode's anti-aliasing)
 
 
 def intersect_unit_sphere(origins: NDArray, directions: NDArray) -> SphereHits:
@@ -64,3 +66,23 @@ def intersect_unit_sphere(origins: NDArray, directions: NDArray) -> SphereHits:
     normal = points / vectors.norm(points, keepdims=True)
     view = -directions[mask]
     return SphereHits(mask, normal, view, directions)
+
+
+def normal_variation(width: int, height: int, fov_deg: float | None, rows: slice, hits: SphereHits) -> NDArray:
+    """|dn/dx|^2 + |dn/dy|^2 at the visible pixels (`mask`, the rows' hits): how much the sphere's
+    geometric normal changes to the next pixel across and down, as a GPU's dFdx and dFdy see it
+    (from the previous pixel where the next one misses the sphere). Filament's geometric specular
+    anti-aliasing widens the lobe by it (pbrtool.render.split_sum.filtered_roughness)."""
+    mask = hits.mask
+    total = np.zeros(len(hits.normal))
+    for axis in ((1.0, 0.0), (0.0, 1.0)):
+        step = []
+        for sign in (1.0, -1.0):
+            hits = intersect_unit_sphere(*primary_rays(width, height, fov_deg, rows, (sign * axis[0], sign * axis[1])))
+            normal = np.zeros(mask.shape + (3,))
+            normal[hits.mask] = hits.normal
+            step.append((hits.mask[mask], normal[mask]))
+        (ahead, forward), (_, backward) = step
+        neighbour = np.where(ahead[:, None], forward, backward)
+        total += vectors.dot(neighbour - hits.normal, neighbour - hits.normal)
+    return total

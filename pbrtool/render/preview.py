@@ -6,7 +6,7 @@ float32 images.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,10 +16,10 @@ from pbrtool.ibl import envmap
 from pbrtool.ibl.environment import Environment
 from pbrtool.material.derived import ROUGHNESS_CLAMP, ShadingInputs, shading_inputs
 from pbrtool.material.schema import Material
-from pbrtool.render.camera import intersect_unit_sphere, primary_rays
+from pbrtool.render.camera import intersect_unit_sphere, normal_variation, primary_rays
 from pbrtool.render.model import DfgTable, SurfaceModel
 from pbrtool.render.reference import EnvironmentSampler, render_reference
-from pbrtool.render.split_sum import IblLighting, shade_split_sum
+from pbrtool.render.split_sum import IblLighting, filtered_roughness, shade_split_sum
 from pbrtool.render.sun import Sun
 from pbrtool.render.textured import SphereTextures, perturbed_normals, sphere_uv, texel_groups
 from pbrtool.workers import share_work, shared_zeros
@@ -43,6 +43,7 @@ class PreviewSettings:
     alpha: bool = False
     jobs: int = 1  # reference mode: worker processes
     roughness_clamp: float = ROUGHNESS_CLAMP["desktop"]  # the renderer's smallest perceptual roughness
+    specular_aa: bool = True  # fast mode: the engine's geometric specular anti-aliasing (gltfio's materials)
 
 
 @dataclass
@@ -66,14 +67,50 @@ def _reference_sampler(environment: Environment) -> EnvironmentSampler:
     return EnvironmentSampler(image if environment.layout == "latlong" else envmap.cube_to_latlong(image))
 
 
+AA_STEP = 1e-3  # perceptual roughness step of the pixel groups the anti-aliased fast mode shades
+
+
+def _filtered_groups(inputs: ShadingInputs, raw: tuple[float, float], variation: NDArray, clamp: float):
+    """(pixel rows, shading inputs) of one filtered specular and clear-coat roughness each: the
+    material's own roughnesses `raw` (before the clamp) widened by the engine's anti-aliasing,
+    then clamped as the engine clamps them."""
+    specular = np.maximum(filtered_roughness(raw[0], variation), clamp)
+    coat = np.maximum(filtered_roughness(raw[1], variation), clamp) if inputs.clear_coat > 0 else specular * 0
+    keys = np.round(specular / AA_STEP).astype(np.int64) * (1 << 20) + np.round(coat / AA_STEP).astype(np.int64)
+    for key in np.unique(keys):
+        r, c = (key >> 20) * AA_STEP, (key & ((1 << 20) - 1)) * AA_STEP
+        changes = {"perceptual_roughness": r, "alpha": r * r}
+        if inputs.clear_coat > 0:
+            changes.update(clear_coat_perceptual_roughness=c, clear_coat_alpha=c * c)
+        yield np.nonzero(keys == key)[0], replace(inputs, **changes)
+
+
+def _shade_fast(model: SurfaceModel, hits, settings: PreviewSettings, ibl: IblLighting,
+                raw: tuple[float, float] | None) -> NDArray:
+    """The split sum at the visible pixels; with the engine's anti-aliasing, in groups of one
+    filtered roughness."""
+    variation = getattr(hits, "variation", None)
+    if raw is None or variation is None or model.inputs.shading_model == "unlit":
+        return shade_split_sum(model, hits.normal, hits.view, ibl)
+    out = np.zeros((len(hits.normal), 3))
+    for rows, inputs in _filtered_groups(model.inputs, raw, variation, settings.roughness_clamp):
+        part = SurfaceModel(inputs, model.dfg, model.energy_compensation, model.diffuse_model,
+                            f0_px=None if model.f0_px is None else model.f0_px[rows],
+                            diffuse_px=None if model.diffuse_px is None else model.diffuse_px[rows])
+        out[rows] = shade_split_sum(part, hits.normal[rows], hits.view[rows], ibl)
+    return out
+
+
 def _shade_cell(model: SurfaceModel, hits, settings: PreviewSettings, ibl: IblLighting | None,
                 sampler: EnvironmentSampler | None, seed: tuple,
-                progress: Callable[[float], None] | None = None) -> tuple[NDArray, NDArray | None]:
+                progress: Callable[[float], None] | None = None,
+                raw: tuple[float, float] | None = None) -> tuple[NDArray, NDArray | None]:
     """Radiance (and, in reference mode, standard error) of one sphere's visible pixels;
-    `progress(share)` reports the share of those pixels done."""
+    `progress(share)` reports the share of those pixels done; `raw`: the material's specular and
+    clear-coat roughness before the clamp (the fast mode's anti-aliasing widens those)."""
     error = None
     if settings.mode == "fast":
-        shaded = shade_split_sum(model, hits.normal, hits.view, ibl)
+        shaded = _shade_fast(model, hits, settings, ibl, raw)
     else:  # a seed per sphere and block: no two blocks share their sample shifts
         result = render_reference(model, hits.normal, hits.view, sampler, settings.spp, seed=seed, progress=progress)
         shaded, error = result.radiance, result.standard_error
@@ -86,6 +123,7 @@ def _shade_cell(model: SurfaceModel, hits, settings: PreviewSettings, ibl: IblLi
 class _Pixels:
     normal: NDArray
     view: NDArray
+    variation: NDArray | None = None
 
 
 def _shade_textured(material: Material, textures: SphereTextures, hits, settings: PreviewSettings,
@@ -99,11 +137,14 @@ def _shade_textured(material: Material, textures: SphereTextures, hits, settings
     out = np.zeros((count, 3))
     error = np.zeros((count, 3)) if settings.mode == "reference" else None
     for group in texel_groups(material, textures, uv, settings.roughness_clamp):
-        model = SurfaceModel(shading_inputs(group.material, settings.roughness_clamp), dfg, settings.energy_compensation,
-                             settings.diffuse_model, f0_px=group.f0, diffuse_px=group.diffuse)
-        pixels = _Pixels(normals[group.rows], hits.view[group.rows])
+        inputs = shading_inputs(group.material, settings.roughness_clamp)
+        model = SurfaceModel(inputs, dfg, settings.energy_compensation, settings.diffuse_model, f0_px=group.f0,
+                             diffuse_px=group.diffuse)
+        variation = None if hits.variation is None else hits.variation[group.rows]
+        pixels = _Pixels(normals[group.rows], hits.view[group.rows], variation)
         step = int(round(group.material.roughness * 1000))
-        shaded, group_error = _shade_cell(model, pixels, settings, ibl, sampler, (*seed, step))
+        raw = (group.material.roughness, group.material.clearCoatRoughness)
+        shaded, group_error = _shade_cell(model, pixels, settings, ibl, sampler, (*seed, step), raw=raw)
         out[group.rows] = shaded
         if error is not None:
             error[group.rows] = group_error
@@ -120,6 +161,7 @@ class _Scene:
     """What shading one sphere needs; module state in forked workers (no pickling)."""
 
     models: list
+    raw: list  # each material's (roughness, clearCoatRoughness) before the clamp, or None
     textured: dict
     settings: PreviewSettings
     ibl: IblLighting | None
@@ -136,24 +178,32 @@ def _shade_sphere(scene: _Scene, index: int, hits, seed: tuple, report=None):
         return _shade_textured(material, textures, hits, settings, scene.ibl, scene.sampler, scene.dfg, seed,
                                report if reference else None)
     return _shade_cell(scene.models[index], hits, settings, scene.ibl, scene.sampler, seed,
-                       report if reference else None)
+                       report if reference else None, scene.raw[index])
 
 
-def _band_hits(settings: PreviewSettings, band: slice):
-    return intersect_unit_sphere(*primary_rays(settings.cell, settings.cell, settings.fov_deg, band))
+def _band_hits(settings: PreviewSettings, band: slice, shading: bool = False):
+    """The rows' hits; for shading in the fast mode with the engine's anti-aliasing, with the
+    normal's variation across pixels."""
+    hits = intersect_unit_sphere(*primary_rays(settings.cell, settings.cell, settings.fov_deg, band))
+    if shading and settings.mode == "fast" and settings.specular_aa and hits.mask.any():
+        hits.variation = normal_variation(settings.cell, settings.cell, settings.fov_deg, band, hits)
+    return hits
 
 
 def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, environment: NDArray | Environment,
                    dfg: DfgTable, ibl: IblLighting | None = None,
                    progress: Callable[[int], None] | None = None,
-                   textured: dict[int, tuple[Material, SphereTextures]] | None = None) -> PreviewImage:
+                   textured: dict[int, tuple[Material, SphereTextures]] | None = None,
+                   roughness: list[tuple[float, float]] | None = None) -> PreviewImage:
     """Render spheres in a grid (row-major, `settings.columns` wide) under an environment (a
     lat-long image, or an Environment of either layout): the background, and in reference mode
     the light (a cube is resampled to lat-long for the sampler). Cells are shaded in blocks of
     rows of about BLOCK_PIXELS pixels (reference mode: at least REFERENCE_BLOCKS a cell), which
     bounds memory at any size. `textured` gives, by sphere index, the material and textures of
     the spheres that have textures. With settings.jobs > 1, reference mode shades the blocks in
-    that many processes, to the same bytes (each block's seed is its own, whoever shades it)."""
+    that many processes, to the same bytes (each block's seed is its own, whoever shades it).
+    `roughness`: each material's (roughness, clearCoatRoughness) before the renderer's clamp, for
+    the fast mode's anti-aliasing (None: the clamped inputs')."""
     textured = textured or {}
     if isinstance(environment, np.ndarray):
         environment = Environment("latlong", environment)
@@ -173,7 +223,8 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
     error = zeros(radiance.shape, np.float32) if reference else None
     sampler = _reference_sampler(environment) if reference else None
     models = [SurfaceModel(inputs, dfg, settings.energy_compensation, settings.diffuse_model) for inputs in materials]
-    scene = _Scene(models, textured, settings, ibl, sampler, dfg)
+    raw = roughness or [(m.perceptual_roughness, m.clear_coat_perceptual_roughness) for m in materials]
+    scene = _Scene(models, raw, textured, settings, ibl, sampler, dfg)
 
     def place(index, top, bottom):
         r, c = divmod(index, columns)
@@ -192,7 +243,7 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
         """Shade one sphere's rows (the seed is the block's own, whoever shades it); whether any
         pixel of them shows the sphere."""
         block, top, bottom, index = task
-        hits = _band_hits(settings, slice(top, bottom))
+        hits = _band_hits(settings, slice(top, bottom), shading=True)
         if not hits.mask.any():
             return False
         shaded, cell_error = _shade_sphere(scene, index, hits, (settings.seed, index, block), report)

@@ -24,7 +24,7 @@ from pbrtool.material.derived import CLEAR_COAT_F0
 from pbrtool.render.model import SurfaceModel, tangent_frame
 from pbrtool.shading import brdf, sh, vectors
 
-__all__ = ["IblLighting", "shade_split_sum", "bent_reflection"]
+__all__ = ["IblLighting", "shade_split_sum", "bent_reflection", "dominant_direction", "filtered_roughness"]
 
 
 @dataclass
@@ -60,6 +60,22 @@ class IblLighting:
 
 def _reflect(v: NDArray, n: NDArray) -> NDArray:
     return 2.0 * vectors.dot(v, n, keepdims=True) * n - v
+
+
+# Filament's material defaults for geometric specular anti-aliasing, which gltfio's ubershaders use:
+# the screen-space variance of the normal, and the largest roughness^2 it may add
+SPECULAR_AA_VARIANCE = 0.15
+SPECULAR_AA_THRESHOLD = 0.2
+
+
+def filtered_roughness(perceptual_roughness: float, variation: NDArray) -> NDArray:
+    """Filament's normalFiltering (shaders common_lighting: Kaplanyan 2016, "Stable specular
+    highlights"; Tokuyoshi and Kaplanyan 2019, "Improved Geometric Specular Antialiasing"): the
+    lobe widened by how fast the normal turns across a pixel, alpha'^2 = alpha^2 +
+    min(2 variance (|dn/dx|^2 + |dn/dy|^2), threshold), before the renderer's roughness clamp."""
+    kernel = np.minimum(2.0 * SPECULAR_AA_VARIANCE * np.asarray(variation), SPECULAR_AA_THRESHOLD)
+    alpha = perceptual_roughness * perceptual_roughness
+    return np.sqrt(np.sqrt(np.clip(alpha * alpha + kernel, 0.0, 1.0)))
 
 
 def dominant_direction(r: NDArray, n: NDArray, alpha: float) -> NDArray:

@@ -101,7 +101,8 @@ def test_the_same_files_with_the_same_header_fields(work):
         assert a.header["glInternalFormat"] == 0x8C3A  # R11F_G11F_B10F, as cmgen writes
         # glType and glTypeSize as cmgen writes them, the values Filament's reader takes (tests/engine);
         # glBaseInternalFormat the unsized RGB of KTX 1.1, where cmgen 1.9.25 writes the sized format
-        assert (a.header["glType"], a.header["glTypeSize"]) == (b.header["glType"], b.header["glTypeSize"]) == (0x8C3A, 1)
+        ours_type, theirs_type = ((h["glType"], h["glTypeSize"]) for h in (a.header, b.header))
+        assert ours_type == theirs_type == (0x8C3A, 1)
         assert (a.header["glFormat"], a.header["glBaseInternalFormat"]) == (0x1907, 0x1907)
         assert (b.header["glFormat"], b.header["glBaseInternalFormat"]) == (0x1907, 0x8C3A)
     assert ref.read_ktx1(files(ours)[0]).header["numberOfMipmapLevels"] == 5  # 256 down to 16

@@ -143,7 +143,8 @@ class Filament:
                 page.wait_for_function("window.result !== null", timeout=timeout * 1000)
             except PlaywrightTimeout:
                 stage = page.evaluate("window.jobStage()")
-                raise EngineError(f"no result in {timeout} s (at {stage})", page.evaluate("window.engineMessages")) from None
+                messages = page.evaluate("window.engineMessages")
+                raise EngineError(f"no result in {timeout} s (at {stage})", messages) from None
             result = page.evaluate("window.result")
         finally:
             page.close()
