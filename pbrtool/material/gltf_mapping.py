@@ -131,7 +131,7 @@ def _map_extensions(out: GltfMaterial, extensions: dict, base: str) -> None:
     if "sheenRoughnessFactor" in sheen:
         values["sheenRoughness"] = sheen["sheenRoughnessFactor"]
         pointers["sheenRoughness"] = f"{base}/extensions/KHR_materials_sheen/sheenRoughnessFactor"
-    if "KHR_materials_specular" in extensions:
+    if _dict(extensions.get("KHR_materials_specular")) != {}:  # at its defaults it changes nothing
         _map_specular(out, _dict(extensions["KHR_materials_specular"]), f"{base}/extensions/KHR_materials_specular")
 
 

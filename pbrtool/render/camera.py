@@ -78,10 +78,11 @@ def normal_variation(width: int, height: int, fov_deg: float | None, rows: slice
     for axis in ((1.0, 0.0), (0.0, 1.0)):
         step = []
         for sign in (1.0, -1.0):
-            hits = intersect_unit_sphere(*primary_rays(width, height, fov_deg, rows, (sign * axis[0], sign * axis[1])))
+            offset = (sign * axis[0], sign * axis[1])
+            shifted = intersect_unit_sphere(*primary_rays(width, height, fov_deg, rows, offset))
             normal = np.zeros(mask.shape + (3,))
-            normal[hits.mask] = hits.normal
-            step.append((hits.mask[mask], normal[mask]))
+            normal[shifted.mask] = shifted.normal
+            step.append((shifted.mask[mask], normal[mask]))
         (ahead, forward), (_, backward) = step
         neighbour = np.where(ahead[:, None], forward, backward)
         total += vectors.dot(neighbour - hits.normal, neighbour - hits.normal)
