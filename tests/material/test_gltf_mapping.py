@@ -140,3 +140,25 @@ def test_alpha_modes_and_a_material_that_is_not_an_object():
     (broken,) = map_materials({"materials": [7]})
     assert broken.values == {} and broken.problems == [("/materials/0", "a material is a JSON object")]
     assert broken.name == "material 0"
+
+
+@pytest.mark.parametrize("properties, ior", [
+    ({"reflectance": 0.5}, None),  # f0 4 %: glTF's default, no extension (its IOR rounds to 1.4999999999999998)
+    ({"ior": 1.5}, None),
+    ({}, None),
+    ({"ior": 1.33}, 1.33),
+    ({"reflectance": 0.8}, (1 + 0.32) / (1 - 0.32)),  # f0 = 0.16 r^2 = 0.1024, sqrt 0.32
+])
+def test_an_ior_is_written_with_the_specular_extension_gltfio_needs(properties, ior):
+    """gltfio takes KHR_materials_ior only beside KHR_materials_specular (tests/engine): the ior
+    travels with the specular extension at its defaults, and not at all at 1.5."""
+    gltf, used = to_gltf_material(material(**properties), {})
+    extensions = gltf.get("extensions", {})
+    if ior is None:
+        assert "KHR_materials_ior" not in extensions and "KHR_materials_specular" not in extensions
+    else:
+        assert extensions["KHR_materials_ior"]["ior"] == pytest.approx(ior, rel=1e-12)
+        assert extensions["KHR_materials_specular"] == {}
+        assert {"KHR_materials_ior", "KHR_materials_specular"} <= set(used)
+        (mapped,) = map_materials({"asset": {"version": "2.0"}, "materials": [gltf], "extensionsUsed": used})
+        assert mapped.values["ior"] == pytest.approx(ior, rel=1e-12) and "reflectance" not in mapped.values
