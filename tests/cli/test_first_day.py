@@ -257,7 +257,7 @@ def run_on_a_terminal(args: list[str], cwd: Path) -> tuple[int, bytes]:
 
 @pytest.mark.slow
 def test_reference_progress_moves_on_a_terminal_and_not_elsewhere(tmp_path):
-    args = ["preview", MATERIALS / "gold.json", "--mode", "reference", "--samples", "64", "--size", "160",
+    args = ["preview", MATERIALS / "gold.json", "--mode", "reference", "--samples", "256", "--size", "160",
             "-o", "r.exr"]
     code, output = run_on_a_terminal(args, tmp_path)
     assert code == 0

@@ -25,8 +25,8 @@ from tests.common import PBRTOOL, latlong_directions
 from tests.ibl.dfg_reference import reference_dfg
 
 CELL = 64
-TABLE_NOV_MAX = 63.5 / 64  # the preview's 64-texel DFG table: NoV = 1 reads its last texel center
-DFG_TABLE = 2e-3  # relative error of the preview's bilinear 64 x 64 DFG table lookups
+TABLE_NOV_MAX = 127.5 / 128  # the fast mode reads a 128-texel DFG table (the engine's): NoV = 1 reads its last texel center
+DFG_TABLE = 2e-3  # relative error of bilinear DFG table lookups
 SH_QUADRATURE = 2e-3  # SH projection of a 512 x 256 map vs the closed form
 
 
@@ -252,12 +252,14 @@ def test_anisotropy_stretches_the_highlight_along_the_tangent(tmp_path):
 @pytest.mark.slow
 def test_furnace_at_f0_one_half(tmp_path):
     """A metal of f0 = 0.5 in a uniform environment of radiance 1 shows E EC, with
-    E = x + f0 (y - x) and EC = 1 + f0 (1/y - 1) from the independent DFG reference."""
+    E = x + f0 (y - x) and EC = 1 + f0 (1/y - 1) from the independent DFG reference, read as
+    Filament's built-in 128 x 128 table holds it: one row (1/128 of roughness) rougher."""
     m = material(tmp_path, "half", baseColor={"linear": [0.5, 0.5, 0.5]}, metallic=1.0, roughness=0.5)
-    image = render(tmp_path, [m], env="white").image.radiance
+    image = render(tmp_path, [m], env="white", specular_aa=False).image.radiance
+    engine_roughness = 0.5 + 1 / 128
     for i, j in ((CELL // 2, CELL // 2), (12, CELL // 2), (CELL // 2, 50)):
         nov = min(pixel_normal(i, j)[2], TABLE_NOV_MAX)
-        x, y = reference_dfg(nov, 0.5, "x"), reference_dfg(nov, 0.5, "y")
+        x, y = reference_dfg(nov, engine_roughness, "x"), reference_dfg(nov, engine_roughness, "y")
         expected = (x + 0.5 * (y - x)) * (1 + 0.5 * (1 / y - 1))
         assert image[j, i] == pytest.approx([expected] * 3, rel=DFG_TABLE)
 
