@@ -212,6 +212,25 @@ def map_materials(document: dict) -> list[GltfMaterial]:
     return out
 
 
+def _write_ior(material: Material, extensions: dict) -> None:
+    """The dielectric f0 in the form gltfio 1.53 renders (each case measured in Filament, tests/engine):
+    - gltfio's ubershaders take KHR_materials_ior only in the materials made for
+      KHR_materials_specular: with the ior alone Filament falls back to a material with no specular
+      at all. So the ior travels with the specular extension at its defaults (factor 1, colour
+      white), which changes nothing in glTF's model: every other viewer reads the same.
+    - with KHR_materials_sheen, only the materials made for KHR_materials_specular draw the sheen
+      right (28 % darker without), and any KHR_materials_ior aborts the engine ("uniform named ''
+      not found"): the f0 goes into specularColorFactor = f0 / 0.04 at glTF's ior 1.5 instead,
+      the same f0 in glTF's model (f0 = ((ior - 1)/(ior + 1))^2 specularColor)."""
+    ior = gltf_ior(material)
+    if material.sheenColor is not None:
+        scale = 1.0 if ior is None else ior_to_f0(ior) / ior_to_f0(1.5)
+        extensions["KHR_materials_specular"] = {} if ior is None else {"specularColorFactor": [scale] * 3}
+    elif ior is not None:
+        extensions["KHR_materials_ior"] = {"ior": ior}
+        extensions["KHR_materials_specular"] = {}
+
+
 def gltf_ior(material: Material) -> float | None:
     """The KHR_materials_ior value of a material (`ior`, or reflectance's f0 = 0.16 r^2 as an IOR,
     gltfio's f0 = ((ior - 1)/(ior + 1))^2), or None where it is glTF's default 1.5 (f0 4 %).
@@ -237,14 +256,7 @@ def to_gltf_material(material: Material, textures: dict[str, int]) -> tuple[dict
     extensions: dict = {}
     if material.shadingModel == "unlit":
         extensions["KHR_materials_unlit"] = {}
-    ior = gltf_ior(material)
-    if ior is not None:
-        extensions["KHR_materials_ior"] = {"ior": ior}
-        # gltfio's ubershaders take KHR_materials_ior only in the materials made for
-        # KHR_materials_specular: with the ior alone, Filament falls back to a material with no
-        # specular at all (tests/engine). The specular extension at its defaults (factor 1,
-        # colour white) changes nothing in glTF's model, so every other viewer reads the same.
-        extensions["KHR_materials_specular"] = {}
+    _write_ior(material, extensions)
     if material.clearCoat > 0 or material.is_set("clearCoat"):
         extensions["KHR_materials_clearcoat"] = {"clearcoatFactor": material.clearCoat,
                                                  "clearcoatRoughnessFactor": material.clearCoatRoughness}

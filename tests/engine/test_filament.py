@@ -41,14 +41,18 @@ MATERIAL_CASES = {
                       "f0 0 (KHR_materials_ior 1)"),
     "clear_coat": ({"baseColor": [0.2, 0.3, 0.8], "metallic": 0, "roughness": 0.6, "clearCoat": 1.0,
                     "clearCoatRoughness": 0.1}, "KHR_materials_clearcoat"),
+    "sheen": ({"baseColor": [0.3, 0.1, 0.4], "metallic": 0, "roughness": 0.7, "sheenColor": [0.6, 0.6, 0.6],
+               "sheenRoughness": 0.5}, "KHR_materials_sheen, with KHR_materials_specular"),
+    "sheen_ior_1_33": ({"baseColor": [0.3, 0.1, 0.4], "metallic": 0, "roughness": 0.7, "sheenColor": [0.6, 0.6, 0.6],
+                        "sheenRoughness": 0.5, "ior": 1.33}, "sheen, f0 as KHR_materials_specular's colour"),
     "ior_1_33": ({"baseColor": [0.1, 0.3, 0.2], "metallic": 0, "roughness": 0.3, "ior": 1.33}, "KHR_materials_ior"),
     "reflectance_0_8": ({"baseColor": [0.2, 0.2, 0.2], "metallic": 0, "roughness": 0.3, "reflectance": 0.8},
                         "f0 10 %: KHR_materials_ior with KHR_materials_specular"),
 }
 GOAL = (0.005, 0.02)  # median, p90
 # measured exceptions to the goal, each stated in the README ("Filament agreement"): the mirror on the
-# Stage map's sharp lamps (median 0.51 %, p90 2.5 % at 128 pixels)
-LIMITS = {("metal_r0", "stage"): (0.0075, 0.03)}
+# Stage map's sharp lamps (median 0.51 %, p90 2.5 % at 128 pixels); sheen over f0 2 % on KernerEnv (0.54 %)
+LIMITS = {("metal_r0", "stage"): (0.0075, 0.03), ("sheen_ior_1_33", "kerner"): (0.0075, 0.02)}
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:

@@ -24,7 +24,10 @@ def test_each_property_goes_where_gltf_keeps_it():
     assert (pbr["metallicFactor"], pbr["roughnessFactor"]) == (0.0, 0.3)
     assert pbr["baseColorTexture"] == {"index": 0} and gltf["normalTexture"] == {"index": 1}
     extensions = gltf["extensions"]
-    assert extensions["KHR_materials_ior"] == {"ior": 1.6}
+    # with sheen, the ior's f0 as KHR_materials_specular's colour at glTF's ior 1.5 (gltfio aborts on
+    # sheen with KHR_materials_ior): ((1.6 - 1)/(1.6 + 1))^2 / 0.04
+    assert "KHR_materials_ior" not in extensions
+    assert extensions["KHR_materials_specular"]["specularColorFactor"] == pytest.approx([(0.6 / 2.6) ** 2 / 0.04] * 3)
     assert extensions["KHR_materials_clearcoat"] == {"clearcoatFactor": 1.0, "clearcoatRoughnessFactor": 0.1}
     assert extensions["KHR_materials_sheen"]["sheenColorFactor"] == pytest.approx([0.1, 0.2, 0.3])
     assert extensions["KHR_materials_sheen"]["sheenRoughnessFactor"] == 0.4
@@ -162,3 +165,17 @@ def test_an_ior_is_written_with_the_specular_extension_gltfio_needs(properties, 
         assert {"KHR_materials_ior", "KHR_materials_specular"} <= set(used)
         (mapped,) = map_materials({"asset": {"version": "2.0"}, "materials": [gltf], "extensionsUsed": used})
         assert mapped.values["ior"] == pytest.approx(ior, rel=1e-12) and "reflectance" not in mapped.values
+
+
+@pytest.mark.parametrize("ior", [None, 1.33, 1.8])
+def test_sheen_travels_with_the_specular_extension_and_its_f0(ior):
+    """gltfio draws sheen right only beside KHR_materials_specular (tests/engine); the f0 of an ior
+    goes into specularColorFactor (glTF: f0 = 0.04 specularColor at ior 1.5), and reads back as it."""
+    source = material(sheenColor=[0.5, 0.5, 0.5], **({} if ior is None else {"ior": ior}))
+    gltf, used = to_gltf_material(source, {})
+    specular = gltf["extensions"]["KHR_materials_specular"]
+    f0 = 0.04 if ior is None else ((ior - 1) / (ior + 1)) ** 2
+    assert specular.get("specularColorFactor", [1.0] * 3) == pytest.approx([f0 / 0.04] * 3)
+    (mapped,) = map_materials({"asset": {"version": "2.0"}, "materials": [gltf], "extensionsUsed": used})
+    back = material(**mapped.values)
+    assert 0.16 * back.reflectance**2 == pytest.approx(f0, rel=1e-9)
