@@ -14,7 +14,15 @@ from pathlib import Path
 
 from tests.engine import harness
 from tests.engine.test_filament import (
-    MAPS, MATERIAL_CASES, SIZE, convert, ok, preview, relative_errors, run_pbrtool, sphere_mask,
+    MAPS,
+    MATERIAL_CASES,
+    SIZE,
+    convert,
+    ok,
+    preview,
+    relative_errors,
+    run_pbrtool,
+    sphere_mask,
 )
 
 

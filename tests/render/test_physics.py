@@ -25,7 +25,7 @@ from tests.common import PBRTOOL, latlong_directions
 from tests.ibl.dfg_reference import reference_dfg
 
 CELL = 64
-TABLE_NOV_MAX = 127.5 / 128  # the fast mode reads a 128-texel DFG table (the engine's): NoV = 1 reads its last texel center
+TABLE_NOV_MAX = 127.5 / 128  # the fast mode reads the engine's 128-texel DFG table: NoV = 1 reads its last center
 DFG_TABLE = 2e-3  # relative error of bilinear DFG table lookups
 SH_QUADRATURE = 2e-3  # SH projection of a 512 x 256 map vs the closed form
 
