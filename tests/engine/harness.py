@@ -59,6 +59,20 @@ def missing() -> str | None:
         return "no chromium on PATH (Debian: apt-get install chromium)"
     if filament_dir() is None:
         return f"npm's filament {FILAMENT_VERSION} is not installed (npm ci --prefix tests/engine)"
+    if three_dir() is None:
+        return "npm's three is not installed (npm ci --prefix tests/engine)"
+    return None
+
+
+PAGE_FILES = ("page.html", "render.js", "ktx2.html", "ktx2.js")
+
+
+def three_dir() -> Path | None:
+    """npm's three at the version package.json pins, or None."""
+    manifest = HERE / "node_modules" / "three" / "package.json"
+    wanted = json.loads((HERE / "package.json").read_text())["dependencies"]["three"]
+    if manifest.is_file() and json.loads(manifest.read_text()).get("version") == wanted:
+        return manifest.parent
     return None
 
 
@@ -76,7 +90,7 @@ class _Handler(http.server.SimpleHTTPRequestHandler):
         root = self.roots.get(parts[0])
         if root is not None:
             return str(root.joinpath(*parts[1:]))
-        if len(parts) == 1 and parts[0] in ("page.html", "render.js"):
+        if len(parts) == 1 and parts[0] in PAGE_FILES:
             return str(HERE / parts[0])
         return str(HERE / "missing")
 
@@ -108,7 +122,7 @@ class Filament:
         from playwright.sync_api import sync_playwright
 
         self.files = files
-        handler = functools.partial(_Handler, roots={"filament": filament_dir(), "files": files})
+        handler = functools.partial(_Handler, roots={"filament": filament_dir(), "three": three_dir(), "files": files})
         self.server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
         threading.Thread(target=self.server.serve_forever, daemon=True).start()
         self.base = f"http://127.0.0.1:{self.server.server_address[1]}"
@@ -153,6 +167,18 @@ class Filament:
         pixels = np.frombuffer(base64.b64decode(result["pixels"]), dtype=np.float32).reshape(size, size, 4)
         pixels = pixels[::-1]  # OpenGL's rows start at the bottom
         return Render(pixels[..., :3].copy(), pixels[..., 3].copy(), result["frames"], result["messages"])
+
+    def probe_ktx2(self, viewer: str, path: Path, timeout: float = 60) -> dict:
+        """What `viewer` ("three": three.js's KTX2Loader, or "filament": Filament's Ktx2Reader)
+        makes of a KTX2 file: the page's report (or its error)."""
+        page = self.browser.new_page()
+        try:
+            page.goto(self.base + "/ktx2.html")
+            page.wait_for_function("window.probeKtx2 !== undefined && window.Filament !== undefined",
+                                   timeout=timeout * 1000)
+            return page.evaluate("([viewer, url]) => window.probeKtx2(viewer, url)", [viewer, self.url(path)])
+        finally:
+            page.close()
 
     def close(self) -> None:
         self.browser.close()

@@ -247,3 +247,18 @@ def test_the_specifications_gltype_aborts_filament_and_pbrtools_loads(work, fila
     with pytest.raises(harness.EngineError, match="Aborted"):
         filament.render(ibl=patched, size=16)
     filament.render(ibl=ibl, size=16)
+
+
+def test_which_viewers_take_the_ktx2_cube(work, filament):
+    """`--format ktx2` (uncompressed RGBA16F, as glTF-IBL-Sampler writes) in the viewers the tests
+    run, as the README states it: three.js r188's KTX2Loader reads uncompressed formats into a 2D
+    DataTexture whatever faceCount says (three.js #27501), so the six faces come as one texture, not
+    a cube; Filament's Ktx2Reader takes BasisU only and refuses it. Either changing is news for the README."""
+    ok(run_pbrtool("prefilter", MAPS["kerner"], "--format", "ktx2", "--size", 64, "-o", "k.ktx2", "-q", cwd=work))
+    three = filament.probe_ktx2("three", work / "k.ktx2")
+    assert "error" not in three, three
+    assert (three["kind"], three["cube"], three["width"], three["height"], three["levels"]) == (
+        "DataTexture", False, 64, 64, 5)
+    assert three["texels"] == 6 * 64 * 64 * 4  # all six faces, RGBA, in the one 2D level
+    engine = filament.probe_ktx2("filament", work / "k.ktx2")
+    assert engine.get("loaded") is False, engine
