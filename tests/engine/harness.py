@@ -59,18 +59,19 @@ def missing() -> str | None:
         return "no chromium on PATH (Debian: apt-get install chromium)"
     if filament_dir() is None:
         return f"npm's filament {FILAMENT_VERSION} is not installed (npm ci --prefix tests/engine)"
-    if three_dir() is None:
-        return "npm's three is not installed (npm ci --prefix tests/engine)"
+    for name in ("three", "@khronosgroup/gltf-viewer"):
+        if npm_package(name) is None:
+            return f"npm's {name} is not installed (npm ci --prefix tests/engine)"
     return None
 
 
 PAGE_FILES = ("page.html", "render.js", "ktx2.html", "ktx2.js")
 
 
-def three_dir() -> Path | None:
-    """npm's three at the version package.json pins, or None."""
-    manifest = HERE / "node_modules" / "three" / "package.json"
-    wanted = json.loads((HERE / "package.json").read_text())["dependencies"]["three"]
+def npm_package(name: str) -> Path | None:
+    """The folder of npm package `name` at the version package.json pins, or None."""
+    manifest = HERE / "node_modules" / name / "package.json"
+    wanted = json.loads((HERE / "package.json").read_text())["dependencies"][name]
     if manifest.is_file() and json.loads(manifest.read_text()).get("version") == wanted:
         return manifest.parent
     return None
@@ -122,7 +123,9 @@ class Filament:
         from playwright.sync_api import sync_playwright
 
         self.files = files
-        handler = functools.partial(_Handler, roots={"filament": filament_dir(), "three": three_dir(), "files": files})
+        handler = functools.partial(_Handler, roots={
+            "filament": filament_dir(), "three": npm_package("three"), "files": files,
+            "libktx": npm_package("@khronosgroup/gltf-viewer") / "dist" / "libs"})
         self.server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
         threading.Thread(target=self.server.serve_forever, daemon=True).start()
         self.base = f"http://127.0.0.1:{self.server.server_address[1]}"
@@ -168,15 +171,17 @@ class Filament:
         pixels = pixels[::-1]  # OpenGL's rows start at the bottom
         return Render(pixels[..., :3].copy(), pixels[..., 3].copy(), result["frames"], result["messages"])
 
-    def probe_ktx2(self, viewer: str, path: Path, timeout: float = 60) -> dict:
-        """What `viewer` ("three": three.js's KTX2Loader, or "filament": Filament's Ktx2Reader)
-        makes of a KTX2 file: the page's report (or its error)."""
+    def probe_ktx2(self, viewer: str, path: Path, levels: int = 0, timeout: float = 60) -> dict:
+        """What `viewer` ("libktx": Khronos' KTX library as the glTF Sample Viewer uses it, with the
+        first `levels` levels read back from the GPU; "three": three.js's KTX2Loader; "filament":
+        Filament's Ktx2Reader) makes of a KTX2 file: the page's report (or its error)."""
         page = self.browser.new_page()
         try:
             page.goto(self.base + "/ktx2.html")
             page.wait_for_function("window.probeKtx2 !== undefined && window.Filament !== undefined",
                                    timeout=timeout * 1000)
-            return page.evaluate("([viewer, url]) => window.probeKtx2(viewer, url)", [viewer, self.url(path)])
+            return page.evaluate("([viewer, url, levels]) => window.probeKtx2(viewer, url, levels)",
+                                 [viewer, self.url(path), levels])
         finally:
             page.close()
 

@@ -1,5 +1,5 @@
-// How the viewers on this page take a KTX2 cube map: three.js's KTX2Loader and Filament's
-// Ktx2Reader. Each probe returns what the viewer made of the file, for the test to judge.
+// How the viewers on this page take a KTX2 cube map: Khronos' libktx (the glTF Sample Viewer's
+// KTX reader), three.js's KTX2Loader and Filament's Ktx2Reader. Each probe returns what the viewer made of the file, for the test to judge.
 
 import * as THREE from "three";
 import { KTX2Loader } from "/three/examples/jsm/loaders/KTX2Loader.js";
@@ -31,8 +31,46 @@ async function filament(url) {
   return { loaded: !!texture, messages: window.engineMessages.slice() };
 }
 
-window.probeKtx2 = async (viewer, url) => {
+function base64(floats) {
+  const view = new Uint8Array(floats.buffer);
+  let text = "";
+  for (let i = 0; i < view.length; i += 0x8000) text += String.fromCharCode.apply(null, view.subarray(i, i + 0x8000));
+  return btoa(text);
+}
+
+// Khronos' libktx (KTX-Software's JavaScript build, as the glTF Sample Viewer ships and uses it):
+// upload the file to WebGL 2, then read every face of every level back as floats
+async function libktx(url, levels) {
+  const canvas = document.createElement("canvas");
+  const gl = canvas.getContext("webgl2");
+  gl.getExtension("EXT_color_buffer_float");
+  const ktx = await LIBKTX({ preinitializedWebGLContext: gl });
+  ktx.GL.makeContextCurrent(ktx.GL.createContext(null, { majorVersion: 2.0 }));
+  const texture = new ktx.ktxTexture(await bytes(url));
+  const upload = texture.glUpload();
+  const result = { cube: upload.target === gl.TEXTURE_CUBE_MAP, glError: upload.error, width: texture.baseWidth,
+                   levels: [] };
+  if (!result.cube) return result;
+  const framebuffer = gl.createFramebuffer();
+  gl.bindFramebuffer(gl.FRAMEBUFFER, framebuffer);
+  for (let k = 0; k < levels; k++) {
+    const size = Math.max(texture.baseWidth >> k, 1);
+    const faces = [];
+    for (let face = 0; face < 6; face++) {
+      gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_CUBE_MAP_POSITIVE_X + face,
+                              upload.texture, k);
+      const pixels = new Float32Array(size * size * 4);
+      gl.readPixels(0, 0, size, size, gl.RGBA, gl.FLOAT, pixels);
+      faces.push(base64(pixels));
+    }
+    result.levels.push(faces);
+  }
+  return result;
+}
+
+window.probeKtx2 = async (viewer, url, levels) => {
   try {
+    if (viewer === "libktx") return await libktx(url, levels);
     return await (viewer === "three" ? three(url) : filament(url));
   } catch (error) {
     return { error: String(error && error.stack || error), messages: window.engineMessages.slice() };

@@ -12,6 +12,7 @@ The reference is the engine's own render; nothing here computes shading.
 
 from __future__ import annotations
 
+import base64
 import json
 import os
 import shutil
@@ -22,6 +23,7 @@ import pytest
 
 from tests.common import DATA, MATERIALS, ROOT, run_pbrtool
 from tests.engine import harness
+from tests.io import ktx_reference
 
 pytestmark = pytest.mark.slow
 
@@ -251,10 +253,26 @@ def test_the_specifications_gltype_aborts_filament_and_pbrtools_loads(work, fila
 
 def test_which_viewers_take_the_ktx2_cube(work, filament):
     """`--format ktx2` (uncompressed RGBA16F, as glTF-IBL-Sampler writes) in the viewers the tests
-    run, as the README states it: three.js r188's KTX2Loader reads uncompressed formats into a 2D
-    DataTexture whatever faceCount says (three.js #27501), so the six faces come as one texture, not
-    a cube; Filament's Ktx2Reader takes BasisU only and refuses it. Either changing is news for the README."""
+    run, as the README states it. Khronos' libktx, the KTX reader the glTF Sample Viewer ships,
+    uploads it to WebGL 2 as a cube map whose every face of every level, read back from the GPU,
+    holds the file's texels (decoded here by tests/io/ktx_reference) in their face order, and the
+    same radiance as the Filament folder of the same map (which Filament renders right). three.js
+    r188's KTX2Loader reads uncompressed formats into a 2D DataTexture whatever faceCount says
+    (three.js #27501); Filament's Ktx2Reader takes BasisU only. Either changing is news for the README."""
     ok(run_pbrtool("prefilter", MAPS["kerner"], "--format", "ktx2", "--size", 64, "-o", "k.ktx2", "-q", cwd=work))
+    ok(run_pbrtool("prefilter", MAPS["kerner"], "--format", "ktx", "--pixel-format", "rgb32f", "--size", 64,
+                   "-o", "k1", "-q", cwd=work))
+    stored = ktx_reference.read_ktx2(work / "k.ktx2")
+    uploaded = filament.probe_ktx2("libktx", work / "k.ktx2", levels=len(stored.levels))
+    assert "error" not in uploaded, uploaded
+    assert uploaded["cube"] and uploaded["glError"] == 0 and uploaded["width"] == 64
+    for k, faces in enumerate(uploaded["levels"]):
+        size = 64 >> k
+        gpu = np.stack([np.frombuffer(base64.b64decode(face), np.float32).reshape(size, size, 4) for face in faces])
+        assert np.array_equal(gpu, stored.levels[k].astype(np.float32)), k  # rows as stored, +X first
+    folder = ktx_reference.read_ktx1(work / "k1" / "k1_ibl.ktx")
+    for mine, theirs in zip(stored.levels, folder.levels, strict=True):
+        assert np.allclose(mine[..., :3], theirs, rtol=2e-3, atol=1e-6)  # half against float32
     three = filament.probe_ktx2("three", work / "k.ktx2")
     assert "error" not in three, three
     assert (three["kind"], three["cube"], three["width"], three["height"], three["levels"]) == (
