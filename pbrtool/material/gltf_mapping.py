@@ -221,14 +221,25 @@ def _write_ior(material: Material, extensions: dict) -> None:
     - with KHR_materials_sheen, only the materials made for KHR_materials_specular draw the sheen
       right (28 % darker without), and any KHR_materials_ior aborts the engine ("uniform named ''
       not found"): the f0 goes into specularColorFactor = f0 / 0.04 at glTF's ior 1.5 instead,
-      the same f0 in glTF's model (f0 = ((ior - 1)/(ior + 1))^2 specularColor)."""
+      the same f0 in glTF's model (f0 = ((ior - 1)/(ior + 1))^2 specularColor).
+    - with KHR_materials_clearcoat, the materials made for KHR_materials_specular draw a coated
+      metal 96 % dark, and the others ignore KHR_materials_ior (the base keeps f0 4 %): the ior is
+      written alone, for the viewers that read it, and no specular extension."""
     ior = gltf_ior(material)
-    if material.sheenColor is not None:
+    if _has_clear_coat(material):
+        if ior is not None:
+            extensions["KHR_materials_ior"] = {"ior": ior}
+    elif material.sheenColor is not None:
         scale = 1.0 if ior is None else ior_to_f0(ior) / ior_to_f0(1.5)
         extensions["KHR_materials_specular"] = {} if ior is None else {"specularColorFactor": [scale] * 3}
     elif ior is not None:
         extensions["KHR_materials_ior"] = {"ior": ior}
         extensions["KHR_materials_specular"] = {}
+
+
+def _has_clear_coat(material: Material) -> bool:
+    """Whether the material is written with KHR_materials_clearcoat."""
+    return material.clearCoat > 0 or material.is_set("clearCoat")
 
 
 def gltf_ior(material: Material) -> float | None:
@@ -257,7 +268,7 @@ def to_gltf_material(material: Material, textures: dict[str, int]) -> tuple[dict
     if material.shadingModel == "unlit":
         extensions["KHR_materials_unlit"] = {}
     _write_ior(material, extensions)
-    if material.clearCoat > 0 or material.is_set("clearCoat"):
+    if _has_clear_coat(material):
         extensions["KHR_materials_clearcoat"] = {"clearcoatFactor": material.clearCoat,
                                                  "clearcoatRoughnessFactor": material.clearCoatRoughness}
     if material.sheenColor is not None:

@@ -43,6 +43,8 @@ MATERIAL_CASES = {
                       "f0 0 (KHR_materials_ior 1)"),
     "clear_coat": ({"baseColor": [0.2, 0.3, 0.8], "metallic": 0, "roughness": 0.6, "clearCoat": 1.0,
                     "clearCoatRoughness": 0.1}, "KHR_materials_clearcoat"),
+    "coated_metal": ({"baseColor": [1.0, 0.78, 0.34], "metallic": 1, "roughness": 0.4, "clearCoat": 0.5,
+                      "clearCoatRoughness": 0.2, "reflectance": 0.8}, "clear coat over gold, reflectance set"),
     "sheen": ({"baseColor": [0.3, 0.1, 0.4], "metallic": 0, "roughness": 0.7, "sheenColor": [0.6, 0.6, 0.6],
                "sheenRoughness": 0.5}, "KHR_materials_sheen, with KHR_materials_specular"),
     "sheen_ior_1_33": ({"baseColor": [0.3, 0.1, 0.4], "metallic": 0, "roughness": 0.7, "sheenColor": [0.6, 0.6, 0.6],
@@ -158,6 +160,22 @@ def test_the_emissive_strength_reaches_filament_squared(work, filament, folders)
     assert median <= 0.005 and p90 <= 0.02, (median, p90)
     as_written = preview(work, work / "emissive.json", folders["kerner"], "emissive.exr")
     assert relative_errors(render.radiance, as_written, sphere_mask(SIZE))[0] > 0.5  # not what glTF says
+
+
+def test_gltfio_draws_a_clear_coat_over_an_ior_as_if_at_1_5(work, filament, folders):
+    """Beside KHR_materials_clearcoat, gltfio 1.53.4 does not read KHR_materials_ior (the README
+    says so): the engine shows the material as the preview shows it at ior 1.5, which is not the
+    preview of the ior that `convert` wrote."""
+    coat = {"baseColor": [0.2, 0.3, 0.8], "metallic": 0, "roughness": 0.6, "clearCoat": 1.0, "clearCoatRoughness": 0.1}
+    (work / "coat_ior.json").write_text(json.dumps(dict(coat, ior=1.33)))
+    (work / "coat_default.json").write_text(json.dumps(coat))
+    glb = convert(work, work / "coat_ior.json", "coat_ior.glb")
+    render = filament.render(gltf=glb, folder=folders["kerner"], size=SIZE)
+    at_default = preview(work, work / "coat_default.json", folders["kerner"], "coat_default.exr")
+    median, p90 = relative_errors(render.radiance, at_default, sphere_mask(SIZE))
+    assert median <= 0.005 and p90 <= 0.02, (median, p90)
+    as_written = preview(work, work / "coat_ior.json", folders["kerner"], "coat_ior.exr")
+    assert relative_errors(render.radiance, as_written, sphere_mask(SIZE))[0] > 0.03
 
 
 def test_a_textured_asset_renders_in_filament_as_the_fast_preview_shows(work, filament, folders):

@@ -24,10 +24,8 @@ def test_each_property_goes_where_gltf_keeps_it():
     assert (pbr["metallicFactor"], pbr["roughnessFactor"]) == (0.0, 0.3)
     assert pbr["baseColorTexture"] == {"index": 0} and gltf["normalTexture"] == {"index": 1}
     extensions = gltf["extensions"]
-    # with sheen, the ior's f0 as KHR_materials_specular's colour at glTF's ior 1.5 (gltfio aborts on
-    # sheen with KHR_materials_ior): ((1.6 - 1)/(1.6 + 1))^2 / 0.04
-    assert "KHR_materials_ior" not in extensions
-    assert extensions["KHR_materials_specular"]["specularColorFactor"] == pytest.approx([(0.6 / 2.6) ** 2 / 0.04] * 3)
+    # beside a clear coat the ior goes alone (see test_a_clear_coat_never_travels_with_the_specular_extension)
+    assert extensions["KHR_materials_ior"] == {"ior": 1.6} and "KHR_materials_specular" not in extensions
     assert extensions["KHR_materials_clearcoat"] == {"clearcoatFactor": 1.0, "clearcoatRoughnessFactor": 0.1}
     assert extensions["KHR_materials_sheen"]["sheenColorFactor"] == pytest.approx([0.1, 0.2, 0.3])
     assert extensions["KHR_materials_sheen"]["sheenRoughnessFactor"] == 0.4
@@ -179,3 +177,14 @@ def test_sheen_travels_with_the_specular_extension_and_its_f0(ior):
     (mapped,) = map_materials({"asset": {"version": "2.0"}, "materials": [gltf], "extensionsUsed": used})
     back = material(**mapped.values)
     assert 0.16 * back.reflectance**2 == pytest.approx(f0, rel=1e-9)
+
+
+@pytest.mark.parametrize("properties", [{"ior": 1.33}, {"reflectance": 0.8, "metallic": 1.0}, {"sheenColor": [0.5] * 3}])
+def test_a_clear_coat_never_travels_with_the_specular_extension(properties):
+    """gltfio's specular materials draw a coated metal almost black (tests/engine): beside a clear
+    coat the ior goes alone, whatever else the material has."""
+    gltf, used = to_gltf_material(material(clearCoat=0.5, **properties), {})
+    assert "KHR_materials_specular" not in gltf["extensions"] and "KHR_materials_specular" not in used
+    assert gltf["extensions"]["KHR_materials_clearcoat"]["clearcoatFactor"] == 0.5
+    if "ior" in properties:
+        assert gltf["extensions"]["KHR_materials_ior"] == {"ior": 1.33}
