@@ -222,24 +222,24 @@ def _mime(file: Path) -> str:
     return mime
 
 
-def sphere_mesh(rings: int = 48, segments: int = 96):
+def sphere_mesh(rings: int = 96, segments: int = 192):
     """A UV sphere of radius 1: positions, normals, tangents (xyzw), uvs [n, ...] float32 and
     triangle indices uint32. u runs with longitude, v from the north pole (glTF's uv origin is the
-    image's top left), tangents along increasing u."""
+    image's top left), tangents along increasing u. 96 x 192 quads: fine enough that an engine's
+    interpolated normals show what the preview's analytic sphere does (tests/engine: a mirror under
+    StageEnv differs by 0.35 % median in Filament, 0.51 % with 48 x 96)."""
     theta = np.linspace(0.0, math.pi, rings + 1)  # from +y
     phi = np.linspace(0.0, 2.0 * math.pi, segments + 1)
     t, p = np.meshgrid(theta, phi, indexing="ij")
     normals = np.stack([np.sin(t) * np.sin(p), np.cos(t), np.sin(t) * np.cos(p)], -1).reshape(-1, 3)
     tangents = np.stack([np.cos(p), np.zeros_like(p), -np.sin(p), np.ones_like(p)], -1).reshape(-1, 4)
     uvs = np.stack([p / (2.0 * math.pi), t / math.pi], -1).reshape(-1, 2)
-    quads = []
-    for r in range(rings):
-        for s in range(segments):
-            a, b = r * (segments + 1) + s, (r + 1) * (segments + 1) + s
-            quads.append((a, b, a + 1))
-            quads.append((a + 1, b, b + 1))
+    r, s = np.meshgrid(np.arange(rings), np.arange(segments), indexing="ij")
+    a = r * (segments + 1) + s  # each quad's corner on ring r, and b below it on ring r + 1
+    b = a + segments + 1
+    triangles = np.stack([a, b, a + 1, a + 1, b, b + 1], axis=-1)
     return (normals.astype(np.float32), normals.astype(np.float32), tangents.astype(np.float32),
-            uvs.astype(np.float32), np.asarray(quads, np.uint32).reshape(-1))
+            uvs.astype(np.float32), triangles.astype(np.uint32).reshape(-1))
 
 
 def write_sphere_gltf(target: Path, material: dict, images: list[tuple[Path, str]], extensions: list[str]) -> None:

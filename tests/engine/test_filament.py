@@ -54,9 +54,9 @@ MATERIAL_CASES = {
                         "f0 10 %: KHR_materials_ior with KHR_materials_specular"),
 }
 GOAL = (0.005, 0.02)  # median, p90
-# measured exceptions to the goal, each stated in the README ("Filament agreement"): the mirror on the
-# Stage map's sharp lamps (median 0.51 %, p90 2.5 % at 128 pixels); sheen over f0 2 % on KernerEnv (0.54 %)
-LIMITS = {("metal_r0", "stage"): (0.0075, 0.03), ("sheen_ior_1_33", "kerner"): (0.0075, 0.02)}
+# the measured exception to the goal, stated in the README ("In Filament"): sheen over f0 2 % on
+# KernerEnv (median 0.51 %)
+LIMITS = {("sheen_ior_1_33", "kerner"): (0.0075, 0.02)}
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:

@@ -179,7 +179,8 @@ def test_sheen_travels_with_the_specular_extension_and_its_f0(ior):
     assert 0.16 * back.reflectance**2 == pytest.approx(f0, rel=1e-9)
 
 
-@pytest.mark.parametrize("properties", [{"ior": 1.33}, {"reflectance": 0.8, "metallic": 1.0}, {"sheenColor": [0.5] * 3}])
+@pytest.mark.parametrize("properties", [{"ior": 1.33}, {"reflectance": 0.8, "metallic": 1.0},
+                                        {"sheenColor": [0.5] * 3}])
 def test_a_clear_coat_never_travels_with_the_specular_extension(properties):
     """gltfio's specular materials draw a coated metal almost black (tests/engine): beside a clear
     coat the ior goes alone, whatever else the material has."""
