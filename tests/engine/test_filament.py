@@ -114,8 +114,8 @@ def folders(work) -> dict[str, Path]:
     return out
 
 
-def preview(work: Path, material: Path, folder: Path, output: str, *extra) -> np.ndarray:
-    ok(run_pbrtool("preview", material, "--ibl", folder, "--size", SIZE, "--target", "mobile", "-o", output,
+def preview(work: Path, material: Path, folder: Path, output: str, *extra, size: int = SIZE) -> np.ndarray:
+    ok(run_pbrtool("preview", material, "--ibl", folder, "--size", size, "--target", "mobile", "-o", output,
                    "--no-png", "-q", *extra, cwd=work))
     return read_exr(work / output)
 
@@ -180,21 +180,22 @@ def test_gltfio_draws_a_clear_coat_over_an_ior_as_if_at_1_5(work, filament, fold
 
 def test_a_textured_asset_renders_in_filament_as_the_fast_preview_shows(work, filament, folders):
     """BoxTextured.glb's material (a base-colour texture), on pbrtool's sphere: the asset converted
-    to pbrtool's JSON and back to a sphere, against `pbrtool preview BoxTextured.glb`."""
+    to pbrtool's JSON and back to a sphere, against `pbrtool preview BoxTextured.glb`. At 256
+    pixels, where its 256 x 256 texture is hardly minified: the engine filters textures by the
+    pixel's footprint (mipmaps), the preview reads them bilinearly at the pixel's uv, which on the
+    box's sharp lettering at 128 pixels makes a p90 of 2.4 % (README, "In Filament")."""
+    size = 256
     asset = work / "BoxTextured.glb"
     shutil.copy(GLTF_DATA / "BoxTextured.glb", asset)
     box = work / "box"
     box.mkdir()
     ok(run_pbrtool("convert", asset, "-o", box / "box.json", cwd=work))
     glb = convert(work, box / "box.json", "box_sphere.glb")
-    expected = preview(work, asset, folders["kerner"], "box.exr")
-    render = filament.render(gltf=glb, folder=folders["kerner"], size=SIZE)
+    expected = preview(work, asset, folders["kerner"], "box.exr", size=size)
+    render = filament.render(gltf=glb, folder=folders["kerner"], size=size)
     assert engine_warnings(render) == []
-    # texel edges: bilinear lookups at the same uv differ where the mesh's uv interpolation does
-    median, p90 = relative_errors(render.radiance, expected, sphere_mask(SIZE, 0.9))
-    # the engine filters the texture by the pixel's footprint (mipmaps); the preview reads it bilinearly
-    # at the pixel's uv: the box's sharp lettering differs at 128 pixels (README, "Filament agreement")
-    assert median <= 0.005 and p90 <= 0.03, (median, p90)
+    median, p90 = relative_errors(render.radiance, expected, sphere_mask(size))
+    assert median <= 0.005 and p90 <= 0.02, (median, p90)
 
 
 @pytest.mark.parametrize("pixel_format", ["r11f_g11f_b10f", "rgb16f", "rgba16f", "rgb32f"])
