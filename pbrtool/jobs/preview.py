@@ -44,11 +44,11 @@ NEUTRAL = {"name": "neutral", "baseColor": [0.8, 0.8, 0.8]}
 RADIANCE_UNITS = "scene-referred radiance, cd/m^2 (nits), linear Rec.709"
 DFG_PREVIEW_SIZE = 64  # the DFG table a preview bakes (rows on demand)
 DFG_PREVIEW_QUALITY = DfgQuality("quadrature", 256)
-# The fast mode reads the DFG term as Filament's shader reads its built-in table: 128 x 128, made by
-# cmgen, whose row j holds perceptual roughness (j + 1.5)/N where the bilinear lookup expects
-# (j + 0.5)/N (pbrtool bake-dfg --format cmgen measures this), so the engine shows DFG(r + 1/128).
+# The fast mode reads the DFG term as Filament's shader shows it from its built-in 128 x 128 table
+# (made by cmgen, whose rows sit off the texel centers the bilinear lookup expects): measured in the
+# engine (tests/engine), the term shown at roughness r is the texel-centred table's at r + 2/128.
 ENGINE_DFG_SIZE = 128
-ENGINE_DFG_ROW_SHIFT = 1.0
+ENGINE_DFG_ROW_SHIFT = 2.0
 MAX_COLUMNS = 8  # a contact sheet of many materials wraps into rows of at most this many
 LABEL_MIN_CELL = 64  # spheres smaller than this (pixels) are not labelled
 COMPARE_NOISE_RATIO = 1.0 / 3.0  # --compare: the reference's noise RMS at most this share of the RMSE

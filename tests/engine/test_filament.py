@@ -54,9 +54,7 @@ MATERIAL_CASES = {
                         "f0 10 %: KHR_materials_ior with KHR_materials_specular"),
 }
 GOAL = (0.005, 0.02)  # median, p90
-# the measured exception to the goal, stated in the README ("In Filament"): sheen over f0 2 % on
-# KernerEnv (median 0.51 %)
-LIMITS = {("sheen_ior_1_33", "kerner"): (0.0075, 0.02)}
+LIMITS: dict = {}  # measured exceptions to the goal, each stated in the README ("In Filament"): none
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:
