@@ -171,17 +171,18 @@ class Filament:
         pixels = pixels[::-1]  # OpenGL's rows start at the bottom
         return Render(pixels[..., :3].copy(), pixels[..., 3].copy(), result["frames"], result["messages"])
 
-    def probe_ktx2(self, viewer: str, path: Path, levels: int = 0, timeout: float = 60) -> dict:
+    def probe_ktx2(self, viewer: str, path: Path, levels: int = 0, fov: float = 45.0, timeout: float = 60) -> dict:
         """What `viewer` ("libktx": Khronos' KTX library as the glTF Sample Viewer uses it, with the
-        first `levels` levels read back from the GPU; "three": three.js's KTX2Loader; "filament":
-        Filament's Ktx2Reader) makes of a KTX2 file: the page's report (or its error)."""
+        first `levels` levels read back from the GPU; "libktx-sky": its cube drawn behind a pinhole
+        camera of `fov` degrees at `levels` x `levels` pixels; "three": three.js's KTX2Loader;
+        "filament": Filament's Ktx2Reader) makes of a KTX2 file: the page's report (or its error)."""
         page = self.browser.new_page()
         try:
             page.goto(self.base + "/ktx2.html")
             page.wait_for_function("window.probeKtx2 !== undefined && window.Filament !== undefined",
                                    timeout=timeout * 1000)
-            return page.evaluate("([viewer, url, levels]) => window.probeKtx2(viewer, url, levels)",
-                                 [viewer, self.url(path), levels])
+            return page.evaluate("([viewer, url, levels, fov]) => window.probeKtx2(viewer, url, levels, fov)",
+                                 [viewer, self.url(path), levels, fov])
         finally:
             page.close()
 

@@ -68,9 +68,70 @@ async function libktx(url, levels) {
   return result;
 }
 
-window.probeKtx2 = async (viewer, url, levels) => {
+const SKY_VERTEX = `#version 300 es
+void main() { gl_Position = vec4(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0, 0.0, 1.0); }`;
+const SKY_FRAGMENT = `#version 300 es
+precision highp float;
+uniform samplerCube sky;
+uniform vec2 size;
+uniform float halfFov;
+out vec4 color;
+void main() {
+  vec2 ndc = gl_FragCoord.xy / size * 2.0 - 1.0;  // a pinhole at +Z looking at -Z, +Y up
+  color = vec4(textureLod(sky, normalize(vec3(ndc * halfFov, -1.0)), 0.0).rgb, 1.0);
+}`;
+
+function program(gl) {
+  const made = gl.createProgram();
+  for (const [kind, source] of [[gl.VERTEX_SHADER, SKY_VERTEX], [gl.FRAGMENT_SHADER, SKY_FRAGMENT]]) {
+    const shader = gl.createShader(kind);
+    gl.shaderSource(shader, source);
+    gl.compileShader(shader);
+    if (!gl.getShaderParameter(shader, gl.COMPILE_STATUS)) throw new Error(gl.getShaderInfoLog(shader));
+    gl.attachShader(made, shader);
+  }
+  gl.linkProgram(made);
+  if (!gl.getProgramParameter(made, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(made));
+  return made;
+}
+
+// the environment behind a pinhole camera, sampled from the cube libktx uploaded (level 0,
+// bilinear), into an RGBA32F target read back as floats: what a viewer's skybox shows
+async function libktxSky(url, pixels, fov) {
+  const canvas = document.createElement("canvas");
+  const gl = canvas.getContext("webgl2");
+  gl.getExtension("EXT_color_buffer_float");
+  const ktx = await LIBKTX({ preinitializedWebGLContext: gl });
+  ktx.GL.makeContextCurrent(ktx.GL.createContext(null, { majorVersion: 2.0 }));
+  const upload = new ktx.ktxTexture(await bytes(url)).glUpload();
+  if (upload.target !== gl.TEXTURE_CUBE_MAP) return { cube: false };
+  gl.bindTexture(gl.TEXTURE_CUBE_MAP, upload.texture);
+  gl.texParameteri(gl.TEXTURE_CUBE_MAP, gl.TEXTURE_MIN_FILTER, gl.LINEAR_MIPMAP_LINEAR);
+  gl.texParameteri(gl.TEXTURE_CUBE_MAP, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
+  const target = gl.createTexture();
+  gl.bindTexture(gl.TEXTURE_2D, target);
+  gl.texStorage2D(gl.TEXTURE_2D, 1, gl.RGBA32F, pixels, pixels);
+  const framebuffer = gl.createFramebuffer();
+  gl.bindFramebuffer(gl.FRAMEBUFFER, framebuffer);
+  gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, target, 0);
+  const sky = program(gl);
+  gl.useProgram(sky);
+  gl.activeTexture(gl.TEXTURE0);
+  gl.bindTexture(gl.TEXTURE_CUBE_MAP, upload.texture);
+  gl.uniform1i(gl.getUniformLocation(sky, "sky"), 0);
+  gl.uniform2f(gl.getUniformLocation(sky, "size"), pixels, pixels);
+  gl.uniform1f(gl.getUniformLocation(sky, "halfFov"), Math.tan(fov * Math.PI / 360));
+  gl.viewport(0, 0, pixels, pixels);
+  gl.drawArrays(gl.TRIANGLES, 0, 3);
+  const out = new Float32Array(pixels * pixels * 4);
+  gl.readPixels(0, 0, pixels, pixels, gl.RGBA, gl.FLOAT, out);
+  return { cube: true, pixels: base64(out) };
+}
+
+window.probeKtx2 = async (viewer, url, levels, fov) => {
   try {
     if (viewer === "libktx") return await libktx(url, levels);
+    if (viewer === "libktx-sky") return await libktxSky(url, levels, fov);
     return await (viewer === "three" ? three(url) : filament(url));
   } catch (error) {
     return { error: String(error && error.stack || error), messages: window.engineMessages.slice() };

@@ -273,7 +273,8 @@ def test_which_viewers_take_the_ktx2_cube(work, filament):
     run, as the README states it. Khronos' libktx, the KTX reader the glTF Sample Viewer ships,
     uploads it to WebGL 2 as a cube map whose every face of every level, read back from the GPU,
     holds the file's texels (decoded here by tests/io/ktx_reference) in their face order, and the
-    same radiance as the Filament folder of the same map (which Filament renders right). three.js
+    same radiance as the Filament folder of the same map (which Filament renders right); drawn
+    behind a pinhole camera it is the preview's background. three.js
     r188's KTX2Loader reads uncompressed formats into a 2D DataTexture whatever faceCount says
     (three.js #27501); Filament's Ktx2Reader takes BasisU only. Either changing is news for the README."""
     ok(run_pbrtool("prefilter", MAPS["kerner"], "--format", "ktx2", "--size", 64, "-o", "k.ktx2", "-q", cwd=work))
@@ -290,6 +291,17 @@ def test_which_viewers_take_the_ktx2_cube(work, filament):
     folder = ktx_reference.read_ktx1(work / "k1" / "k1_ibl.ktx")
     for mine, theirs in zip(stored.levels, folder.levels, strict=True):
         assert np.allclose(mine[..., :3], theirs, rtol=2e-3, atol=1e-6)  # half against float32
+    # drawn: the cube libktx uploaded, sampled by the GPU behind a 45-degree pinhole, is the preview's
+    # background of the same file (and not its mirror image)
+    ok(run_pbrtool("prefilter", MAPS["kerner"], "--format", "ktx2", "-o", "k256.ktx2", "-q", cwd=work))
+    shutil.copy(MATERIALS / "plastic.json", work / "plastic.json")
+    expected = preview(work, work / "plastic.json", work / "k256.ktx2", "ktx2_fov.exr", "--fov", 45)
+    drawn = filament.probe_ktx2("libktx-sky", work / "k256.ktx2", levels=SIZE, fov=45.0)
+    assert drawn.get("cube") is True, drawn
+    sky = np.frombuffer(base64.b64decode(drawn["pixels"]), np.float32).reshape(SIZE, SIZE, 4)[::-1, :, :3]
+    outside = ~sphere_mask(SIZE, 1.15)
+    assert relative_errors(sky, expected, outside)[0] <= 0.005
+    assert relative_errors(sky[:, ::-1], expected, outside)[0] > 0.02
     three = filament.probe_ktx2("three", work / "k.ktx2")
     assert "error" not in three, three
     assert (three["kind"], three["cube"], three["width"], three["height"], three["levels"]) == (
