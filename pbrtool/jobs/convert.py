@@ -74,6 +74,8 @@ def _from_json(source: Path, output: Path, result: ConvertResult) -> None:
     for name, why in _GLTF_LACKS.items():
         if name != "description" and material.is_set(name):
             result.notes.append(f"{name} was not converted: {why}")
+    if material.shadingModel == "unlit" and max(material.emissive) > 0:
+        result.notes.append("emissive was not converted: glTF's KHR_materials_unlit draws the base colour alone")
     try:
         write_sphere_gltf(output, gltf_material, images, extensions)
     except GltfError as error:

@@ -190,8 +190,10 @@ def _map_one(index: int, entry: dict) -> GltfMaterial:
         extensions = {}
     _map_extensions(out, extensions, base)
     if values.get("shadingModel") == "unlit":
+        # KHR_materials_unlit draws the base colour alone (gltfio's unlit ubershader too): the
+        # emissive goes with the lit properties
         for prop in ("metallic", "roughness", "reflectance", "ior", "clearCoat", "clearCoatRoughness",
-                     "sheenColor", "sheenRoughness"):
+                     "sheenColor", "sheenRoughness", "emissive"):
             values.pop(prop, None)
     return out
 
@@ -274,7 +276,9 @@ def to_gltf_material(material: Material, textures: dict[str, int]) -> tuple[dict
     if material.sheenColor is not None:
         extensions["KHR_materials_sheen"] = {"sheenColorFactor": list(material.sheenColor.rec709()),
                                              "sheenRoughnessFactor": material.sheenRoughness}
-    emissive = list(material.emissive)
+    # KHR_materials_unlit draws the base colour alone (gltfio's unlit ubershader, as the extension
+    # says): an unlit material's emissive has no glTF form
+    emissive = list(material.emissive) if material.shadingModel != "unlit" else [0.0, 0.0, 0.0]
     if max(emissive) > 1.0:  # glTF's emissiveFactor is at most 1: the rest goes to the strength
         strength = max(emissive)
         extensions["KHR_materials_emissive_strength"] = {"emissiveStrength": strength}

@@ -128,3 +128,14 @@ def test_a_material_chosen_by_name_and_what_cannot_travel_is_said(tmp_path):
     result = run_pbrtool("convert", "two.gltf", "--material", "glass", "-o", "glass.json", cwd=tmp_path)
     assert result.returncode == 0 and "KHR_materials_transmission was not converted" in result.stderr
     assert json.loads((tmp_path / "glass.json").read_text())["metallic"] == 0
+
+
+def test_an_unlit_materials_emissive_is_named_not_dropped_in_silence(tmp_path):
+    (tmp_path / "sign.json").write_text(json.dumps({"shadingModel": "unlit", "baseColor": [0.2, 0.3, 0.4],
+                                                    "emissive": [5.0, 2.0, 1.0]}))
+    result = run_pbrtool("convert", "sign.json", "-o", "sign.glb", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "emissive was not converted: glTF's KHR_materials_unlit draws the base colour alone" in result.stderr
+    document, _ = read_glb((tmp_path / "sign.glb").read_bytes())
+    assert document["materials"][0].get("emissiveFactor", [0, 0, 0]) == [0, 0, 0]
+    assert "KHR_materials_emissive_strength" not in document["materials"][0]["extensions"]

@@ -49,6 +49,7 @@ MATERIAL_CASES = {
                "sheenRoughness": 0.5}, "KHR_materials_sheen, with KHR_materials_specular"),
     "sheen_ior_1_33": ({"baseColor": [0.3, 0.1, 0.4], "metallic": 0, "roughness": 0.7, "sheenColor": [0.6, 0.6, 0.6],
                         "sheenRoughness": 0.5, "ior": 1.33}, "sheen, f0 as KHR_materials_specular's colour"),
+    "unlit": ({"shadingModel": "unlit", "baseColor": [0.8, 0.4, 0.2]}, "KHR_materials_unlit"),
     "ior_1_33": ({"baseColor": [0.1, 0.3, 0.2], "metallic": 0, "roughness": 0.3, "ior": 1.33}, "KHR_materials_ior"),
     "reflectance_0_8": ({"baseColor": [0.2, 0.2, 0.2], "metallic": 0, "roughness": 0.3, "reflectance": 0.8},
                         "f0 10 %: KHR_materials_ior with KHR_materials_specular"),

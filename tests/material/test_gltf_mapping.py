@@ -67,7 +67,7 @@ def test_a_metallic_texture_without_metallic_is_glTF_s_factor_one():
     {"baseColor": {"linear": [0.9, 0.6, 0.2]}, "metallic": 1.0, "roughness": 0.2},
     {"baseColor": [0.5, 0.5, 0.5], "ior": 1.45, "clearCoat": 1.0, "clearCoatRoughness": 0.05},
     {"baseColor": [0.3, 0.2, 0.1], "sheenColor": {"linear": [0.5, 0.4, 0.3]}, "sheenRoughness": 0.7},
-    {"shadingModel": "unlit", "baseColor": [0.1, 0.8, 0.2], "emissive": [3.0, 2.0, 1.0]},
+    {"shadingModel": "unlit", "baseColor": [0.1, 0.8, 0.2]},
 ])
 def test_round_trip_through_the_gltf_mapping(properties):
     source = material(**properties)
@@ -120,6 +120,16 @@ def test_specular_with_a_malformed_base_color_or_ior():
     # a base color that is not three numbers counts as white; an IOR below 1 as glTF's 1.5 (f0 4 %)
     assert short.specular[0] == pytest.approx([0.5 + 0.5 * 0.04] * 3)
     assert low.specular[0] == pytest.approx([0.04] * 3)
+
+
+def test_an_unlit_emissive_has_no_gltf_form():
+    """KHR_materials_unlit draws the base colour alone (gltfio too: tests/engine): the emissive of an
+    unlit material is neither written nor read."""
+    gltf, used = to_gltf_material(material(shadingModel="unlit", emissive=[3.0, 2.0, 1.0]), {})
+    assert "emissiveFactor" not in gltf and used == ["KHR_materials_unlit"]
+    (mapped,) = map_materials({"materials": [{"emissiveFactor": [1, 0.5, 0], "extensions": {
+        "KHR_materials_unlit": {}, "KHR_materials_emissive_strength": {"emissiveStrength": 4}}}]})
+    assert "emissive" not in mapped.values
 
 
 def test_unlit_drops_every_lit_only_property():
