@@ -86,6 +86,7 @@ def test_engine_folders_are_read_as_a_gpu_samples_them(tmp_path):
             assert np.allclose(lighting.lookup(lighting.levels[k], directions), gpu_cube.lookup(levels[k], directions))
 
 
+@pytest.mark.slow
 def test_preview_target_sets_the_roughness_clamp(tmp_path):
     """A roughness-0 mirror differs between the desktop clamp (0.045) and the mobile one (0.089);
     a roughness-0.5 sphere, above both, does not."""
