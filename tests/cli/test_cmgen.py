@@ -20,7 +20,7 @@ pytestmark = [pytest.mark.skipif(CMGEN is None, reason="cmgen not installed (apt
               pytest.mark.slow]
 
 # cmgen's own error on maps like these (1024 GGX samples, prefiltered importance sampling):
-# a few percent median on the prefiltered levels (README, "Accuracy and speed")
+# a few percent median on the prefiltered levels (docs/accuracy.md)
 CMGEN_LEVEL_BUDGET = 0.10  # median relative difference of a prefiltered level between the tools
 MIRROR_BUDGET = 0.01  # median for the mirror level: both are the map itself, resampled
 SH_BUDGET = 0.02  # relative to the largest coefficient: cmgen's resampling of the map
