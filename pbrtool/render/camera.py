@@ -69,7 +69,7 @@ def intersect_unit_sphere(origins: NDArray, directions: NDArray) -> SphereHits:
 
 
 def normal_variation(width: int, height: int, fov_deg: float | None, rows: slice, hits: SphereHits) -> NDArray:
-    """|dn/dx|^2 + |dn/dy|^2 at the visible pixels (`mask`, the rows' hits): how much the sphere's
+    """|dn/dx|^2 + |dn/dy|^2 at the visible pixels (`hits`, of the same `rows`): how much the sphere's
     geometric normal changes to the next pixel across and down, as a GPU's dFdx and dFdy see it
     (from the previous pixel where the next one misses the sphere). Filament's geometric specular
     anti-aliasing widens the lobe by it (pbrtool.render.split_sum.filtered_roughness)."""

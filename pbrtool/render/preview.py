@@ -75,21 +75,25 @@ def _filtered_groups(inputs: ShadingInputs, raw: tuple[float, float], variation:
     material's own roughnesses `raw` (before the clamp) widened by the engine's anti-aliasing,
     then clamped as the engine clamps them."""
     specular = np.maximum(filtered_roughness(raw[0], variation), clamp)
-    coat = np.maximum(filtered_roughness(raw[1], variation), clamp) if inputs.clear_coat > 0 else specular * 0
-    keys = np.round(specular / AA_STEP).astype(np.int64) * (1 << 20) + np.round(coat / AA_STEP).astype(np.int64)
-    for key in np.unique(keys):
-        r, c = (key >> 20) * AA_STEP, (key & ((1 << 20) - 1)) * AA_STEP
+    coat = np.zeros_like(specular)
+    if inputs.clear_coat > 0:
+        coat = np.maximum(filtered_roughness(raw[1], variation), clamp)
+    steps = np.round(np.stack([specular, coat], axis=-1) / AA_STEP).astype(np.int64)
+    pairs, group = np.unique(steps, axis=0, return_inverse=True)
+    order = np.argsort(group.reshape(-1), kind="stable")
+    for index, rows in enumerate(np.split(order, np.cumsum(np.bincount(group.reshape(-1)))[:-1])):
+        r, c = pairs[index] * AA_STEP
         changes = {"perceptual_roughness": r, "alpha": r * r}
         if inputs.clear_coat > 0:
             changes.update(clear_coat_perceptual_roughness=c, clear_coat_alpha=c * c)
-        yield np.nonzero(keys == key)[0], replace(inputs, **changes)
+        yield rows, replace(inputs, **changes)
 
 
 def _shade_fast(model: SurfaceModel, hits, settings: PreviewSettings, ibl: IblLighting,
                 raw: tuple[float, float] | None) -> NDArray:
     """The split sum at the visible pixels; with the engine's anti-aliasing, in groups of one
     filtered roughness."""
-    variation = getattr(hits, "variation", None)
+    variation = hits.variation
     if raw is None or variation is None or model.inputs.shading_model == "unlit":
         return shade_split_sum(model, hits.normal, hits.view, ibl)
     out = np.zeros((len(hits.normal), 3))

@@ -34,15 +34,21 @@ CHROMIUM_ARGS = [
 ]
 
 
-def filament_dir() -> Path | None:
-    """The installed npm package `filament` at the pinned version, or None."""
-    candidates = [Path(os.environ["PBRTOOL_FILAMENT"])] if os.environ.get("PBRTOOL_FILAMENT") else []
-    candidates.append(HERE / "node_modules" / "filament")
-    for candidate in candidates:
-        manifest = candidate / "package.json"
-        if manifest.is_file() and json.loads(manifest.read_text()).get("version") == FILAMENT_VERSION:
-            return candidate
+def npm_package(name: str, folder: Path | None = None) -> Path | None:
+    """The folder of npm package `name` (in tests/engine/node_modules, or `folder`) at the version
+    package.json pins, or None."""
+    folder = folder or HERE / "node_modules" / name
+    manifest = folder / "package.json"
+    wanted = json.loads((HERE / "package.json").read_text())["dependencies"][name]
+    if manifest.is_file() and json.loads(manifest.read_text()).get("version") == wanted:
+        return folder
     return None
+
+
+def filament_dir() -> Path | None:
+    """npm's filament at the pinned version (PBRTOOL_FILAMENT may name its folder), or None."""
+    named = os.environ.get("PBRTOOL_FILAMENT")
+    return npm_package("filament", Path(named) if named else None)
 
 
 def chromium_path() -> str | None:
@@ -66,15 +72,6 @@ def missing() -> str | None:
 
 
 PAGE_FILES = ("page.html", "render.js", "ktx2.html", "ktx2.js")
-
-
-def npm_package(name: str) -> Path | None:
-    """The folder of npm package `name` at the version package.json pins, or None."""
-    manifest = HERE / "node_modules" / name / "package.json"
-    wanted = json.loads((HERE / "package.json").read_text())["dependencies"][name]
-    if manifest.is_file() and json.loads(manifest.read_text()).get("version") == wanted:
-        return manifest.parent
-    return None
 
 
 class _Handler(http.server.SimpleHTTPRequestHandler):
