@@ -227,7 +227,7 @@ def sphere_mesh(rings: int = 96, segments: int = 192):
     triangle indices uint32. u runs with longitude, v from the north pole (glTF's uv origin is the
     image's top left), tangents along increasing u. 96 x 192 quads: fine enough that an engine's
     interpolated normals show what the preview's analytic sphere does (tests/engine: a mirror under
-    StageEnv differs by 0.35 % median in Filament, 0.51 % with 48 x 96)."""
+    StageEnv's 256 x 128 copy differs by 0.35 % median in Filament, 0.51 % with 48 x 96)."""
     theta = np.linspace(0.0, math.pi, rings + 1)  # from +y
     phi = np.linspace(0.0, 2.0 * math.pi, segments + 1)
     t, p = np.meshgrid(theta, phi, indexing="ij")
