@@ -52,8 +52,9 @@ def _power_of_two(ctx, param, value):
               "(a diffuse-only light in a fraction of the time).")
 @click.option("--irradiance", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the diffuse irradiance E/pi as a 32 x 32 cube map.")
-@click.option("--sanitize", is_flag=True, help="Replace NaN, infinite and negative input pixels with 0 (negatives "
-              "within 1/16 of the map's mean are compression noise and are clamped to 0 anyway).")
+@click.option("--sanitize", is_flag=True, help="Replace what cannot be radiance with 0: NaN, infinity, and negatives "
+              "that hold over 25 % of a channel's energy. Not needed for lossy maps: their ringing is filtered "
+              "signed and the outputs clamped at 0.")
 @click.option("--ldr", is_flag=True, help="Accept an 8-bit image (PNG, JPEG), decoding sRGB to linear; its range "
               "is clipped, so lights come out far too dim.")
 @click.option("--half", is_flag=True, help="Store half floats (values above 65504 are an error unless --clamp).")
@@ -94,6 +95,7 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
                    "format": output_format, "levels": settings.level_count,
                    "roughness": [float(r) for r in result.roughness], "quality": quality,
                    "clusters": result.clusters, "sanitized_pixels": result.replaced, "note": result.note,
+                   "clamped_texels": result.clamped.texels,
                    "sh": [[float(v) for v in row] for row in result.sh]})
         return
     if result.note:

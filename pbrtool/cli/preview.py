@@ -216,6 +216,10 @@ def preview(
     result = preview_job(options, progress=progress_factory(quiet or as_json))
     if as_json:
         echo_json({"command": "preview", "files": result.files, "seconds": round(time.perf_counter() - start, 3),
-                   "mode": mode, "spheres": result.spheres, "ev100": result.ev100, "compare": result.metrics})
-    elif not quiet:
+                   "mode": mode, "spheres": result.spheres, "ev100": result.ev100, "compare": result.metrics,
+                   "note": result.note})
+        return
+    if result.note:
+        click.echo(result.note, err=True)
+    if not quiet:
         _report(options, result, time.perf_counter() - start)

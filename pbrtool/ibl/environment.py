@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from pbrtool.ibl import envmap
 
-__all__ = ["Environment", "LightList", "split_bright", "resample_to_cube", "cube_texels"]
+__all__ = ["Environment", "LightList", "split_bright", "resample_to_cube", "cube_texels", "Clamped"]
 
 CHUNK_TEXELS = 1 << 20
 
@@ -112,6 +112,30 @@ class Environment:
 
 
 @dataclass
+class Clamped:
+    """Values an output got below 0 from a signed source (ringing: pbrtool.io.environments), set
+    to 0 where they are written, counted over every array passed to `clamp`."""
+
+    texels: int = 0  # texels with a negative channel
+    deepest: float = 0.0  # the most negative value
+
+    def clamp(self, array: NDArray) -> NDArray:
+        """The array with its negative values set to 0 (the same array when it has none)."""
+        low = float(array.min()) if array.size else 0.0
+        if not low < 0.0:
+            return array
+        self.texels += int((array < 0).any(axis=-1).sum())
+        self.deepest = min(self.deepest, low)
+        return np.maximum(array, 0.0).astype(array.dtype, copy=False)
+
+    def phrase(self, unit: str = "texels") -> str:
+        """What was clamped, in a few words (`unit`: what the arrays hold, plural)."""
+        if not self.texels:
+            return f"no written {unit[:-1]} came out negative"
+        return f"{self.texels} written {unit} came out negative and were clamped to 0 (the deepest {self.deepest:.3g})"
+
+
+@dataclass
 class LightList:
     """Bright texels kept apart and integrated exactly: directions [n, 3], power [n, 3] (radiance x solid angle)."""
 
@@ -127,11 +151,12 @@ def split_bright(environment: Environment, *, contrast: float = 32.0, max_lights
                  ) -> tuple[Environment, LightList]:
     """Texels brighter than `contrast` x the map's mean brightness (at most `max_lights` of the
     brightest) go to a light list; the returned environment has them set to zero, so the two
-    parts add up to the input exactly. Brightness is the largest channel: this is a choice of
-    which texels to integrate exactly, not a color quantity, and any monotone measure would do."""
+    parts add up to the input exactly. Brightness is the largest channel's magnitude: this is a
+    choice of which texels to integrate exactly, not a color quantity, and a signed map's deep
+    ringing beside a sun (pbrtool.io.environments) is as sharp a feature as the sun itself."""
     image = environment.row_image()
     omega = environment.row_solid_angles()
-    y = np.max(image, axis=-1).astype(np.float64)
+    y = np.max(np.abs(image), axis=-1).astype(np.float64)
     mean = float(np.sum(y * omega) / np.sum(omega))
     threshold = contrast * mean
     candidates = np.flatnonzero(y.ravel() > threshold) if mean > 0 else np.empty(0, np.int64)

@@ -61,7 +61,7 @@ __all__ = [
 QUALITIES = {
     "draft": ConvolutionQuality(core=4.0, ratio=1.0, oversample=1.0, pair_budget=5e6),
     "default": ConvolutionQuality(core=4.0, ratio=2.0, oversample=2.0, pair_budget=2e7),
-    "high": ConvolutionQuality(core=6.0, ratio=4.0, oversample=4.0, pair_budget=1e8),
+    "high": ConvolutionQuality(core=6.0, ratio=5.0, oversample=6.0, pair_budget=1e8),
 }
 
 

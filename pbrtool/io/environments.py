@@ -4,14 +4,20 @@ mip-mapped OpenEXR environments. OpenImageIO does the file work.
 Reading checks, before and after allocating: the file opens as an image; it has 3 or 4
 channels (alpha is ignored) or 1 (grey); its pixels fit in the memory limit; its shape is a
 2:1 lat-long or a 1:6 cube strip (or what its `envmap` attribute says); all pixels are finite
-and non-negative (or, with `sanitize`, such pixels are replaced by 0 and counted).
+and the map is radiance (or, with `sanitize`, what is not is replaced by 0 and counted).
 
-Negative values no deeper than NOISE_FRACTION of the map's mean radiance are compression noise
-(lossy codecs such as DWAB leave a few hundred of them around dark detail, a few thousandths deep
-against means of 0.1 to 10) and are clamped to 0, counted, with the most negative value kept for
-the report. Deeper negatives, NaN and infinity stay an error unless `sanitize`. 8-bit files (PNG,
-JPEG, ...) are display images, not radiance: they are refused unless `ldr`, which decodes their
-sRGB encoding to linear (colour-science) and records that the dynamic range is clipped to [0, 1].
+Negative texels are the ringing of a sharp resize or a lossy codec (a Lanczos resize before a
+DWAA encode leaves them around every bright source, down to -15 % of the source's value) when they
+hold little of the map's energy: in every channel, the sum of the negative texels times their
+solid angle is at most RINGING_SHARE of the positive sum (the web's lossy maps hold up to 16 %).
+Such a map is kept as it is, signed: every step that uses it (convolution, SH projection,
+irradiance, lookups) is linear, so the ringing's zero-mean error averages out there, where
+clamping it first would add the energy it took away. Whoever writes a value a renderer shows
+clamps it at 0 then. A map whose negatives hold more (a flipped sign, a difference image, an
+offset black level), NaN and infinity are an error unless `sanitize`, which sets those texels to
+0. 8-bit files (PNG, JPEG, ...) are display images, not radiance: they are refused unless `ldr`,
+which decodes their sRGB encoding to linear (colour-science) and records that the dynamic range
+is clipped to [0, 1].
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from pbrtool.errors import InputError, OutputError
+from pbrtool.ibl.envmap import cube_solid_angles, latlong_solid_angles
 from pbrtool.io.files import atomic_path, ensure_room
 from pbrtool.io.images import HEADER_ROOM, ImageWriteError, _set_attribute, check_finite, oiio_error
 from pbrtool.io.limits import HALF_MAX
@@ -36,9 +43,11 @@ __all__ = [
     "write_environment_levels",
     "read_environment_levels",
     "DEFAULT_MEMORY_LIMIT",
+    "RINGING_SHARE",
+    "energy_shares",
 ]
 
-NOISE_FRACTION = 1.0 / 16.0  # negatives down to -mean/16 are compression noise
+RINGING_SHARE = 0.25  # negative texels holding up to this share of a channel's energy are ringing
 DEFAULT_MEMORY_LIMIT = 3 << 30  # bytes of float32 RGB pixels an input may take (an 8K map is 0.4 GB)
 TEXTUREFORMAT = {"latlong": "LatLong Environment", "cube": "CubeFace Environment"}
 
@@ -52,9 +61,9 @@ class EnvironmentFile:
     layout: str  # "latlong" or "cube"
     image: np.ndarray  # float32 [H, W, 3] in the file's own layout (cube: the 1:6 strip)
     replaced: int = 0  # pixels replaced by 0 with sanitize
-    clamped: int = 0  # pixels with compression-noise negatives clamped to 0
-    most_negative: float = 0.0  # the deepest of those values
-    mean: float = 0.0  # the map's mean radiance (pixels and channels; negatives as 0)
+    negative: int = 0  # texels with a negative channel, kept signed (ringing)
+    most_negative: float = 0.0  # the deepest negative value
+    negative_share: float = 0.0  # the largest channel's negative energy over its positive energy
     ldr: bool = False  # decoded from an 8-bit sRGB file (dynamic range clipped to [0, 1])
 
     def note(self, path: Path | str) -> str | None:
@@ -63,10 +72,12 @@ class EnvironmentFile:
         if self.ldr:
             notes.append(f"{path}: decoded from 8-bit sRGB to linear with --ldr; its dynamic range is clipped to "
                          "[0, 1], so lights and the sun are far too dim")
-        if self.clamped:
-            notes.append(f"{path}: clamped {self.clamped} negative pixels to 0 (most negative "
-                         f"{self.most_negative:.3g}, against a mean of {self.mean:.3g}: compression noise)")
+        if self.negative:
+            notes.append(f"{path}: {self.negative} negative texels (down to {self.most_negative:.3g}, "
+                         f"{100 * self.negative_share:.2g} % of a channel's energy: ringing of a resize or a lossy "
+                         "codec) used as they are")
         return "\n".join(notes) or None
+
 
 def _first(mask: np.ndarray) -> str:
     y, x = np.unravel_index(int(np.flatnonzero(mask)[0]), mask.shape)
@@ -142,36 +153,61 @@ def _read_pixels(path: Path, memory_limit: int, ldr: bool = False) -> tuple[str,
     return layout, (np.repeat(image, 3, axis=-1) if last == 1 else image), display
 
 
+def _solid_angles(layout: str, width: int, height: int, rows: slice) -> np.ndarray:
+    """Solid angle of each texel of image rows `rows` (a cube strip's faces share one pattern,
+    symmetric under the flips and turns that place them in the strip)."""
+    if layout == "latlong":
+        return latlong_solid_angles(width, height, rows)
+    return np.tile(cube_solid_angles(width), (6, 1))[rows]
+
+
+def energy_shares(image: np.ndarray, layout: str) -> np.ndarray:
+    """Per channel, the sum of negative values times solid angle over the sum of positive ones
+    (inf where a channel has negative energy and no positive), in row chunks of about 2^20 values."""
+    height, width = image.shape[:2]
+    positive, negative = np.zeros(image.shape[-1]), np.zeros(image.shape[-1])
+    step = max(1, (1 << 20) // max(width * image.shape[-1], 1))
+    for start in range(0, height, step):
+        rows = slice(start, min(start + step, height))
+        part = image[rows].astype(np.float64)
+        omega = _solid_angles(layout, width, height, rows)[..., None]
+        positive += (np.maximum(part, 0.0) * omega).sum(axis=(0, 1))
+        negative -= (np.minimum(part, 0.0) * omega).sum(axis=(0, 1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(negative > 0, negative / positive, 0.0)
+
+
 def _check_pixels(path: Path, image: np.ndarray, sanitize: bool, result: EnvironmentFile) -> None:
-    """Compression-noise negatives clamped; NaN, infinity and deeper negatives an error, or with
-    `sanitize` set to 0 and counted (see the module docstring)."""
+    """Ringing kept signed; NaN, infinity and negatives that hold more than RINGING_SHARE of a
+    channel's energy an error, or with `sanitize` set to 0 and counted (see the module docstring)."""
     # the common case in two passes without temporaries: finite float32 values cannot overflow a
     # float64 sum, so the sum is finite exactly when every value is
     if np.isfinite(np.sum(image, dtype=np.float64)) and (image.size == 0 or image.min() >= 0):
         return
     bad = ~np.isfinite(image).all(axis=-1)
-    negative = ~bad & (image < 0).any(axis=-1)
-    if not (bad.any() or negative.any()):
+    if bad.any() and not sanitize:
+        raise EnvironmentFileError(f"{path}: {int(bad.sum())} NaN or infinite pixels (first at {_first(bad)}); "
+                                   "pass --sanitize to replace them with 0")
+    image[bad] = 0.0
+    negative = (image < 0).any(axis=-1)
+    result.replaced = int(bad.sum())
+    if not negative.any():
         return
-    finite = image[~bad]
-    result.mean = float(np.maximum(finite, 0.0).mean()) if finite.size else 0.0
-    deepest = float(image[negative].min()) if negative.any() else 0.0
-    noise = negative.any() and -deepest <= NOISE_FRACTION * result.mean
-    if noise and not bad.any():
-        np.maximum(image, 0.0, out=image)
-        result.clamped, result.most_negative = int(negative.sum()), deepest
+    shares = energy_shares(image, result.layout)
+    deepest = float(image[negative].min())
+    share = float(shares.max())
+    if share <= RINGING_SHARE:
+        result.negative, result.most_negative, result.negative_share = int(negative.sum()), deepest, share
         return
     if not sanitize:
-        problems = []
-        if bad.any():
-            problems.append(f"{int(bad.sum())} NaN or infinite pixels (first at {_first(bad)})")
-        if negative.any() and not noise:
-            problems.append(f"{int(negative.sum())} negative pixels down to {deepest:.3g} (first at "
-                            f"{_first(negative)}), deeper than 1/16 of the map's mean {result.mean:.3g}, "
-                            "so not compression noise")
-        raise EnvironmentFileError(f"{path}: {' and '.join(problems)}; pass --sanitize to replace them with 0")
-    image[bad | negative] = 0.0
-    result.replaced = int(bad.sum() + negative.sum())
+        channel = "RGB"[int(np.argmax(shares))]
+        held = "all the" if not np.isfinite(share) else f"{100 * share:.3g} % of the positive"
+        raise EnvironmentFileError(
+            f"{path}: {int(negative.sum())} negative pixels down to {deepest:.3g} (first at {_first(negative)}) hold "
+            f"{held} energy of channel {channel}, more than the {100 * RINGING_SHARE:g} % ringing can, so the map "
+            "is not radiance (a flipped sign, an offset or a difference image?); pass --sanitize to replace them with 0")
+    image[negative] = 0.0
+    result.replaced += int(negative.sum())
 
 
 def read_environment(path: Path, *, sanitize: bool = False, ldr: bool = False,

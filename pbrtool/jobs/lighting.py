@@ -67,7 +67,9 @@ def prefilter_for_preview(environment: Environment, cell: int, materials: list[M
     size = int(np.clip(1 << max(cell - 1, 1).bit_length() - 1, 16, PREVIEW_IBL_FACE))
     result = prefilter_levels(environment, size, DEFAULT_LEVELS, quality=PrefilterQuality("draft", finest=2 * size),
                               needed=needed_levels(materials) if materials else None)
-    return IblLighting(result.levels, result.roughness, sh_irradiance(environment))
+    # the levels as an engine file stores them: clamped at 0 (a signed source's ringing)
+    levels = [None if level is None else np.maximum(level, 0.0) for level in result.levels]
+    return IblLighting(levels, result.roughness, sh_irradiance(environment))
 
 
 def _engine_levels(faces: list[np.ndarray], wanted: set[int], scale: float) -> list:

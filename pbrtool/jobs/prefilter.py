@@ -11,7 +11,7 @@ from pbrtool import __version__
 from pbrtool.errors import InputError, UsageError
 from pbrtool.ibl import envmap
 from pbrtool.ibl.accuracy import LevelErrors, prefilter_errors, random_directions
-from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.environment import Clamped, Environment
 from pbrtool.ibl.irradiance import irradiance_cube, irradiance_faces, sh_irradiance
 from pbrtool.ibl.levels import DEFAULT_LEVELS
 from pbrtool.ibl.prefilter import QUALITIES as QUALITY_PRESETS
@@ -131,7 +131,8 @@ class PrefilterResult:
     computed: list[int]  # levels computed (the others are resampled copies)
     replaced: int = 0  # input pixels sanitized
     files: list[Path] = field(default_factory=list)
-    note: str | None = None  # what the reader changed (compression noise clamped, --ldr decoding)
+    note: str | None = None  # what the reader found (ringing kept signed, --ldr decoding) and the outputs' clamping
+    clamped: Clamped = field(default_factory=Clamped)  # written values clamped at 0 (from a signed source)
 
 
 def read_source(path: Path, rotate: float = 0.0, sanitize: bool = False) -> tuple[Environment, int]:
@@ -192,11 +193,11 @@ def _write_irradiance(settings: PrefilterSettings, env: Environment, attributes:
     if suffix in (".ktx", ".ktx2"):
         kind = suffix[1:]
         pixel_format = settings.texel_format if settings.output_format == kind else DEFAULT_PIXEL_FORMAT[kind]
-        faces = _within_limit([irradiance_faces(env, IRRADIANCE_FACE, mirror=settings.mirror)], settings, str(path),
-                              pixel_format)
+        faces = _within_limit([result.clamped.clamp(irradiance_faces(env, IRRADIANCE_FACE, mirror=settings.mirror))],
+                              settings, str(path), pixel_format)
         (write_ktx2 if kind == "ktx2" else write_ktx1)(path, faces, pixel_format, _engine_keys(settings, attributes))
     else:
-        cube = envmap.cube_to_image(irradiance_cube(env))
+        cube = envmap.cube_to_image(result.clamped.clamp(irradiance_cube(env)))
         write_exr(path, cube, channels=["R", "G", "B"], half=settings.half,
                   attributes={**attributes, "pbrtool:levels": settings.level_count, "pbrtool:layout": settings.layout,
                               "pbrtool:roughness": [1.0], "pbrtool:sh": result.sh.ravel(),
@@ -244,6 +245,7 @@ def prefilter_environment(env: Environment, settings: PrefilterSettings, source_
     levels = _fill_levels(raw, set(computed), settings.size) if settings.computed is not None else raw.levels
     coefficients = sh if sh is not None else raw.sh  # every source texel
     result = PrefilterResult(levels, raw.roughness, coefficients, raw.clusters, computed, replaced)
+    result.levels = [result.clamped.clamp(level) for level in levels]  # the SH stay signed, as Filament's
     attributes = {"pbrtool:version": __version__, "pbrtool:command": settings.command_line(source_name),
                   "pbrtool:source": source_name, "pbrtool:method": METHOD,
                   "pbrtool:quality": settings.quality}
@@ -285,11 +287,12 @@ def prefilter(source: Path, settings: PrefilterSettings,
     env, found = read_source_file(source, settings.rotate, settings.sanitize, settings.ldr)
     if settings.sh_only:
         result = project_sh(env, settings, source.name, found.replaced)
-        result.note = found.note(source)
-        return result
-    result = prefilter_environment(env, settings, source.name, progress, replaced=found.replaced,
-                                   inputs=inputs_record([("environment", source)]))
+    else:
+        result = prefilter_environment(env, settings, source.name, progress, replaced=found.replaced,
+                                       inputs=inputs_record([("environment", source)]))
     result.note = found.note(source)
+    if found.negative and not settings.sh_only:
+        result.note += "; " + result.clamped.phrase()
     return result
 
 

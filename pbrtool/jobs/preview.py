@@ -16,7 +16,7 @@ from pbrtool import __version__
 from pbrtool.colour_science import rec709_luminance_weights, start_import
 from pbrtool.errors import InputError, UsageError
 from pbrtool.ibl.dfg import DfgQuality
-from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.environment import Clamped, Environment
 from pbrtool.ibl.irradiance import sh_irradiance
 from pbrtool.io.files import inputs_record, output_errors
 from pbrtool.io.images import draw_text, use_threads, write_exr, write_png
@@ -138,6 +138,7 @@ class PreviewResult:
     metrics: dict | None = None  # with compare: rmse, max_error, psnr_db, peak, reference_noise
     labels: list[str] = field(default_factory=list)  # each sphere's name and swept values
     columns: int = 1
+    note: str | None = None  # pixels clamped at 0 (a signed map's ringing)
 
     @property
     def image(self) -> PreviewImage:
@@ -475,10 +476,15 @@ def preview(options: PreviewOptions, progress: Progress | None = None) -> Previe
     textured = {i: (sphere, loaded[i // per_source][2]) for i, sphere in enumerate(spheres)
                 if loaded and loaded[i // per_source][2] is not None}
     images, reference_spp, sh, sun = _render_modes(options, spheres, columns, progress, textured)
+    clamped = Clamped()  # a signed map's ringing can shade a few pixels below 0: clamped where written
+    for image in images.values():
+        image.radiance = clamped.clamp(image.radiance)
     ev100 = choose_ev100(sh, sun, options.ev100, options.camera)
     metrics = _compare_metrics(images, images["fast"].sphere_mask, reference_spp) if options.compare else None
     result = PreviewResult(images, options.mode, ev100, len(spheres), metrics=metrics,
-                           labels=labels if options.labels else [], columns=max(1, min(columns, len(spheres))))
+                           labels=labels if options.labels else [], columns=max(1, min(columns, len(spheres))),
+                           note=f"{options.env}: the map is signed (ringing); {clamped.phrase('pixels')}" if clamped.texels
+                           else None)
     if options.output is not None:
         with output_errors():
             _write_all(options, result)

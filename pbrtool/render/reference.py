@@ -46,7 +46,9 @@ class EnvironmentSampler:
         self.lon_left = np.minimum(longitude + half_lon, np.pi)
         self.lon_right = np.maximum(longitude - half_lon, -np.pi)
         self.omega = envmap.latlong_solid_angles(self.width, self.height)
-        self.brightness = vectors.largest(self.image)  # the brightest channel of each texel
+        # the brightest channel of each texel, by magnitude: a signed map (ringing, which
+        # pbrtool.io.environments keeps) is sampled where |L| is, so the estimate stays unbiased
+        self.brightness = vectors.largest(np.abs(self.image))
         weight = (self.brightness + 1e-3 * max(self.image.mean(), 1e-12)) * self.omega
         self.cdf = np.cumsum(weight.ravel())
         self.total = self.cdf[-1]

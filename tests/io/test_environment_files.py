@@ -1,6 +1,6 @@
 """The environment reader's checks at their edges, on files written here by OpenImageIO directly:
 grey and two-channel maps, the memory limit to the byte, the textureformat tag against the
-shape, the smallest maps, compression noise exactly at its threshold, the notes a reader prints;
+shape, the smallest maps, ringing exactly at its bound, the notes a reader prints;
 and of the writer, the half-float limit, the mip chain against OpenEXR's rounding, the disk room
 asked for against the file layout's worst case, and a refusing OpenImageIO writer."""
 
@@ -13,7 +13,7 @@ import pytest
 from pbrtool.io.environments import EnvironmentFileError, full_chain, read_environment, read_environment_levels
 from pbrtool.io.environments import write_environment_levels as write_levels
 from pbrtool.io.images import ImageWriteError
-from tests.common import write_raw_exr
+from tests.common import latlong_solid_angles, write_raw_exr
 from tests.gltf_files import png_bytes
 
 
@@ -72,45 +72,93 @@ def test_the_layout_comes_from_the_tag_or_the_shape_down_to_the_smallest_maps(tm
     assert env.layout == layout and np.array_equal(env.image, pixels)
 
 
-def test_a_negative_exactly_at_a_sixteenth_of_the_mean_is_noise(tmp_path):
-    """Mean radiance 1 exactly (94 values of 1, one of 2, the negative counted as 0), one value
-    -1/16: clamped and counted; a little deeper, an error that gives the mean."""
+def ringing_map(share: float) -> np.ndarray:
+    """A 4 x 8 map of ones with one negative red texel (row 1, column 2) whose red energy is
+    `share` of the map's positive red energy, by the solid angles written out in tests.common."""
+    omega = latlong_solid_angles(8, 4)
     pixels = np.ones((4, 8, 3), np.float32)
-    pixels[0, 0, 0] = 2.0
-    pixels[1, 2, 1] = -0.0625
-    env = read_environment(image_file(tmp_path / "n.exr", pixels))
-    assert env.clamped == 1 and env.most_negative == -0.0625 and env.mean == 1.0 and env.image.min() == 0.0
-    assert env.note("n.exr") == ("n.exr: clamped 1 negative pixels to 0 (most negative -0.0625, against a mean of "
-                                 "1: compression noise)")
-    pixels[1, 2, 1] = -0.0626
-    with pytest.raises(EnvironmentFileError, match=r"n.exr: 1 negative pixels down to -0.0626 \(first at x=2, y=1\), "
-                                                   r"deeper than 1/16 of the map's mean 1, so not compression noise"):
-        read_environment(image_file(tmp_path / "n.exr", pixels))
+    positive = omega.sum() - omega[1, 2]
+    pixels[1, 2, 0] = -share * positive / omega[1, 2]
+    return pixels
 
 
-def test_the_mean_counts_negatives_as_zero_and_leaves_out_nan(tmp_path):
-    pixels = np.full((4, 8, 3), 0.5, np.float32)
+@pytest.mark.parametrize("share", [0.2499, 0.02])
+def test_negatives_with_at_most_a_quarter_of_the_energy_are_ringing_kept_signed(tmp_path, share):
+    pixels = ringing_map(share)
+    env = read_environment(image_file(tmp_path / "r.exr", pixels))
+    assert np.array_equal(env.image, pixels)  # nothing clamped on reading
+    assert env.negative == 1 and env.most_negative == pixels[1, 2, 0] and env.replaced == 0
+    assert env.negative_share == pytest.approx(share, rel=1e-5)
+    assert env.note("r.exr") == (f"r.exr: 1 negative texels (down to {pixels[1, 2, 0]:.3g}, {100 * share:.2g} % of "
+                                 "a channel's energy: ringing of a resize or a lossy codec) used as they are")
+
+
+def test_negatives_with_more_than_a_quarter_are_not_radiance(tmp_path):
+    pixels = ringing_map(0.2501)
+    with pytest.raises(EnvironmentFileError, match=r"r.exr: 1 negative pixels down to -[\d.]+ \(first at x=2, y=1\) "
+                                                   r"hold 25 % of the positive energy of channel R, more than the 25 % "
+                                                   r"ringing can, so the map is not radiance .*; pass --sanitize"):
+        read_environment(image_file(tmp_path / "r.exr", pixels))
+    env = read_environment(image_file(tmp_path / "r.exr", pixels), sanitize=True)
+    assert env.replaced == 1 and env.negative == 0 and env.image.min() == 0.0
+
+
+def test_the_share_is_per_channel(tmp_path):
+    """Green alone over the bound is enough: the shares are not pooled over the channels."""
+    pixels = ringing_map(0.1)
+    pixels[2, 5, 1] = pixels[1, 2, 0] * 4
+    with pytest.raises(EnvironmentFileError, match="channel G"):
+        read_environment(image_file(tmp_path / "g.exr", pixels))
+
+
+def test_a_map_with_its_sign_flipped_holds_all_the_energy_in_negatives(tmp_path):
+    with pytest.raises(EnvironmentFileError, match="32 negative pixels down to -4 .* hold all the energy of channel"):
+        read_environment(image_file(tmp_path / "f.exr", -map_of(8, 4) * np.float32(0) - 4))
+
+
+def test_the_cube_strips_share_weighs_by_the_faces_solid_angles(tmp_path):
+    """One negative texel at a face's corner (the smallest solid angle) and one at its center
+    (the largest): with the same value, the center's share is the larger, as the cube's cells are."""
+    size = 5
+    corner, center = np.ones((6 * size, size, 3), np.float32), np.ones((6 * size, size, 3), np.float32)
+    corner[0, 0, 0] = center[2, 2, 0] = -5.0
+    read_corner = read_environment(image_file(tmp_path / "a.exr", corner))
+    read_center = read_environment(image_file(tmp_path / "b.exr", center))
+    assert read_corner.layout == "cube" and 0 < read_corner.negative_share < read_center.negative_share
+    x = np.linspace(-1, 1, size)  # OpenEXR's edge-sampled face; the cells' corners half a texel either way
+    lo, hi = np.maximum(x - 0.25, -1), np.minimum(x + 0.25, 1)
+
+    def corner_angle(a, b):
+        return np.arctan(a * b / np.sqrt(a * a + b * b + 1))
+
+    a, b = lo[2], hi[2]
+    cell = corner_angle(b, b) - corner_angle(a, b) - corner_angle(b, a) + corner_angle(a, a)
+    assert read_center.negative_share == pytest.approx(5 * cell / (4 * np.pi - cell), rel=1e-6)
+
+
+def test_sanitize_replaces_nan_and_keeps_the_ringing(tmp_path):
+    pixels = ringing_map(0.1)
     pixels[0, 0] = np.nan
-    pixels[0, 1, 2] = -0.01
+    with pytest.raises(EnvironmentFileError, match="1 NaN or infinite pixels"):
+        read_environment(image_file(tmp_path / "s.exr", pixels))
     env = read_environment(image_file(tmp_path / "s.exr", pixels), sanitize=True)
-    assert env.replaced == 2  # beside a NaN pixel, the shallow negative is replaced and counted too
-    expected = (0.5 * (31 * 3 - 1)) / (31 * 3)
-    assert env.mean == pytest.approx(expected, rel=1e-6)  # a float32 mean
+    assert env.replaced == 1 and env.negative == 1 and env.image[1, 2, 0] == pixels[1, 2, 0]
+    assert np.all(env.image[0, 0] == 0.0)
 
 
 def test_an_ldr_picture_reads_as_float32_linear_with_both_notes(tmp_path):
     """sRGB 8-bit codes decoded (IEC 61966-2-1: code 128 is 0.2158605), the map's notes joined by
-    a line break: the --ldr caveat and the clamped noise."""
+    a line break: the --ldr caveat and the ringing kept."""
     codes = np.full((4, 8, 3), 128, np.uint8)
     png_bytes(codes, tmp_path, "p.png")
     env = read_environment(tmp_path / "p.png", ldr=True)
     assert env.image.dtype == np.float32 and env.ldr
     assert np.allclose(env.image, 0.21586050, atol=1e-6)
-    env.clamped, env.most_negative, env.mean = 2, -0.001, 0.5
+    env.negative, env.most_negative, env.negative_share = 2, -0.001, 0.0004
     assert env.note("p.png") == ("p.png: decoded from 8-bit sRGB to linear with --ldr; its dynamic range is clipped "
                                  "to [0, 1], so lights and the sun are far too dim\n"
-                                 "p.png: clamped 2 negative pixels to 0 (most negative -0.001, against a mean of "
-                                 "0.5: compression noise)")
+                                 "p.png: 2 negative texels (down to -0.001, 0.04 % of a channel's energy: ringing of "
+                                 "a resize or a lossy codec) used as they are")
 
 
 def test_a_file_no_reader_knows_says_what_openimageio_said(tmp_path):
@@ -150,9 +198,9 @@ def test_an_output_level_with_nan_names_the_file(tmp_path):
         write_levels(tmp_path / "bad.exr", [level], "latlong")
 
 
-def test_a_map_of_nothing_but_nan_sanitizes_to_black_with_a_mean_of_zero(tmp_path):
+def test_a_map_of_nothing_but_nan_sanitizes_to_black(tmp_path):
     env = read_environment(image_file(tmp_path / "z.exr", np.full((4, 8, 3), np.nan, np.float32)), sanitize=True)
-    assert env.replaced == 32 and env.mean == 0.0 and not env.image.any()
+    assert env.replaced == 32 and env.negative == 0 and not env.image.any()
 
 
 def test_written_chains_are_zip_compressed_rgb_with_no_timestamp(tmp_path):

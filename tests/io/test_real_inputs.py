@@ -6,7 +6,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from pbrtool.io.environments import NOISE_FRACTION, EnvironmentFileError, read_environment
+from pbrtool.io.environments import EnvironmentFileError, read_environment
 from tests.common import DATA, PBRTOOL
 
 DWAB = DATA / "StageEnvDwabWindow.exr"  # StageEnv through OpenEXR's DWAB codec (see downsample.py)
@@ -27,28 +27,28 @@ def write(path, pixels, kind=oiio.FLOAT):
     return path
 
 
-def test_dwab_noise_is_clamped_and_counted():
+def test_dwab_noise_is_kept_signed_and_counted():
     raw = raw_pixels(DWAB)
     negative = (raw < 0).any(axis=-1)
-    assert 50 <= negative.sum() and -raw.min() < NOISE_FRACTION * np.maximum(raw, 0).mean()  # the file is as described
+    assert 50 <= negative.sum()  # the file is as described
     read = read_environment(DWAB)
-    assert read.clamped == negative.sum() and read.most_negative == pytest.approx(raw.min())
-    assert read.image.min() == 0 and np.array_equal(read.image[~negative], raw[~negative])
-    assert f"clamped {negative.sum()} negative pixels" in read.note(DWAB)
+    assert read.negative == negative.sum() and read.most_negative == pytest.approx(raw.min())
+    assert np.array_equal(read.image, raw) and read.negative_share < 1e-4
+    assert f"{negative.sum()} negative texels" in read.note(DWAB) and "used as they are" in read.note(DWAB)
 
 
-def test_deeper_negatives_are_an_error_unless_sanitize(tmp_path):
+def test_an_offset_black_level_is_not_radiance_unless_sanitize(tmp_path):
+    """The window with its mean subtracted (a black level set too high): half its texels negative,
+    holding far more than ringing can."""
     raw = raw_pixels(DWAB)
-    raw[5, 7, 1] = -0.2 * np.maximum(raw, 0).mean()  # 1/5 of the mean: not noise
-    path = write(tmp_path / "deep.exr", raw)
+    path = write(tmp_path / "offset.exr", raw - raw.mean(axis=(0, 1)))
     with pytest.raises(EnvironmentFileError) as caught:
         read_environment(path)
-    assert "first at x=7, y=5" in str(caught.value) and "--sanitize" in str(caught.value)
-    assert "not compression noise" in str(caught.value)
+    assert "not radiance" in str(caught.value) and "--sanitize" in str(caught.value)
     assert read_environment(path, sanitize=True).image.min() == 0
 
 
-def test_nan_with_noise_still_needs_sanitize(tmp_path):
+def test_nan_beside_ringing_still_needs_sanitize(tmp_path):
     raw = raw_pixels(DWAB)
     raw[0, 0] = np.nan
     with pytest.raises(EnvironmentFileError, match="NaN"):
@@ -70,12 +70,13 @@ def test_eight_bit_images_are_refused_unless_ldr(tmp_path):
 
 
 @pytest.mark.slow  # real processes
-def test_the_command_line_says_what_it_clamped(tmp_path):
+def test_the_command_line_says_what_it_kept_and_clamped_in_one_line(tmp_path):
     process = subprocess.run([PBRTOOL, "prefilter", str(DWAB), "--size", "16", "-o", str(tmp_path / "w.exr")],
                              capture_output=True, text=True, cwd=tmp_path)
     assert process.returncode == 0, process.stderr
-    lines = [line for line in process.stderr.splitlines() if "clamped" in line]
-    assert len(lines) == 1 and "compression noise" in lines[0] and "most negative -2.1" in lines[0]
+    assert len(process.stderr.splitlines()) == 1
+    assert "negative texels (down to -2.1" in process.stderr and "used as they are; " in process.stderr
+    assert "came out negative" in process.stderr
 
 
 @pytest.mark.slow
