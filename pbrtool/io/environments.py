@@ -205,7 +205,8 @@ def _check_pixels(path: Path, image: np.ndarray, sanitize: bool, result: Environ
         raise EnvironmentFileError(
             f"{path}: {int(negative.sum())} negative pixels down to {deepest:.3g} (first at {_first(negative)}) hold "
             f"{held} energy of channel {channel}, more than the {100 * RINGING_SHARE:g} % ringing can, so the map "
-            "is not radiance (a flipped sign, an offset or a difference image?); pass --sanitize to replace them with 0")
+            "is not radiance (a flipped sign, an offset or a difference image?); "
+            "pass --sanitize to replace them with 0")
     image[negative] = 0.0
     result.replaced += int(negative.sum())
 

@@ -481,10 +481,10 @@ def preview(options: PreviewOptions, progress: Progress | None = None) -> Previe
         image.radiance = clamped.clamp(image.radiance)
     ev100 = choose_ev100(sh, sun, options.ev100, options.camera)
     metrics = _compare_metrics(images, images["fast"].sphere_mask, reference_spp) if options.compare else None
+    note = f"{options.env}: the map is signed (ringing); {clamped.phrase('pixels')}" if clamped.texels else None
     result = PreviewResult(images, options.mode, ev100, len(spheres), metrics=metrics,
                            labels=labels if options.labels else [], columns=max(1, min(columns, len(spheres))),
-                           note=f"{options.env}: the map is signed (ringing); {clamped.phrase('pixels')}" if clamped.texels
-                           else None)
+                           note=note)
     if options.output is not None:
         with output_errors():
             _write_all(options, result)

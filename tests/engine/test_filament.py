@@ -253,6 +253,26 @@ def test_the_background_at_a_field_of_view_is_the_skybox(work, filament, folders
     assert median <= 0.005 and p90 <= 0.02, (median, p90)
 
 
+@pytest.mark.parametrize("name", ["metal_r03", "plastic", "white_diffuse"])
+def test_a_lossy_maps_folder_lights_filament_as_the_preview_reads_it(work, filament, name):
+    """drei's park preset (DWAB, 16 % of its blue energy in ringing) on defaults: its folder, clamped
+    where written, loads with no warning; the sphere and the skybox behind it are what the preview
+    shows from the same folder, and no pixel is negative."""
+    lossy = ROOT / "tests" / "data" / "lossy" / "park.exr"
+    if not (work / "park").is_dir():
+        ok(run_pbrtool("prefilter", lossy, "--format", "ktx", "-o", "park", "-q", cwd=work))
+    material = work / f"{name}.json"
+    material.write_text(json.dumps(MATERIAL_CASES[name][0]))
+    glb = convert(work, material, f"{name}_park.glb")
+    expected = preview(work, material, work / "park", f"{name}_park.exr", "--fov", 45)
+    render = filament.render(gltf=glb, folder=work / "park", size=SIZE, fov=45.0)
+    assert engine_warnings(render) == [] and render.radiance.min() >= 0
+    median, p90 = relative_errors(render.radiance, expected, sphere_mask(SIZE, 0.9))
+    assert median <= GOAL[0] and p90 <= GOAL[1], (median, p90)
+    median, _ = relative_errors(render.radiance, expected, ~sphere_mask(SIZE, 1.15))
+    assert median <= 0.01, median
+
+
 def test_the_specifications_gltype_aborts_filament_and_pbrtools_loads(work, filament):
     """KTX 1.1's own glType for R11F_G11F_B10F (0x8C3B) aborts Filament: pbrtool writes 0x8C3A, and
     the same file patched back to the specification's value does abort (so the check can fail)."""
