@@ -33,9 +33,10 @@ def is_preset(env: str | Path) -> bool:
     return str(env) in PRESET_NAMES and not Path(env).exists()
 
 
-def load_environment(env: str | Path, scale: float = 1.0) -> np.ndarray:
+def load_environment(env: str | Path, scale: float = 1.0, notes: list[str] | None = None) -> np.ndarray:
     """A lat-long radiance image [H, W, 3] float32 from a preset name or a file (cubes are
-    resampled to lat-long 4S x 2S), times `scale`."""
+    resampled to lat-long 4S x 2S), times `scale`; what the reader says of the file (a lossy
+    map's ringing kept signed) is appended to `notes`."""
     if is_preset(env):
         image = procedural.PRESETS[str(env)](PRESET_WIDTH)
     elif not Path(env).exists():
@@ -48,6 +49,8 @@ def load_environment(env: str | Path, scale: float = 1.0) -> np.ndarray:
         except EnvironmentFileError as problem:
             raise InputError(f"{problem} (or name a preset: {', '.join(PRESET_NAMES)})") from None
         image = source.image
+        if notes is not None and source.note(env):
+            notes.append(source.note(env))
         if source.layout == "cube":
             image = envmap.cube_to_latlong(envmap.image_to_cube(source.image))
     return (image * np.float32(scale)).astype(np.float32)

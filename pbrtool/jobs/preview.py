@@ -138,7 +138,7 @@ class PreviewResult:
     metrics: dict | None = None  # with compare: rmse, max_error, psnr_db, peak, reference_noise
     labels: list[str] = field(default_factory=list)  # each sphere's name and swept values
     columns: int = 1
-    note: str | None = None  # pixels clamped at 0 (a signed map's ringing)
+    note: str | None = None  # what the map's reader kept (ringing) and the pixels clamped at 0
 
     @property
     def image(self) -> PreviewImage:
@@ -255,14 +255,14 @@ def write_preview(output: Path, image: PreviewImage, ev100: float, attributes: d
     return written
 
 
-def _environment(options: PreviewOptions, prebaked: IblLighting | None) -> Environment:
+def _environment(options: PreviewOptions, prebaked: IblLighting | None, notes: list[str]) -> Environment:
     if options.env is None and prebaked is not None:
         return Environment("cube", prebaked.environment_cube())
-    return Environment("latlong", load_environment(options.env or "studio", options.env_scale))
+    return Environment("latlong", load_environment(options.env or "studio", options.env_scale, notes))
 
 
 def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int,
-                  progress: Progress | None, textured: dict | None = None,
+                  progress: Progress | None, textured: dict | None = None, notes: list[str] | None = None,
                   ) -> tuple[dict[str, PreviewImage], int, np.ndarray, Sun | None]:
     # colour-science (material colors, PNG) imports on a thread meanwhile: this first part
     # (files, prefiltering, DFG rows) converts no color. Not where a reference render forks
@@ -278,7 +278,7 @@ def _render_modes(options: PreviewOptions, spheres: list[Material], columns: int
     if options.specular_aa and "fast" in (options.mode, "fast" if options.compare else None):
         planned += _widened(planned)
     prebaked = read_ibl(options.ibl, planned, options.env_scale) if options.ibl is not None else None
-    environment = _environment(options, prebaked)
+    environment = _environment(options, prebaked, notes if notes is not None else [])
     modes = ["fast", "reference"] if options.compare else [options.mode]
     lighting = None
     if "fast" in modes:
@@ -475,13 +475,16 @@ def preview(options: PreviewOptions, progress: Progress | None = None) -> Previe
     per_source = len(spheres) // max(len(loaded), 1)  # the sweeps' spheres of each source, in order
     textured = {i: (sphere, loaded[i // per_source][2]) for i, sphere in enumerate(spheres)
                 if loaded and loaded[i // per_source][2] is not None}
-    images, reference_spp, sh, sun = _render_modes(options, spheres, columns, progress, textured)
+    notes: list[str] = []
+    images, reference_spp, sh, sun = _render_modes(options, spheres, columns, progress, textured, notes)
     clamped = Clamped()  # a signed map's ringing can shade a few pixels below 0: clamped where written
     for image in images.values():
         image.radiance = clamped.clamp(image.radiance)
+    if notes or clamped.texels:  # one line: what the reader kept, what the writer clamped
+        notes.append(clamped.phrase("pixels"))
     ev100 = choose_ev100(sh, sun, options.ev100, options.camera)
     metrics = _compare_metrics(images, images["fast"].sphere_mask, reference_spp) if options.compare else None
-    note = f"{options.env}: the map is signed (ringing); {clamped.phrase('pixels')}" if clamped.texels else None
+    note = "; ".join(notes) or None
     result = PreviewResult(images, options.mode, ev100, len(spheres), metrics=metrics,
                            labels=labels if options.labels else [], columns=max(1, min(columns, len(spheres))),
                            note=note)

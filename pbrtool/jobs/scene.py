@@ -84,6 +84,8 @@ def _bake_locked(loaded: LoadedScene, out: Path, *, force: bool, log: Callable[[
                         "reason": step.reason, "key": keys[step.output], "inputs": inputs[step.output],
                         "sha256": sha256(target.read_bytes()), "seconds": round(seconds, 3), "error": error})
         log(f"wrote {target} ({seconds:.2f} s)")
+    for note in state.notes:
+        log(note)
     manifest = {"pbrtool": __version__, "scene": loaded.path.name, "outputs": entries,
                 "skipped": [{"what": w, "why": y} for w, y in plan.skipped], "notes": plan.notes}
     write_manifest(out, manifest)

@@ -13,7 +13,7 @@ from pbrtool import __version__
 from pbrtool.ibl import envmap
 from pbrtool.ibl.accuracy import prefilter_errors, random_directions
 from pbrtool.ibl.dfg import bake as bake_table
-from pbrtool.ibl.environment import Environment
+from pbrtool.ibl.environment import Clamped, Environment
 from pbrtool.ibl.irradiance import sh_irradiance
 from pbrtool.ibl.prefilter import level_roughness
 from pbrtool.io.dfg_files import read_dfg_exr
@@ -46,6 +46,7 @@ class BakeState:
     values: dict = field(default_factory=dict)  # dfg, ibl, sh
     progress: Progress | None = None
     jobs: int = 1  # processes for each step (the same bytes whatever the count)
+    notes: list[str] = field(default_factory=list)  # what the environment's reader and the writers said
 
     def inputs(self, *, materials: bool) -> str:
         """pbrtool:inputs of a scene output: the scene file, the environment (and the materials)."""
@@ -63,7 +64,8 @@ class BakeState:
         """The lat-long radiance of the scene's environment (file or preset)."""
         env_path = self.loaded.environment_path()
         environment = self.loaded.scene.environment
-        return load_environment(env_path if env_path is not None else environment.path, environment.scale)
+        return load_environment(env_path if env_path is not None else environment.path, environment.scale,
+                                self.notes)
 
     @functools.cached_property
     def environment(self) -> Environment:
@@ -105,6 +107,8 @@ def _prefilter(step: Step, target: Path, state: BakeState) -> dict:
                                  half=half, clamp=half, output=target, command=state.command, jobs=state.jobs)
     result = prefilter_environment(state.environment, settings, state.loaded.scene.environment.path, sh=state.sh,
                                    progress=state.progress, inputs=state.inputs(materials=False))
+    if state.notes:
+        state.notes[-1] += f"; {step.output}: {result.clamped.phrase()}"
     return _measure_prefilter(state.environment, result, computed, step.expected_error)
 
 
@@ -133,6 +137,10 @@ def _preview(step: Step, target: Path, state: BakeState) -> None:
     settings = PreviewSettings(cell=scene.camera.size, columns=columns, fov_deg=scene.camera.fov, sun=sun)
     with stage(state.progress, "preview", settings.cell * len(inputs)) as advance:
         picture = render_preview(inputs, settings, _background(state), table, lighting, progress=advance)
+    clamped = Clamped()  # a signed map's ringing in the background: clamped where written
+    picture.radiance = clamped.clamp(picture.radiance)
+    if state.notes:
+        state.notes[-1] += f"; preview: {clamped.phrase('pixels')}"
     ev100 = choose_ev100(state.values.get("sh", state.sh), sun, scene.camera.ev100)
     attributes = {"pbrtool:version": __version__, "pbrtool:command": state.command, "pbrtool:ev100": float(ev100),
                   "pbrtool:inputs": state.inputs(materials=True)}

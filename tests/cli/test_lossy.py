@@ -132,6 +132,9 @@ def test_the_preview_under_a_lossy_map_writes_no_negative_pixel(tmp_path, mode):
     process = run("preview", library / "gold.json", library / "plastic.json", "--env", PARK, "--mode", mode,
                   "--size", "48", "--samples", "16", "-o", tmp_path / "p.exr", cwd=tmp_path)
     assert process.returncode == 0, process.stderr
+    assert len(process.stderr.splitlines()) == 1  # as prefilter says it: what was kept, what was clamped
+    assert process.stderr.startswith(f"{PARK}: 148 negative texels") and "used as they are; " in process.stderr
+    assert "written pixel" in process.stderr
     image = mip_levels(tmp_path / "p.exr")[0]
     assert image.min() >= 0 and image.max() > 0
 
@@ -144,6 +147,8 @@ def test_a_scene_bakes_under_a_lossy_map_within_the_goals(tmp_path):
     (tmp_path / "scene.json").write_text(json.dumps(scene))
     process = run("bake", tmp_path / "scene.json", cwd=tmp_path)
     assert process.returncode == 0, process.stderr
+    notes = [line for line in process.stdout.splitlines() if "negative texels" in line]
+    assert len(notes) == 1 and "used as they are; environment_ibl.exr: " in notes[0] and "; preview: " in notes[0]
     manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
     entry = next(e for e in manifest["outputs"] if e["file"].endswith("_ibl.exr"))
     error = entry["error"]  # against brute force on the signed texels, read bilinearly as a renderer reads them
