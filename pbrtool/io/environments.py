@@ -185,30 +185,31 @@ def _check_pixels(path: Path, image: np.ndarray, sanitize: bool, result: Environ
     if np.isfinite(np.sum(image, dtype=np.float64)) and (image.size == 0 or image.min() >= 0):
         return
     bad = ~np.isfinite(image).all(axis=-1)
-    if bad.any() and not sanitize:
-        raise EnvironmentFileError(f"{path}: {int(bad.sum())} NaN or infinite pixels (first at {_first(bad)}); "
-                                   "pass --sanitize to replace them with 0")
-    image[bad] = 0.0
-    negative = (image < 0).any(axis=-1)
-    result.replaced = int(bad.sum())
-    if not negative.any():
-        return
-    shares = energy_shares(image, result.layout)
-    deepest = float(image[negative].min())
+    finite = np.where(bad[..., None], np.float32(0), image) if bad.any() else image
+    negative = (finite < 0).any(axis=-1)
+    shares = energy_shares(finite, result.layout) if negative.any() else np.zeros(3)
     share = float(shares.max())
-    if share <= RINGING_SHARE:
+    deepest = float(finite[negative].min()) if negative.any() else 0.0
+    ringing = share <= RINGING_SHARE
+    if not sanitize and (bad.any() or not ringing):
+        problems = []
+        if bad.any():
+            problems.append(f"{int(bad.sum())} NaN or infinite pixels (first at {_first(bad)})")
+        if not ringing:
+            channel = "RGB"[int(np.argmax(shares))]
+            held = "all the" if not np.isfinite(share) else f"{100 * share:.3g} % of the positive"
+            problems.append(f"{int(negative.sum())} negative pixels down to {deepest:.3g} "
+                            f"(first at {_first(negative)}) that hold {held} energy of channel {channel}, "
+                            f"more than the {100 * RINGING_SHARE:g} % ringing can, so the map is not radiance "
+                            "(a flipped sign, an offset or a difference image?)")
+        raise EnvironmentFileError(f"{path}: {' and '.join(problems)}; pass --sanitize to replace them with 0")
+    image[bad] = 0.0
+    result.replaced = int(bad.sum())
+    if ringing:
         result.negative, result.most_negative, result.negative_share = int(negative.sum()), deepest, share
-        return
-    if not sanitize:
-        channel = "RGB"[int(np.argmax(shares))]
-        held = "all the" if not np.isfinite(share) else f"{100 * share:.3g} % of the positive"
-        raise EnvironmentFileError(
-            f"{path}: {int(negative.sum())} negative pixels down to {deepest:.3g} (first at {_first(negative)}) hold "
-            f"{held} energy of channel {channel}, more than the {100 * RINGING_SHARE:g} % ringing can, so the map "
-            "is not radiance (a flipped sign, an offset or a difference image?); "
-            "pass --sanitize to replace them with 0")
-    image[negative] = 0.0
-    result.replaced += int(negative.sum())
+    else:
+        image[negative] = 0.0
+        result.replaced += int(negative.sum())
 
 
 def read_environment(path: Path, *, sanitize: bool = False, ldr: bool = False,

@@ -95,9 +95,9 @@ def test_negatives_with_at_most_a_quarter_of_the_energy_are_ringing_kept_signed(
 
 def test_negatives_with_more_than_a_quarter_are_not_radiance(tmp_path):
     pixels = ringing_map(0.2501)
-    with pytest.raises(EnvironmentFileError, match=r"r.exr: 1 negative pixels down to -[\d.]+ \(first at x=2, y=1\) "
-                                                   r"hold 25 % of the positive energy of channel R, more than the 25 % "
-                                                   r"ringing can, so the map is not radiance .*; pass --sanitize"):
+    says = (r"r.exr: 1 negative pixels down to -[\d.]+ \(first at x=2, y=1\) that hold 25 % of the positive "
+            r"energy of channel R, more than the 25 % ringing can, so the map is not radiance .*; pass --sanitize")
+    with pytest.raises(EnvironmentFileError, match=says):
         read_environment(image_file(tmp_path / "r.exr", pixels))
     env = read_environment(image_file(tmp_path / "r.exr", pixels), sanitize=True)
     assert env.replaced == 1 and env.negative == 0 and env.image.min() == 0.0
@@ -112,8 +112,9 @@ def test_the_share_is_per_channel(tmp_path):
 
 
 def test_a_map_with_its_sign_flipped_holds_all_the_energy_in_negatives(tmp_path):
-    with pytest.raises(EnvironmentFileError, match="32 negative pixels down to -4 .* hold all the energy of channel"):
-        read_environment(image_file(tmp_path / "f.exr", -map_of(8, 4) * np.float32(0) - 4))
+    flipped = np.full((4, 8, 3), -4.0, np.float32)
+    with pytest.raises(EnvironmentFileError, match="32 negative pixels down to -4 .* that hold all the energy of"):
+        read_environment(image_file(tmp_path / "f.exr", flipped))
 
 
 def test_the_cube_strips_share_weighs_by_the_faces_solid_angles(tmp_path):

@@ -48,13 +48,13 @@ def test_nan_and_negative_pixels_are_reported_with_place(tmp_path):
     image = np.ones((8, 16, 3), np.float32)
     image[2, 5, 1] = np.nan
     image[3, 1, 0] = np.inf
-    image[6, 7, 2] = -1.0
+    image[6, 7, 2] = -500.0  # far more than ringing holds: not radiance
     path = latlong(tmp_path, image)
     with pytest.raises(EnvironmentFileError) as caught:
         read_environment(path)
     message = str(caught.value)
-    assert "2 NaN or infinite pixels (first at x=5, y=2)" in message
-    assert "1 negative pixels down to -1 (first at x=7, y=6)" in message and "--sanitize" in message
+    assert len(message.splitlines()) == 1 and "2 NaN or infinite pixels (first at x=5, y=2) and " in message
+    assert "1 negative pixels down to -500 (first at x=7, y=6) that hold" in message and "--sanitize" in message
     cleaned = read_environment(path, sanitize=True)
     assert cleaned.replaced == 3 and np.all(np.isfinite(cleaned.image)) and cleaned.image.min() == 0
 
