@@ -1,4 +1,4 @@
-"""pbrtool's reference mode beside Mitsuba 3 at equal noise, end to end (issue 17's table).
+"""pbrtool's reference mode beside Mitsuba 3 at equal noise, end to end.
 
 Scene, the same in both: a 128 x 128 orthographic view of a unit sphere (the frame spans
 [-1.05, 1.05]), a GGX conductor of alpha 0.0625 (pbrtool: metallic 1, roughness 0.25, base colour
@@ -43,10 +43,10 @@ KERNER = ROOT / "tests" / "data" / "openexr-images" / "KernerEnvLatLong.exr"
 ENVIRONMENT = str(KERNER)
 PBRTOOL = str(Path(sys.executable).with_name("pbrtool"))
 SIZE = 128
-ISSUE_TARGETS = (0.05, 0.025, 0.0165)  # issue 17's levels
+GOAL_TARGETS = (0.05, 0.025, 0.0165)  # the noise levels the speed goal names
 # the captured sun makes the noise heavy-tailed: on KernerEnvLatLong neither renderer reaches the
-# issue's levels within 1024 spp, so the table also compares them at levels both reach
-TARGETS = (0.20, 0.15, 0.10) + ISSUE_TARGETS
+# goal's levels within 1024 spp, so the table also compares them at levels both reach
+TARGETS = (0.20, 0.15, 0.10) + GOAL_TARGETS
 MATERIAL = {"baseColor": {"linear": [1.0, 0.69, 0.28]}, "metallic": 1, "roughness": 0.25}
 
 MITSUBA = '''
@@ -186,7 +186,7 @@ def main() -> int:
                 last = theirs[-1]
                 peer_text = f"more than {last[1]:.2f} s (still {100 * last[2]:.2f} % at {last[0]} spp)"
                 ratio, verdict = f"< {mine[1] / last[1]:.2f}x", "met"
-            level = f"{100 * target:.2f} %" + (" (issue 17)" if target in ISSUE_TARGETS else "")
+            level = f"{100 * target:.2f} %" + (" (goal)" if target in GOAL_TARGETS else "")
             print(f"| {level} | {peer_text} | {mine_text} | {ratio} | <= 1x: {verdict} |")
         if "Mitsuba" in MEANS:  # the two renderers' pictures agree (Mitsuba's conductor Fresnel is not Schlick's)
             (ours_spp, ours_mean), (theirs_spp, theirs_mean) = MEANS["pbrtool"], MEANS["Mitsuba"]

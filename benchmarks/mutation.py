@@ -11,7 +11,7 @@
     python benchmarks/mutation.py --recheck --with-slow --only ibl.procedural --tests tests/ibl/test_procedural.py
                                                        # the same, counting the slow tests CI runs
 
-It runs mutmut (configured in pyproject.toml, [tool.mutmut]: the modules of issue 12, the in-process
+It runs mutmut (configured in pyproject.toml, [tool.mutmut]: the modules below, the in-process
 tests of the fast lane) in a copy of the repository under build/mutation/, so the checkout is never
 touched, then reads mutmut's results and prints, per module, mutants tried, killed (a test failed,
 or it ran past its time limit), survived, and not reached by any test. Killed / tried is the kill
@@ -37,15 +37,15 @@ ROOT = Path(__file__).resolve().parents[1]
 WORK = ROOT / "build" / "mutation"
 EQUIVALENT = ROOT / "tests" / "mutation_equivalent.txt"
 MODULES = ["pbrtool/shading", "pbrtool/ibl", "pbrtool/render", "pbrtool/material/derived.py", "pbrtool/lint/rules.py",
-           # issue 14's kernels: texel statistics, texture rules, the glTF mapping, color conversion
+           # texel statistics, texture rules, the glTF mapping, color conversion
            "pbrtool/lint/texels.py", "pbrtool/lint/texel_rules.py", "pbrtool/material/gltf_mapping.py",
            "pbrtool/material/color.py",
-           # issue 17's shared work: the processes that share every parallel loop
+           # the shared work: the processes that share every parallel loop
            "pbrtool/workers.py",
-           # issue 13's engine files: the KTX 1 and KTX 2 containers, Filament's IBL folder; the
+           # the engine files: the KTX 1 and KTX 2 containers, Filament's IBL folder; the
            # SH and DFG table files
            "pbrtool/io/ktx.py", "pbrtool/io/filament_ibl.py", "pbrtool/io/sh_json.py", "pbrtool/io/dfg_files.py",
-           # issue 11's readers of the maps users bring
+           # the readers of the maps users bring
            "pbrtool/io/environments.py"]
 KILLED = {1, 3}  # a test failed (mutmut's exit codes)
 TIMEOUT = {24, -24, 152, 255, 36}  # past 3x the tests' usual CPU time plus 10 s: a hang, counted as killed
@@ -349,7 +349,7 @@ def main() -> int:
         if args.resume:  # a fresh copy (a new clone, a lost build/): go on from the stored verdicts
             print(f"{restore_store()} verdicts restored from {STORE.relative_to(ROOT)}", flush=True)
     names = sorted((n for n, code in results().items() if (not args.resume or code is None) and _picked(n, args.only)),
-                   key=lambda n: (module_of(n) not in MODULES[:5], n))  # issue 12's modules first
+                   key=lambda n: (module_of(n) not in MODULES[:5], n))  # the kernels first
     if args.sample:
         by_module = defaultdict(list)
         for name in names:

@@ -1,4 +1,4 @@
-"""Apply the deliberate bugs that issue 12 lists, one at a time, to a copy of the source, and
+"""Apply deliberate bugs, one at a time, to a copy of the source, and
 check that the test suite catches each (some test fails). Prints one line per change.
 
 Run by hand: python benchmarks/named_mutations.py [--tests tests/render tests/shading ...]

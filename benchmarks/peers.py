@@ -1,6 +1,6 @@
 """pbrtool beside its peers, in one run: Filament's cmgen (Debian's libfilament-tools) where it is
 installed, each job's commands alternating, the minimum of `--repeat` runs (wall time, CPU time
-and peak memory of the whole process tree), and issue 17's ratios: pbrtool / cmgen; pbrtool on
+and peak memory of the whole process tree), and the ratios: pbrtool / cmgen; pbrtool on
 one core / on every core (the 2-core speed-ups); start-up times against their targets; how the
 prefilter's cost grows with its output and its input. Mitsuba's reference-render comparison at
 equal noise is benchmarks/mitsuba_noise.py.

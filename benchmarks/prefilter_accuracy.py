@@ -6,7 +6,7 @@ and the built-in sky preset. Output: 256-pixel faces, 5 levels.
 
 Errors, at N random directions d (seeded): |P(d) - P_ref(d)| (max over RGB) / max over RGB of
 P_ref(d), where P_ref sums every source texel with its solid angle (pbrtool.ibl.brute_force).
-- "method": pbrtool's prefilter evaluated at d as it evaluates a level's texels (the issue's metric;
+- "method": pbrtool's prefilter evaluated at d as it evaluates a level's texels (the goals' metric;
   no output grid in between).
 - "texels": at N random texel centers of each level of the `--format ktx` folder
   (R11F_G11F_B10F, the defaults of both tools): what each tool stores, cmgen beside pbrtool.

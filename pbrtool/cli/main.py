@@ -30,7 +30,7 @@ from pbrtool.jobs.process import (
 # pbrtool uses none, and the look costs `pbrtool lint` a tenth of its start-up
 os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 # one BLAS thread a process: pbrtool's parallel loops are its worker processes (--jobs); OpenBLAS's
-# own second thread only spin-waits beside them (issue 17 measured 20-45 % more CPU, no less wall time)
+# own second thread only spin-waits beside them (measured: 20-45 % more CPU, no less wall time)
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 

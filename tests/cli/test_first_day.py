@@ -1,4 +1,4 @@
-"""What a look-dev artist and a pipeline engineer trip over on the first day (issue 16), each as
+"""What a look-dev artist and a pipeline engineer trip over on the first day, each as
 a real `pbrtool` process: outputs that lint skips, cache keys that hash what a step reads,
 exposure from the light, --compare's reference and heatmap, provenance, labels and figures,
 progress, the sun, messages, conventions and contact sheets."""

@@ -1,4 +1,4 @@
-"""Hostile inputs that once went through (issue 18, first part): non-finite option values, outputs
+"""Hostile inputs: non-finite option values, outputs
 that would replace inputs or each other, and Ctrl-C. Each is a real process with a timeout: exit
 2 (or 130), a one-line message, no traceback, no input changed."""
 

@@ -116,7 +116,7 @@ def test_an_output_into_a_missing_folder_exits_1(tmp_path):
                                                   ["--severity", "PBR203=error"], ["--ignore", "metallic-not-binary"],
                                                   ["--select", "PBR2,PBR3"]]))
 def test_rule_options_know_every_rule_in_a_fresh_process(tmp_path, args):
-    """The bug of issue 12: rule lookups at option parsing ran before the rules were registered."""
+    """Rule lookups at option parsing must not run before the rules are registered."""
     (tmp_path / "half.json").write_text('{"metallic": 0.5, "baseColor": [0.8, 0.8, 0.8]}')
     result = pbrtool("lint", *args, "half.json", cwd=tmp_path)
     assert result.returncode in (0, 1) and "unknown rule" not in result.stderr, result.stderr

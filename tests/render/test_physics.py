@@ -1,4 +1,4 @@
-"""The rendered numbers against closed forms and independent references (issue 12's list): SH
+"""The rendered numbers against closed forms and independent references: SH
 band factors, a Lambertian sphere under a sun, the sun's colour, the exposure and tone curve of
 the PNG, the clear coat's attenuation of the base, the anisotropic lobe's orientation, the
 furnace at f0 = 0.5 with the DFG terms of tests/ibl/dfg_reference.py, --compare's reference
