@@ -6,6 +6,8 @@ asked for against the file layout's worst case, and a refusing OpenImageIO write
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import OpenImageIO as oiio
 import pytest
@@ -82,7 +84,7 @@ def ringing_map(share: float) -> np.ndarray:
     return pixels
 
 
-@pytest.mark.parametrize("share", [0.2499, 0.02])
+@pytest.mark.parametrize("share", [0.2499, 0.1449])  # (14 %, where 101 x would print 15 %)
 def test_negatives_with_at_most_a_quarter_of_the_energy_are_ringing_kept_signed(tmp_path, share):
     pixels = ringing_map(share)
     env = read_environment(image_file(tmp_path / "r.exr", pixels))
@@ -96,7 +98,8 @@ def test_negatives_with_at_most_a_quarter_of_the_energy_are_ringing_kept_signed(
 def test_negatives_with_more_than_a_quarter_are_not_radiance(tmp_path):
     pixels = ringing_map(0.2501)
     says = (r"r.exr: 1 negative pixels down to -[\d.]+ \(first at x=2, y=1\) that hold 25 % of the positive "
-            r"energy of channel R, more than the 25 % ringing can, so the map is not radiance .*; pass --sanitize")
+            r"energy of channel R, more than the 25 % ringing can, so the map is not radiance \(a flipped sign, an "
+            r"offset or a difference image\?\); pass --sanitize to replace them with 0$")
     with pytest.raises(EnvironmentFileError, match=says):
         read_environment(image_file(tmp_path / "r.exr", pixels))
     env = read_environment(image_file(tmp_path / "r.exr", pixels), sanitize=True)
@@ -145,6 +148,33 @@ def test_sanitize_replaces_nan_and_keeps_the_ringing(tmp_path):
     env = read_environment(image_file(tmp_path / "s.exr", pixels), sanitize=True)
     assert env.replaced == 1 and env.negative == 1 and env.image[1, 2, 0] == pixels[1, 2, 0]
     assert np.all(env.image[0, 0] == 0.0)
+    omega = latlong_solid_angles(8, 4)  # the share without the NaN texel's energy: set to 0, not kept
+    positive = omega.sum() - omega[1, 2] - omega[0, 0]
+    assert env.negative_share == pytest.approx(-pixels[1, 2, 0] * omega[1, 2] / positive, rel=1e-6)
+
+
+def test_the_share_is_summed_over_every_chunk_of_rows(tmp_path):
+    """A 1024 x 512 map is summed in chunks of rows: a negative texel in the last chunk, against
+    the positive energy of all of them."""
+    pixels = np.ones((512, 1024, 3), np.float32)
+    pixels[500, 10, 1] = -100.0
+    omega = latlong_solid_angles(1024, 512)
+    env = read_environment(image_file(tmp_path / "big.exr", pixels))
+    assert env.negative_share == pytest.approx(100 * omega[500, 10] / (omega.sum() - omega[500, 10]), rel=1e-6)
+
+
+def test_a_black_channel_beside_ringing_is_neither_an_error_nor_a_warning(tmp_path):
+    """0 / 0 in the blue channel's share is no share at all, and NumPy says nothing to the user."""
+    pixels = ringing_map(0.1)
+    pixels[..., 2] = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = read_environment(image_file(tmp_path / "b.exr", pixels))
+        assert env.negative_share == pytest.approx(0.1, rel=1e-5)
+        flipped = np.zeros((4, 8, 3), np.float32)
+        flipped[..., 0] = -1.0
+        with pytest.raises(EnvironmentFileError, match="hold all the energy of channel R"):
+            read_environment(image_file(tmp_path / "f.exr", flipped))
 
 
 def test_an_ldr_picture_reads_as_float32_linear_with_both_notes(tmp_path):
@@ -202,6 +232,7 @@ def test_an_output_level_with_nan_names_the_file(tmp_path):
 def test_a_map_of_nothing_but_nan_sanitizes_to_black(tmp_path):
     env = read_environment(image_file(tmp_path / "z.exr", np.full((4, 8, 3), np.nan, np.float32)), sanitize=True)
     assert env.replaced == 32 and env.negative == 0 and not env.image.any()
+    assert env.most_negative == 0.0 and env.negative_share == 0.0
 
 
 def test_written_chains_are_zip_compressed_rgb_with_no_timestamp(tmp_path):
