@@ -11,6 +11,7 @@ def test_negative_values_become_0_and_each_texel_is_counted_once():
     level = np.ones((2, 3, 3), np.float32)
     level[0, 1] = [-2.0, -1.0, 0.5]  # one texel, two negative channels
     level[1, 2, 2] = -0.25
+    level[1, 0] = [0.0, 1.0, 1.0]  # 0 is not negative
     out = clamped.clamp(level)
     assert out.dtype == np.float32 and out.shape == level.shape and out.min() == 0.0
     assert np.array_equal(out[level >= 0], level[level >= 0])
