@@ -9,7 +9,7 @@ import click
 
 from pbrtool.cli.options import echo_json, invocation, json_option, quiet_option
 from pbrtool.cli.progress import progress_factory
-from pbrtool.jobs.dfg import DFG_FORMATS, DfgSettings, default_output
+from pbrtool.jobs.dfg import DFG_FORMATS, DfgSettings, output_and_format
 from pbrtool.jobs.dfg import bake_dfg as bake_dfg_job
 from pbrtool.jobs.process import usable_cores
 
@@ -18,7 +18,7 @@ MAX_SIZE = 4096
 
 @click.command("bake-dfg")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Output file [default: dfg.exr, or dfg.h with --format header].")
+              help="Output file [default: dfg.exr, or dfg.h with --format header]; its extension names the format.")
 @click.option("--size", type=click.IntRange(2, MAX_SIZE), default=128, show_default=True,
               help="Table width and height in texels.")
 @click.option("--cloth", is_flag=True, help="Add the cloth (Charlie) channel as B.")
@@ -32,8 +32,9 @@ MAX_SIZE = 4096
 @click.option("--half", is_flag=True, help="Store half floats instead of float32.")
 @click.option("--png", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write an 8-bit picture of the table (values x 255, clipped to [0, 1]).")
-@click.option("--format", "output_format", type=click.Choice(DFG_FORMATS), default="exr",
-              show_default=True, help="exr: OpenEXR image; header: a C/C++ header with the table as an array; "
+@click.option("--format", "output_format", type=click.Choice(DFG_FORMATS), default=None,
+              help="[default: from the -o name's extension, .exr, .h, .glsl or .inc; else exr] "
+              "exr: OpenEXR image; header: a C/C++ header with the table as an array; "
               "glsl: a GLSL const array, to embed in an engine or shader; cmgen: cmgen's --ibl-dfg=*.inc "
               "(RG16F half bits in GL order, for Filament's sources).")
 @click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
@@ -52,12 +53,13 @@ def bake_dfg(output, size, cloth, layout, method, samples, half, png, output_for
     Examples:
       pbrtool bake-dfg
       pbrtool bake-dfg -o dfg.exr --size 128 --cloth --png dfg.png
-      pbrtool bake-dfg --format header -o dfg.h --half
-      pbrtool bake-dfg --format glsl -o dfg.glsl --size 32
-      pbrtool bake-dfg --format cmgen -o dfg.inc
+      pbrtool bake-dfg -o dfg.h --half           (the format from the extension)
+      pbrtool bake-dfg -o dfg.glsl --size 32
+      pbrtool bake-dfg -o dfg.inc                (cmgen's include)
     """
+    output, output_format = output_and_format(output, output_format)
     settings = DfgSettings(size=size, cloth=cloth, layout=layout, method=method, samples=samples, half=half,
-                           output=output or default_output(output_format), output_format=output_format, png=png,
+                           output=output, output_format=output_format, png=png,
                            command=invocation(), jobs=jobs or usable_cores())
     start = time.perf_counter()
     result = bake_dfg_job(settings, progress=progress_factory(quiet or as_json))

@@ -9,7 +9,7 @@ import click
 
 from pbrtool.cli.options import echo_json, finite, invocation, json_option, quiet_option
 from pbrtool.cli.progress import progress_factory
-from pbrtool.jobs.prefilter import FORMATS, PIXEL_FORMATS, QUALITIES, PrefilterSettings
+from pbrtool.jobs.prefilter import FORMATS, PIXEL_FORMATS, QUALITIES, PrefilterSettings, output_format_for
 from pbrtool.jobs.prefilter import prefilter as prefilter_job
 from pbrtool.jobs.process import usable_cores
 
@@ -25,8 +25,9 @@ def _power_of_two(ctx, param, value):
 @click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
               help="Output [default, in the current folder: <input name>_ibl.exr; with --format ktx the folder "
                    "<input name>/; with --format ktx2 <input name>_ibl.ktx2].")
-@click.option("--format", "output_format", type=click.Choice(FORMATS), default="exr", show_default=True,
-              help="exr: a mip-mapped OpenEXR envmap (texels on the face edges, OpenEXR's convention); "
+@click.option("--format", "output_format", type=click.Choice(FORMATS), default=None,
+              help="[default: from -o: .exr, .ktx2, an existing folder for ktx; else exr] "
+                   "exr: a mip-mapped OpenEXR envmap (texels on the face edges, OpenEXR's convention); "
                    "ktx: the folder cmgen -x DIR -f ktx writes for Filament (DIR_ibl.ktx, DIR_skybox.ktx, sh.txt); "
                    "ktx2: a KTX2 cube map for glTF viewers. Both KTX formats hold GPU texels, each the "
                    "prefiltered radiance through its center.")
@@ -81,6 +82,7 @@ def prefilter(environment, output, output_format, pixel_format, no_mirror, size,
       pbrtool prefilter sky.exr --format ktx2 --irradiance sky_lambertian.ktx2
       pbrtool prefilter sky.exr --sh-only --sh sky_sh.json
     """
+    output_format = output_format_for(output, output_format)
     default = {"exr": f"{environment.stem}_ibl.exr", "ktx": environment.stem, "ktx2": f"{environment.stem}_ibl.ktx2"}
     settings = PrefilterSettings(size=size, levels=levels, quality=quality, layout=layout,
                                  rotate=rotate, sanitize=sanitize, ldr=ldr, half=half, clamp=clamp,

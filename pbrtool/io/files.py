@@ -16,9 +16,10 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from pbrtool.errors import OutputError
+from pbrtool.errors import OutputError, UsageError
 
-__all__ = ["read_input", "collect_json_files", "gitignore_spec", "Collected", "atomic_path", "write_text_atomic",
+__all__ = ["read_input", "check_output_folder", "collect_json_files",
+           "gitignore_spec", "Collected", "atomic_path", "write_text_atomic",
            "output_errors", "ensure_room", "folder_lock", "LOCK_NAME", "content_hash", "inputs_record"]
 
 
@@ -170,6 +171,14 @@ def atomic_path(target: Path):
         except FileNotFoundError:
             pass
         raise
+
+
+def check_output_folder(target: Path, option: str = "-o") -> None:
+    """UsageError, before any work, when the folder an output file goes in does not exist."""
+    folder = Path(target).parent if str(Path(target).parent) else Path(".")
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise UsageError(f"{target}: the folder {folder} {what}; create it first (mkdir -p {folder})", option=option)
 
 
 LOCK_NAME = ".pbrtool.lock"

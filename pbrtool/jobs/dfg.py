@@ -19,11 +19,11 @@ from pbrtool.ibl.dfg import (
     reference_at,
     to_layout,
 )
-from pbrtool.io.files import output_errors
+from pbrtool.io.files import check_output_folder, output_errors
 from pbrtool.jobs.progress import Progress, stage
 from pbrtool.workers import fork_pool
 
-__all__ = ["DfgSettings", "DfgResult", "bake_dfg", "DFG_FORMATS", "default_output"]
+__all__ = ["DfgSettings", "DfgResult", "bake_dfg", "DFG_FORMATS", "default_output", "output_and_format"]
 
 DFG_FORMATS = ("exr", "header", "glsl", "cmgen")
 _DEFAULT_NAMES = {"exr": "dfg.exr", "header": "dfg.h", "glsl": "dfg.glsl", "cmgen": "dfg.inc"}
@@ -33,6 +33,30 @@ TEXELS = "column i: NoV=(i+0.5)/size; scanline j from top: perceptual roughness=
 
 def default_output(output_format: str) -> Path:
     return Path(_DEFAULT_NAMES[output_format])
+
+
+EXTENSIONS = {".exr": "exr", ".h": "header", ".hpp": "header", ".glsl": "glsl", ".inc": "cmgen"}
+
+
+def output_and_format(output: Path | None, given: str | None) -> tuple[Path, str]:
+    """The output and its format: `given` (--format), else the one its extension names (OpenEXR for
+    a name without one). A contradiction, or an extension no format writes, is a UsageError."""
+    if output is None:
+        return default_output(given or "exr"), given or "exr"
+    suffix = Path(output).suffix.lower()
+    implied = EXTENSIONS.get(suffix)
+    names = ", ".join(f"{e} ({f})" for e, f in EXTENSIONS.items())
+    if given is None:
+        if suffix and implied is None:
+            hint = "; for a picture of the table add --png FILE" if suffix == ".png" else ""
+            raise UsageError(f"{output}: no DFG format is written as {suffix}; name it {names}, or give "
+                             f"--format{hint}", option="-o")
+        return Path(output), implied or "exr"
+    if implied is not None and implied != given:
+        kinds = {"exr": "an OpenEXR", "header": "a C/C++ header", "glsl": "a GLSL", "cmgen": "a cmgen include"}
+        raise UsageError(f"{output} names {kinds[implied]} file, but --format {given} was given; drop --format or "
+                         f"name the output {[e for e, f in EXTENSIONS.items() if f == given][0]}", option="--format")
+    return Path(output), given
 
 
 @dataclass
@@ -59,6 +83,9 @@ class DfgSettings:
         if self.output_format == "cmgen" and self.layout != "filament":
             raise UsageError("--format cmgen holds Filament's multiscatter layout (x, y); drop --layout split-sum",
                              option="--layout")
+        for path, option in ((self.output, "-o"), (self.png, "--png")):
+            if path is not None:
+                check_output_folder(path, option)
 
     def command_line(self) -> str:
         return self.command or (

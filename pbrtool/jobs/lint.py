@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pbrtool.errors import InputError, OutputError, UsageError
-from pbrtool.io.files import collect_json_files, gitignore_spec, read_input, write_text_atomic
+from pbrtool.io.files import check_output_folder, collect_json_files, gitignore_spec, read_input, write_text_atomic
 from pbrtool.jobs.distributed import DEFAULT_TIMEOUT, map_on_cluster
 from pbrtool.lint.config import ConfigError, LintConfig, find_project_config, parse_rule_tokens, parse_share
 from pbrtool.lint.engine import FileReport, lint_asset, lint_bytes, preload_assets, severity_at_least
@@ -249,7 +249,9 @@ def format_report(result: LintResult, output_format: str = "text",
 
 
 def check_report_path(path: Path, paths: Sequence[str | Path]) -> None:
-    """UsageError if the report would replace a file being linted (named, or inside a folder named)."""
+    """UsageError if the report would replace a file being linted (named, or inside a folder named),
+    or its folder does not exist."""
+    check_output_folder(path, "-o")
     target = Path(path).resolve()
     for given in paths:
         if str(given) == "-":

@@ -18,7 +18,7 @@ from pbrtool.ibl.prefilter import QUALITIES as QUALITY_PRESETS
 from pbrtool.ibl.prefilter import PrefilterQuality, prefilter_levels
 from pbrtool.io.environments import EnvironmentFile, read_environment
 from pbrtool.io.filament_ibl import write_filament_ibl
-from pbrtool.io.files import inputs_record, output_errors
+from pbrtool.io.files import check_output_folder, inputs_record, output_errors
 from pbrtool.io.images import use_threads, write_exr
 from pbrtool.io.ktx import KTX1_FORMATS, KTX2_FORMATS, format_limit, text_value, write_ktx1, write_ktx2
 from pbrtool.io.prefiltered import write_prefiltered
@@ -27,6 +27,7 @@ from pbrtool.jobs.progress import Progress, stage
 from pbrtool.shading.sh import mirror_x, to_shader
 
 __all__ = ["PrefilterSettings", "PrefilterResult", "prefilter", "prefilter_environment", "read_source",
+           "output_format_for",
            "read_source_file", "measure",
            "METHOD", "QUALITIES"]
 
@@ -36,6 +37,32 @@ DEFAULT_PIXEL_FORMAT = {"ktx": "r11f_g11f_b10f", "ktx2": "rgba16f"}
 PIXEL_FORMATS = tuple(sorted(set(KTX1_FORMATS) | set(KTX2_FORMATS)))
 IRRADIANCE_FACE = 32
 METHOD = "convolution: GGX lobe summed over source texels and first-moment clusters, band by band in distance"
+
+
+def output_format_for(output: Path | None, given: str | None) -> str:
+    """The format of `pbrtool prefilter -o OUTPUT`: `given` (--format), else the one the name's
+    extension says (.exr, .ktx2; Filament's folder for an existing folder; OpenEXR for a name
+    without an extension). A `.ktx` name (Filament's format
+    is a folder of three files), an extension no format writes, or one that contradicts --format
+    is a UsageError."""
+    suffix = Path(output).suffix.lower() if output is not None else ""
+    implied = {".exr": "exr", ".ktx2": "ktx2", ".ktx": "ktx"}.get(suffix)
+    folder = "--format ktx writes a Filament folder (NAME/NAME_ibl.ktx, NAME_skybox.ktx, sh.txt): give -o NAME"
+    if given is None:
+        if implied == "ktx":
+            raise UsageError(f"{output}: {folder}, or --format ktx2 -o NAME.ktx2 for one KTX2 file", option="-o")
+        if output is not None and Path(output).is_dir():
+            return "ktx"  # a folder: Filament's
+        if suffix and implied is None:
+            raise UsageError(f"{output}: no prefilter format is written as {suffix}; name it .exr (OpenEXR) or "
+                             ".ktx2, or give --format", option="-o")
+        return implied or "exr"
+    if given == "ktx" and implied is not None:
+        raise UsageError(f"{output}: {folder}", option="-o")
+    if implied is not None and implied != given:
+        raise UsageError(f"{output} names {'a KTX2' if implied == 'ktx2' else 'an OpenEXR'} file, but --format {given} "
+                         "was given; drop --format or rename the output", option="--format")
+    return given
 
 
 @dataclass
@@ -93,6 +120,9 @@ class PrefilterSettings:
                 raise UsageError(f"{target} is the input; choose another output name")
         if len({Path(t).resolve() for t in targets}) < len(targets):
             raise UsageError("-o, --sh and --irradiance must be different files", option="--sh")
+        for target, option in ((self.output, "-o"), (self.sh_path, "--sh"), (self.irradiance_path, "--irradiance")):
+            if target is not None and not (option == "-o" and self.output_format == "ktx"):  # a folder it makes
+                check_output_folder(target, option)
 
     def _check_format(self) -> None:
         if self.output_format not in FORMATS:

@@ -18,7 +18,7 @@ from pbrtool.errors import InputError, UsageError
 from pbrtool.ibl.dfg import DfgQuality
 from pbrtool.ibl.environment import Clamped, Environment
 from pbrtool.ibl.irradiance import sh_irradiance
-from pbrtool.io.files import inputs_record, output_errors
+from pbrtool.io.files import check_output_folder, inputs_record, output_errors
 from pbrtool.io.images import draw_text, use_threads, write_exr, write_png
 from pbrtool.jobs.lighting import load_environment, prefilter_for_preview, read_ibl
 from pbrtool.jobs.progress import Progress, stage
@@ -108,7 +108,16 @@ class PreviewOptions:
                 *(self.output.with_name(self.output.stem + s) for s in side)]
 
     def _check_outputs(self) -> None:
-        """No output may replace an input, and no two outputs may share a path."""
+        """-o names the OpenEXR image; every output's folder exists; no output may replace an input,
+        and no two outputs may share a path."""
+        if self.output is not None and self.output.suffix.lower() in (".png", ".jpg", ".jpeg"):
+            exr, png = self.output.with_suffix(".exr"), self.output.with_suffix(".png")
+            raise UsageError(f"{self.output}: -o names the linear OpenEXR image; give -o {exr} (the PNG beside it "
+                             f"is {png}), or --png FILE for the picture's name", option="-o")
+        if self.output is not None:
+            check_output_folder(self.output, "-o")
+        if self.png is not None and self.write_png:
+            check_output_folder(self.png, "--png")
         inputs = {Path(p).resolve(): str(p) for p in [*self.materials, self.env, self.ibl]
                   if p is not None and str(p) != "-" and Path(p).exists()}
         seen: dict[Path, Path] = {}

@@ -91,10 +91,10 @@ def test_bad_options_are_usage_errors_before_any_work(tmp_path, args):
     assert not (tmp_path / "x.exr").exists()
 
 
-def test_unwritable_output_is_a_clear_error(tmp_path):
+def test_an_output_in_a_missing_folder_is_a_usage_error_before_the_bake(tmp_path):
     result = run("-o", str(tmp_path / "missing" / "dfg.exr"), "--size", "4")
-    assert result.exit_code == 1
-    assert "missing" in result.output and "Traceback" not in result.output
+    assert result.exit_code == 2
+    assert "missing does not exist" in result.output and "Traceback" not in result.output
 
 
 def test_glsl_format(tmp_path):

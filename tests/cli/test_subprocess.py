@@ -105,11 +105,11 @@ def test_an_output_that_cannot_be_written_exits_1(tmp_path):
 
 
 @pytest.mark.slow
-def test_an_output_into_a_missing_folder_exits_1(tmp_path):
+def test_an_output_into_a_missing_folder_is_a_usage_error(tmp_path):
     result = pbrtool("bake-dfg", "--size", "8", "-q", "-o", "missing/dfg.exr", cwd=tmp_path)
-    assert_clean_failure(result, 1, "cannot write")
+    assert_clean_failure(result, 2, "the folder missing does not exist")
     lint = pbrtool("lint", "-o", "missing/report.txt", str(ROOT / "materials" / "gold.json"), cwd=tmp_path)
-    assert_clean_failure(lint, 1, "cannot write the report")
+    assert_clean_failure(lint, 2, "the folder missing does not exist")
 
 
 @pytest.mark.parametrize("args", fast_lane_keeps([["--ignore", "PBR203"], ["--select", "PBR2"],
