@@ -95,10 +95,12 @@ def bake(scenes, force, workers, scheduler, timeout, accuracy, allow_outside, jo
 
     silent = quiet or as_json
 
+    failed: list[str] = []  # each failed scene's error, one line, said once the batch is done
+
     def done(path, manifest, error):
         if error is not None:
             text = str(error)
-            say(f"error: {text}" if text.startswith(f"{path}:") else f"error: {path}: {text}", err=True)
+            failed.append(text if text.startswith(f"{path}:") else f"{path}: {text}")
         else:
             say(f"{path}: {len(manifest['outputs'])} outputs, manifest in its output folder", silent)
 
@@ -116,4 +118,8 @@ def bake(scenes, force, workers, scheduler, timeout, accuracy, allow_outside, jo
                    "failed": [{"scene": str(path), "error": error} for path, error in result.failures.items()]})
     if result.failures:
         total = len(result.failures) + len(result.manifests)
+        if total == 1:  # one scene: its error is the command's, in one line
+            raise CommandError(failed[0] if failed else str(next(iter(result.failures.values()))))
+        for text in failed:
+            say(f"Error: {text}", err=True)
         raise CommandError(f"{len(result.failures)} of {total} scenes failed: {', '.join(map(str, result.failures))}")

@@ -131,3 +131,15 @@ def test_an_unknown_rule_is_still_a_usage_error(tmp_path):
     result = pbrtool("lint", "--ignore", "PBR999", "m.json", cwd=tmp_path)
     assert result.returncode == 2 and "unknown rule 'PBR999'" in result.stderr
     assert "PBR203 (metallic-not-binary)" in result.stderr  # the known rules are listed
+
+
+@pytest.mark.slow
+def test_a_failed_scene_is_one_error_line_and_a_batch_one_a_scene_and_a_summary(tmp_path):
+    (tmp_path / "s.json").write_text('{"environment": {"path": "sky"}, "materials": ["nope.json"]}')
+    one = pbrtool("bake", "s.json", cwd=tmp_path)
+    assert one.returncode == 1 and one.stderr.splitlines() == [
+        "Error: s.json: material 'nope.json' not found (looked for nope.json)"]
+    (tmp_path / "t.json").write_text('{"environment": {"path": "sky"}, "materials": ["nope.json"]}')
+    batch = pbrtool("bake", ".", cwd=tmp_path).stderr.splitlines()
+    assert len(batch) == 3 and all(line.startswith("Error: ") for line in batch)
+    assert batch[-1] == "Error: 2 of 2 scenes failed: s.json, t.json"
