@@ -31,4 +31,5 @@ def convert(source, output, material, quiet):
     for note in result.notes:
         click.echo(f"note: {note}", err=True)
     if not quiet:
-        click.echo(", ".join(str(p) for p in result.written))
+        for path in result.written:
+            click.echo(f"wrote {path}")

@@ -36,13 +36,14 @@ def _power_of_two(ctx, param, value):
                    "takes rgb16f, rgba16f, rgb32f, ktx2 rgba32f.")
 @click.option("--no-mirror", is_flag=True, help="KTX: flip the faces in x, as cmgen --no-mirror does (for maps "
               "already mirrored).")
-@click.option("--size", type=int, default=256, show_default=True, callback=_power_of_two,
-              help="Face size of level 0 (lat-long levels are 4 w x 2 w).")
+@click.option("--size", type=int, default=256, show_default=True, callback=_power_of_two, metavar="4..2048",
+              help="Face size of level 0, a power of two (lat-long levels are 4 w x 2 w).")
 @click.option("--levels", type=click.IntRange(1, 12), default=None,
               help="Prefiltered levels, level k at roughness 1 - sqrt(1 - k/(L-1)) [default: 5, down to size/16].")
 @click.option("--quality", type=click.Choice(QUALITIES), default="default", show_default=True,
-              help="Speed against accuracy: default median <= 0.5 %, 90th percentile <= 2 % on captured maps; "
-                   "high <= 0.1 % / 0.5 %; draft about 4x faster.")
+              help="Speed against accuracy, on captured and lossy maps: default median <= 0.5 %, 90th percentile "
+                   "<= 2 %; high <= 0.1 % / 0.5 % in about 2.5x the time; draft <= 0.4 % / 1.2 % in about 0.6x "
+                   "(docs/accuracy.md).")
 @click.option("--layout", type=click.Choice(["cube", "latlong"]), default="cube", show_default=True,
               help="cube: six faces as a 1:6 strip; latlong: 4 w x 2 w levels (both in OpenEXR's envmap convention).")
 @click.option("--rotate", type=finite(-1e6, 1e6), default=0.0, show_default=True, metavar="DEGREES",

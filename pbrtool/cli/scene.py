@@ -32,7 +32,7 @@ def _plan_text(scene: Path, planned: PlannedScene) -> list[str]:
         error = f", expected error {step.expected_error:.1e}" if step.expected_error is not None else ""
         state, why = planned.status[step.output]
         label = "up to date" if state == "up to date" else f"compute (why: {why})"
-        lines.append(f"  {step.output}: {label}: {step.kind} {step.parameters}{error}")
+        lines.append(f"  {step.output}: {label}: {step.kind} {json.dumps(step.parameters)}{error}")
         lines.append(f"          needed for {step.reason}")
     lines += [f"  skip    {what}: {why}" for what, why in plan.skipped]
     lines += [f"  note    {note}" for note in plan.notes]
