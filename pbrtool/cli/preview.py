@@ -77,8 +77,9 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
         else:
             quality = (f"reference at {metrics['reference_spp']} spp, noise RMS {noise:.3g}, NOT below a third of the "
                        f"error: corrected for noise, RMSE {metrics['rmse_noise_corrected']:.4g}")
-        click.echo(f"fast vs reference: RMSE {metrics['rmse']:.4g}, max error {metrics['max_error']:.4g}, "
-                   f"PSNR {metrics['psnr_db']:.1f} dB ({quality})")
+        click.echo(f"fast vs reference: RMSE {metrics['rmse']:.4g} cd/m^2 ({100 * metrics['relative_rmse']:.3g} % of "
+                   f"the spheres' mean radiance, {metrics['mean_radiance']:.4g} cd/m^2), max error "
+                   f"{metrics['max_error']:.4g} cd/m^2, PSNR {metrics['psnr_db']:.1f} dB ({quality})")
 
 
 @click.command("preview")

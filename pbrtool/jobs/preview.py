@@ -361,6 +361,9 @@ def _compare_metrics(images: dict[str, PreviewImage], mask: np.ndarray, spp: int
     metrics = error_metrics(images["fast"].radiance, images["reference"].radiance, mask)
     noise = float(np.sqrt(np.mean(images["reference"].standard_error[mask] ** 2))) if mask.any() else 0.0
     metrics["reference_noise"] = noise
+    mean = float(np.mean(images["reference"].radiance[mask])) if mask.any() else 0.0
+    metrics["mean_radiance"] = mean  # of the reference over the spheres, cd/m^2
+    metrics["relative_rmse"] = metrics["rmse"] / mean if mean > 0 else 0.0
     metrics["reference_spp"] = spp
     metrics["noise_below_a_third"] = bool(noise <= COMPARE_NOISE_RATIO * metrics["rmse"])
     # E[RMSE^2] = bias^2 + noise^2 (independent reference noise): the error the fast mode itself makes

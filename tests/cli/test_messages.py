@@ -33,3 +33,14 @@ def test_the_prefilter_size_says_what_it_takes(tmp_path):
     text = " ".join(run("prefilter", "--help", cwd=tmp_path).stdout.split())
     assert "--size 4..2048" in text and "a power of two" in text
     assert "about 4x faster" not in text and "in about 2.5x the time" in text
+
+
+def test_compare_says_its_errors_in_units_and_relative_to_the_spheres(tmp_path):
+    process = run("preview", MATERIALS / "plastic.json", "--compare", "--size", "24", "--samples", "16", "-o", "c.exr",
+                  "--json", cwd=tmp_path)
+    metrics = json.loads(process.stdout)["compare"]
+    assert metrics["relative_rmse"] == pytest.approx(metrics["rmse"] / metrics["mean_radiance"])
+    text = run("preview", MATERIALS / "plastic.json", "--compare", "--size", "24", "--samples", "16", "-o", "c.exr",
+               cwd=tmp_path).stdout.splitlines()[-1]
+    assert text.startswith("fast vs reference: RMSE ") and "cd/m^2 (" in text
+    assert "% of the spheres' mean radiance" in text
