@@ -3,8 +3,9 @@
 Every line of every ```sh block of README.md is a command a user may type. `readme_commands`
 returns them in order (comments stripped); `make_workspace` builds the folder they run in: the
 shipped material library, the procedural maps the examples name (`studio.exr`, `sky.exr`,
-`sky.hdr`), the small material files the lint examples name (`wet_rock.json`, `shot42/`) and
-Khronos' BoxTextured.glb from tests/data/gltf.
+`sky.hdr`), the small material files the lint examples name (`wet_rock.json`, `shot42/`),
+Khronos' BoxTextured.glb from tests/data/gltf, the lossy `park.exr` from tests/data/lossy and the
+README's scene as `lookdev/scene.json`.
 Commands that install or run the test suite itself are not re-run by the tests.
 """
 
@@ -48,11 +49,20 @@ def readme_commands(readme: Path = README) -> list[str]:
     return commands
 
 
+def scene_block(readme: Path = README) -> str:
+    """The README's scene file: the ```json block of its "Scenes" section."""
+    section = readme.read_text(encoding="utf-8").split("## Scenes", 1)[1]
+    return section.split("```json\n", 1)[1].split("```", 1)[0]
+
+
 def make_workspace(folder: Path, run) -> None:
     """The documented setup: materials/, the maps, wet_rock.json and shot42/ (run(cmd) runs a
     shell command in `folder` and returns its CompletedProcess)."""
     shutil.copytree(ROOT / "materials", folder / "materials")
     shutil.copy(ROOT / "tests" / "data" / "gltf" / "BoxTextured.glb", folder / "BoxTextured.glb")
+    shutil.copy(ROOT / "tests" / "data" / "lossy" / "park.exr", folder / "park.exr")  # the cookbook's HDRI
+    (folder / "lookdev").mkdir()  # the cookbook's scene: the README's own ("Scenes")
+    (folder / "lookdev" / "scene.json").write_text(scene_block())
     (folder / "wet_rock.json").write_text(
         '{"name": "wet rock", "baseColor": "#3a3a38", "metallic": 0.3, "roughness": 0.2}\n')
     (folder / "shot42").mkdir()
