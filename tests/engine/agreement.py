@@ -1,4 +1,4 @@
-"""Print the README's Filament agreement table: each material of tests/engine/test_filament.py
+"""Print the Filament agreement table of docs/filament.md: each material of tests/engine/test_filament.py
 under each captured map, `pbrtool preview --mode fast --target mobile` against Filament's render
 of the `pbrtool convert` sphere (median and p90 of the per-pixel luminance difference).
 
