@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import quiet_option
+from pbrtool.cli.options import quiet
 from pbrtool.jobs.convert import convert as convert_job
 
 
@@ -16,7 +16,7 @@ from pbrtool.jobs.convert import convert as convert_job
               help="The converted file: .gltf or .glb for a pbrtool material, .json for a glTF asset.")
 @click.option("--material", default=None, metavar="NAME",
               help="Which of a glTF asset's materials (name or index); needed when it has several.")
-@quiet_option
+@quiet("Do not print the files written (notes still print).")
 def convert(source, output, material, quiet):
     """Convert a material between pbrtool's JSON and glTF 2.0 (one material on a sphere).
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import invocation, quiet_option
+from pbrtool.cli.options import invocation, quiet
 from pbrtool.jobs.env import PRESET_NAMES, write_preset
 
 
@@ -16,7 +16,7 @@ from pbrtool.jobs.env import PRESET_NAMES, write_preset
               help="Output EXR [default: <preset>.exr].")
 @click.option("--width", type=click.IntRange(8, 16384), default=1024, show_default=True,
               help="Lat-long width (the height is half).")
-@quiet_option
+@quiet("Do not print the file written.")
 def env(preset, output, width, quiet):
     """Write a procedural HDR environment (linear radiance in nits, lat-long, OpenEXR envmap).
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import quiet_option
+from pbrtool.cli.options import quiet
 from pbrtool.errors import UsageError
 from pbrtool.jobs.lint import (
     FORMATS,
@@ -51,7 +51,8 @@ def _share(ctx, param, value):
 @click.command("lint")
 @click.argument("paths", nargs=-1, required=True, type=click.Path(exists=True, allow_dash=True))
 @click.option("--format", "output_format", type=click.Choice(FORMATS), default="text",
-              show_default=True, help="Report format.")
+              show_default=True, help="Report format (--json is --format json).")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as one JSON object, as every command's --json.")
 @click.option("--profile", type=click.Choice(["strict", "tolerant"]), default=None,
               help="Plausibility profile (default strict, or the project's setting).")
 @click.option("--target", type=click.Choice(["desktop", "mobile"]), default=None,
@@ -82,9 +83,9 @@ def _share(ctx, param, value):
               help="How long to wait for --scheduler to answer.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the report to this file instead of standard output.")
-@quiet_option
-def lint(paths, output_format, profile, target, select, ignore, severity, fail_on, no_config, exclude, no_gitignore,
-         texel_tolerance, heatmap, jobs, scheduler, timeout, output, quiet):
+@quiet("Findings only, without the summary line.")
+def lint(paths, output_format, as_json, profile, target, select, ignore, severity, fail_on, no_config, exclude,
+         no_gitignore, texel_tolerance, heatmap, jobs, scheduler, timeout, output, quiet):
     """Check material files and glTF assets (or folders of *.json, *.gltf and *.glb, or - for stdin)
     for physically plausible values, textures texel by texel.
 
@@ -105,6 +106,9 @@ def lint(paths, output_format, profile, target, select, ignore, severity, fail_o
                             fail_on=fail_on, use_config=not no_config, exclude=tuple(exclude),
                             respect_gitignore=not no_gitignore, texel_tolerance=texel_tolerance, heatmap=heatmap,
                             jobs=jobs or usable_cores(), scheduler=scheduler, timeout=timeout)
+    if as_json and output_format not in ("text", "json"):
+        raise UsageError(f"--json and --format {output_format} ask for two reports; give one", option="--json")
+    output_format = "json" if as_json else output_format
     if output is not None:
         check_report_path(output, paths)
     result = lint_job(paths, settings)

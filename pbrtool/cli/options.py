@@ -13,7 +13,7 @@ import click
 from pbrtool import __version__
 from pbrtool.errors import PbrtoolError, UsageError
 
-__all__ = ["CommandError", "as_click_error", "quiet_option", "json_option", "echo_json", "invocation",
+__all__ = ["CommandError", "as_click_error", "quiet", "quiet_option", "json_option", "echo_json", "invocation",
            "FiniteFloat", "finite"]
 
 
@@ -48,7 +48,12 @@ def finite(low: float | None = None, high: float | None = None, **open_ends) -> 
     return FiniteFloat(low, high, **open_ends)
 
 
-quiet_option = click.option("-q", "--quiet", is_flag=True, help="No progress bar, no summary.")
+def quiet(help_text: str):
+    """-q/--quiet, with what it leaves out on this command."""
+    return click.option("-q", "--quiet", is_flag=True, help=help_text)
+
+
+quiet_option = quiet("No progress bar and no summary lines (errors and notes still print).")
 json_option = click.option("--json", "as_json", is_flag=True,
                            help="Print one JSON object (what was written, timings, measured errors) instead of text.")
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from pbrtool.cli.options import CommandError, echo_json, finite, json_option, quiet_option
+from pbrtool.cli.options import CommandError, echo_json, finite, json_option, quiet, quiet_option
 from pbrtool.cli.progress import progress_factory, say
 from pbrtool.jobs.process import usable_cores
 from pbrtool.jobs.scene import PlannedScene, bake_scenes, plan_scene
@@ -41,14 +41,15 @@ def _plan_text(scene: Path, planned: PlannedScene) -> list[str]:
 
 @click.command("plan")
 @click.argument("scene", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--format", "output_format", type=click.Choice(["text", "json"]), default="text", show_default=True,
-              help="text: one line a step; json: one object.")
+@click.option("--format", "output_format", type=click.Choice(["text", "json"]), default="text", hidden=True,
+              help="The older spelling of --json (--format json).")
 @click.option("--accuracy", type=ACCURACY, default=None,
               help="Error target (overrides the scene's): sample counts come from the measured error curves.")
 @click.option("--allow-outside", is_flag=True,
               help="Let the output folder lie outside the scene's folder (never a root, home or a folder above it).")
-@quiet_option
-def plan(scene, output_format, accuracy, allow_outside, quiet):
+@json_option
+@quiet("Print nothing: the exit status says whether the scene can be baked.")
+def plan(scene, output_format, accuracy, allow_outside, as_json, quiet):
     """Print what `pbrtool bake` will compute for a scene, why, and what it skips.
 
     Example: pbrtool plan lookdev/sky.json
@@ -56,7 +57,7 @@ def plan(scene, output_format, accuracy, allow_outside, quiet):
     planned = plan_scene(scene, accuracy, allow_outside)
     if quiet:  # the exit status says whether the scene can be baked
         return
-    if output_format == "json":
+    if as_json or output_format == "json":
         click.echo(_plan_json(planned))
         return
     for line in _plan_text(scene, planned):
@@ -70,7 +71,7 @@ def plan(scene, output_format, accuracy, allow_outside, quiet):
               help="Bake scenes in parallel in this many local Dask worker processes (needs pbrtool[dask]).")
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Use an existing Dask cluster (e.g. tcp://10.0.0.5:8786) instead of local workers.")
-@click.option("--timeout", type=finite(0.1, 600), default=5.0, show_default=True, metavar="SECONDS",
+@click.option("--timeout", type=finite(0.1, 3600), default=5.0, show_default=True, metavar="SECONDS",
               help="How long to wait for --scheduler to answer.")
 @click.option("--accuracy", type=ACCURACY, default=None,
               help="Error target for every scene (overrides the scenes' own).")

@@ -6,7 +6,7 @@ import json
 
 import click
 
-from pbrtool.cli.options import quiet_option
+from pbrtool.cli.options import json_option, quiet
 from pbrtool.jobs.show import TARGETS
 from pbrtool.jobs.show import show as show_job
 
@@ -25,10 +25,11 @@ def _text(value) -> str:
 @click.argument("path", type=click.Path(exists=True, dir_okay=False, allow_dash=True))
 @click.option("--target", type=click.Choice(TARGETS), default="desktop", show_default=True,
               help="Renderer whose roughness clamp applies.")
-@click.option("--format", "output_format", type=click.Choice(["text", "json"]), default="text",
-              show_default=True, help="text: one line a value; json: one object.")
-@quiet_option
-def show(path, target, output_format, quiet):
+@click.option("--format", "output_format", type=click.Choice(["text", "json"]), default="text", hidden=True,
+              help="The older spelling of --json (--format json).")
+@json_option
+@quiet("Print nothing: the exit status says whether the material loads.")
+def show(path, target, output_format, as_json, quiet):
     """Print the linear shading inputs (diffuse color, f0, alpha, IOR, ...) of a material.
 
     Example: pbrtool show materials/gold.json
@@ -36,7 +37,7 @@ def show(path, target, output_format, quiet):
     inputs = show_job(path, target)
     if quiet:  # the exit status says whether the material loads
         return
-    if output_format == "json":
+    if as_json or output_format == "json":
         click.echo(json.dumps(inputs, indent=2))
         return
     width = max(len(k) for k in inputs)

@@ -44,3 +44,19 @@ def test_compare_says_its_errors_in_units_and_relative_to_the_spheres(tmp_path):
                cwd=tmp_path).stdout.splitlines()[-1]
     assert text.startswith("fast vs reference: RMSE ") and "cd/m^2 (" in text
     assert "% of the spheres' mean radiance" in text
+
+
+@pytest.mark.parametrize("command", [["lint", MATERIALS / "gold.json"], ["show", MATERIALS / "gold.json"]])
+def test_json_is_asked_for_with_json_on_every_command(tmp_path, command):
+    """--json, as on bake-dfg, prefilter, preview and bake; --format json stays as the older spelling."""
+    new = run(*command, "--json", cwd=tmp_path)
+    old = run(*command, "--format", "json", cwd=tmp_path)
+    assert new.returncode == old.returncode == 0 and json.loads(new.stdout) == json.loads(old.stdout)
+    assert "--json" in run(command[0], "--help", cwd=tmp_path).stdout
+
+
+def test_quiet_says_what_it_leaves_out_on_each_command(tmp_path):
+    helps = {name: " ".join(run(name, "--help", cwd=tmp_path).stdout.split()) for name in ("show", "convert", "bake")}
+    assert "the exit status says whether the material loads" in helps["show"]
+    assert "Do not print the files written" in helps["convert"]
+    assert "No progress bar and no summary lines" in helps["bake"]
