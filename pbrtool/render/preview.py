@@ -194,6 +194,24 @@ def _band_hits(settings: PreviewSettings, band: slice, shading: bool = False):
     return hits
 
 
+def _fill_backgrounds(settings: PreviewSettings, environment: Environment, blocks: list, radiance: NDArray,
+                      alpha: NDArray, place: Callable, spheres: int, cells: int) -> None:
+    """The background and coverage of every cell, block of rows by block; a sheet's last cells,
+    with no sphere, show the view behind the spheres (transparent with settings.alpha)."""
+    for _, top, bottom in blocks:
+        hits = _band_hits(settings, slice(top, bottom))
+        background = np.zeros(hits.mask.shape + (3,), np.float32)
+        if not settings.alpha:  # only where no sphere covers it
+            background[~hits.mask] = environment.lookup(hits.background[~hits.mask])
+        for index in range(spheres):
+            radiance[place(index, top, bottom)] = background
+            alpha[place(index, top, bottom)] = hits.mask
+        if spheres < cells and not settings.alpha:
+            empty = environment.lookup(hits.background.reshape(-1, 3)).reshape(background.shape)
+            for index in range(spheres, cells):
+                radiance[place(index, top, bottom)] = empty
+
+
 def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, environment: NDArray | Environment,
                    dfg: DfgTable, ibl: IblLighting | None = None,
                    progress: Callable[[int], None] | None = None,
@@ -234,14 +252,7 @@ def render_preview(materials: list[ShadingInputs], settings: PreviewSettings, en
         r, c = divmod(index, columns)
         return slice(r * cell + top, r * cell + bottom), slice(c * cell, (c + 1) * cell)
 
-    for _, top, bottom in blocks:  # the background and coverage of every cell
-        hits = _band_hits(settings, slice(top, bottom))
-        background = np.zeros(hits.mask.shape + (3,), np.float32)
-        if not settings.alpha:  # only where no sphere covers it
-            background[~hits.mask] = environment.lookup(hits.background[~hits.mask])
-        for index in range(len(models)):
-            radiance[place(index, top, bottom)] = background
-            alpha[place(index, top, bottom)] = hits.mask
+    _fill_backgrounds(settings, environment, blocks, radiance, alpha, place, len(models), rows * columns)
 
     def shade(task: tuple, report=None) -> bool:
         """Shade one sphere's rows (the seed is the block's own, whoever shades it); whether any
