@@ -129,6 +129,11 @@ class LazyGroup(click.Group):
             ctx.exit(143)
         except PbrtoolError as error:
             raise as_click_error(error) from None
+        except click.UsageError as error:  # click's own (a bad option, a missing argument): one line, as pbrtool's
+            if error.ctx is not None:
+                error.message = " ".join(filter(None, [error.message, f"(see '{error.ctx.command_path} --help')"]))
+                error.ctx = None  # (with a context, click prints the usage lines first)
+            raise
         except KeyboardInterrupt:  # Ctrl-C: no traceback, and 130 as shells expect (128 + SIGINT)
             click.echo("interrupted", err=True)
             ctx.exit(130)

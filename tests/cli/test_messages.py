@@ -60,3 +60,13 @@ def test_quiet_says_what_it_leaves_out_on_each_command(tmp_path):
     assert "the exit status says whether the material loads" in helps["show"]
     assert "Do not print the files written" in helps["convert"]
     assert "No progress bar and no summary lines" in helps["bake"]
+
+
+@pytest.mark.parametrize("arguments", [["prefilter"], ["preview", "--grid", "foo"], ["bake-dfg", "--size", "1"],
+                                       ["lint", "--select", "NOPE", "."], ["bogus"], ["prefilter", "--quality", "max"]])
+def test_every_usage_error_is_one_error_line_naming_the_help(tmp_path, arguments):
+    """click's own usage errors read as pbrtool's: one `Error:` line, exit 2, no usage block."""
+    process = run(*arguments, cwd=tmp_path)
+    lines = process.stderr.splitlines()
+    assert process.returncode == 2 and len(lines) == 1, lines
+    assert lines[0].startswith("Error: ") and "--help')" in lines[0]
