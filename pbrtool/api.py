@@ -17,6 +17,7 @@ that do not work together) and OutputError (an output that could not be written)
 
 from pathlib import Path as _Path
 
+from pbrtool import _package_check  # noqa: F401 - first: a folder named pbrtool beside a script is named as the cause
 from pbrtool.errors import InputError, OutputError, PbrtoolError, UsageError
 from pbrtool.ibl.accuracy import LevelErrors
 from pbrtool.ibl.environment import Environment

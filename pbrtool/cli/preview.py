@@ -82,6 +82,13 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
                    f"{metrics['max_error']:.4g} cd/m^2, PSNR {metrics['psnr_db']:.1f} dB ({quality})")
 
 
+def _samples_per_pixel(spp: int | None, samples: int | None) -> int:
+    """--spp, or its older spelling --samples (not both with different counts)."""
+    if spp is not None and samples is not None and spp != samples:
+        raise click.BadParameter(f"--spp {spp} and --samples {samples} are one option; give --spp", param_hint="--spp")
+    return spp or samples or 64
+
+
 @click.command("preview")
 @click.argument("materials", nargs=-1, type=click.Path(exists=True, dir_okay=False, allow_dash=True))
 @click.option("--material", "gltf_materials", multiple=True, metavar="NAME",
@@ -102,8 +109,10 @@ def _report(options: PreviewOptions, result: PreviewResult, seconds: float) -> N
               help="Sweep a parameter, one sphere a value (twice: columns, then rows).")
 @click.option("--mode", type=click.Choice(["fast", "reference"]), default="fast", show_default=True,
               help="fast: split-sum IBL as a real-time renderer; reference: Monte Carlo ground truth.")
-@click.option("--samples", "--spp", "spp", type=click.IntRange(2, 1 << 16), default=64, show_default=True,
-              help="Reference mode: samples per pixel (--spp is the same option).")
+@click.option("--spp", "spp", type=click.IntRange(2, 1 << 16), default=None,
+              help="Reference mode: samples per pixel [default: 64].")
+@click.option("--samples", "samples", type=click.IntRange(2, 1 << 16), default=None, hidden=True,
+              help="The older spelling of --spp.")
 @click.option("--seed", type=click.IntRange(0, None), default=0, show_default=True,
               help="Reference mode: the same seed gives the same image.")
 @click.option("--jobs", type=click.IntRange(1, 256), default=None, metavar="N",
@@ -153,6 +162,7 @@ def preview(
     grid,
     mode,
     spp,
+    samples,
     seed,
     jobs,
     compare,
@@ -194,7 +204,7 @@ def preview(
         fov=fov,
         alpha=alpha,
         mode=mode,
-        spp=spp,
+        spp=_samples_per_pixel(spp, samples),
         seed=seed,
         compare=compare,
         sun=sun,

@@ -6,6 +6,7 @@ import subprocess
 
 import pytest
 
+from pbrtool.io.images import read_image
 from tests.common import MATERIALS, PBRTOOL
 
 pytestmark = pytest.mark.slow  # real processes
@@ -70,3 +71,25 @@ def test_every_usage_error_is_one_error_line_naming_the_help(tmp_path, arguments
     lines = process.stderr.splitlines()
     assert process.returncode == 2 and len(lines) == 1, lines
     assert lines[0].startswith("Error: ") and "--help')" in lines[0]
+
+
+def test_samples_per_pixel_is_spp_and_samples_its_older_spelling(tmp_path):
+    gold = MATERIALS / "gold.json"
+    common = ("--mode", "reference", "--size", "16", "--json")
+    new = json.loads(run("preview", gold, *common, "--spp", "8", "-o", "a.exr", cwd=tmp_path).stdout)
+    old = json.loads(run("preview", gold, *common, "--samples", "8", "-o", "b.exr", cwd=tmp_path).stdout)
+    assert new["files"] and old["files"]
+    assert (read_image(tmp_path / "a.exr")[0] == read_image(tmp_path / "b.exr")[0]).all()
+    both = run("preview", gold, *common, "--spp", "8", "--samples", "16", "-o", "c.exr", cwd=tmp_path)
+    assert both.returncode == 2 and "give --spp" in both.stderr and not (tmp_path / "c.exr").exists()
+    assert "--samples" not in run("preview", "--help", cwd=tmp_path).stdout
+
+
+def test_a_folder_named_pbrtool_beside_a_script_is_named_as_the_cause(tmp_path):
+    import sys
+
+    (tmp_path / "pbrtool").mkdir()  # a user's output folder, say
+    (tmp_path / "script.py").write_text("from pbrtool import api\n")
+    process = subprocess.run([sys.executable, "script.py"], cwd=tmp_path, capture_output=True, text=True)
+    assert process.returncode == 1
+    assert f"a folder named pbrtool ({tmp_path / 'pbrtool'}) shadows the pbrtool package" in process.stderr
