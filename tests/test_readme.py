@@ -77,3 +77,22 @@ def test_the_python_api_script_runs(tmp_path):
     assert "EV100" in out and "20 files linted: 0 errors" in out
     for name in ("dfg64.exr", "sky256.exr", "sky256_ibl.exr", "gold64.exr", "gold64.png", "gold64_error.exr"):
         assert (tmp_path / name).is_file(), name
+
+
+# the docs' blocks of pbrtool output, and the command (in the README's workspace) that prints them;
+# CONTRIBUTING.md's blocks are the mutation runs (hours on 2 cores) and docs/filament.md's the C++
+# recipe, which the engine tests run in its JavaScript form
+DOC_OUTPUTS = {"docs/gltf.md": "pbrtool lint BoxTextured.glb"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("document", list(DOC_OUTPUTS))
+def test_the_docs_show_what_the_commands_print(tmp_path, document):
+    text = (ROOT / document).read_text(encoding="utf-8")
+    blocks = [block.split("```", 1)[0] for block in text.split("```\n")[1::2]]
+    shown = [line for block in blocks for line in block.splitlines() if line.strip()]
+    assert shown, document
+    run = shell_runner(tmp_path, BIN, timeout=300)
+    make_workspace(tmp_path, run)
+    printed = run(DOC_OUTPUTS[document]).stdout.splitlines()
+    assert all(line in printed for line in shown), (shown, printed)
