@@ -156,7 +156,7 @@ def split_bright(environment: Environment, *, contrast: float = 32.0, max_lights
     ringing beside a sun (pbrtool.io.environments) is as sharp a feature as the sun itself."""
     image = environment.row_image()
     omega = environment.row_solid_angles()
-    y = np.max(np.abs(image), axis=-1).astype(np.float64)
+    y = np.maximum(image.max(axis=-1), -image.min(axis=-1)).astype(np.float64)  # (no copy of the whole map)
     mean = float(np.sum(y * omega) / np.sum(omega))
     threshold = contrast * mean
     candidates = np.flatnonzero(y.ravel() > threshold) if mean > 0 else np.empty(0, np.int64)

@@ -49,8 +49,9 @@ def load_environment(env: str | Path, scale: float = 1.0, notes: list[str] | Non
         except EnvironmentFileError as problem:
             raise InputError(f"{problem} (or name a preset: {', '.join(PRESET_NAMES)})") from None
         image = source.image
-        if notes is not None and source.note(env):
-            notes.append(source.note(env))
+        note = source.note(env)
+        if notes is not None and note:
+            notes.append(note)
         if source.layout == "cube":
             image = envmap.cube_to_latlong(envmap.image_to_cube(source.image))
     return (image * np.float32(scale)).astype(np.float32)

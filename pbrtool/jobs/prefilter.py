@@ -274,8 +274,9 @@ def prefilter_environment(env: Environment, settings: PrefilterSettings, source_
     computed = sorted(settings.computed) if settings.computed is not None else list(range(count))
     levels = _fill_levels(raw, set(computed), settings.size) if settings.computed is not None else raw.levels
     coefficients = sh if sh is not None else raw.sh  # every source texel
-    result = PrefilterResult(levels, raw.roughness, coefficients, raw.clusters, computed, replaced)
-    result.levels = [result.clamped.clamp(level) for level in levels]  # the SH stay signed, as Filament's
+    clamped = Clamped()  # the SH stay signed, as Filament's
+    result = PrefilterResult([clamped.clamp(level) for level in levels], raw.roughness, coefficients, raw.clusters,
+                             computed, replaced, clamped=clamped)
     attributes = {"pbrtool:version": __version__, "pbrtool:command": settings.command_line(source_name),
                   "pbrtool:source": source_name, "pbrtool:method": METHOD,
                   "pbrtool:quality": settings.quality}

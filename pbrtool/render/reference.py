@@ -48,7 +48,7 @@ class EnvironmentSampler:
         self.omega = envmap.latlong_solid_angles(self.width, self.height)
         # the brightest channel of each texel, by magnitude: a signed map (ringing, which
         # pbrtool.io.environments keeps) is sampled where |L| is, so the estimate stays unbiased
-        self.brightness = vectors.largest(np.abs(self.image))
+        self.brightness = np.maximum(self.image.max(axis=-1), -self.image.min(axis=-1))
         weight = (self.brightness + 1e-3 * max(self.image.mean(), 1e-12)) * self.omega
         self.cdf = np.cumsum(weight.ravel())
         self.total = self.cdf[-1]
